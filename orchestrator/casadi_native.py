@@ -83,6 +83,7 @@ class NativeFunction:
         self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
         self._w = (ctypes.c_double * max(sz_w, 1))()
         self._lib = lib
+        self._fn = fn
         arg, res, iw, w = self._arg, self._res, self._iw, self._w
 
         def call() -> int:
@@ -105,6 +106,25 @@ class NativeFunction:
             return 0
 
         return call
+
+    def c_handle(self) -> tuple[int, int, int, object, object] | None:
+        """The compiled function for calls from C, or None without native code.
+
+        ``(function, arg, res, iw, w)``: the address of the generated
+        ``int f(const double **arg, double **res, long long *iw, double *w, int mem)``
+        and of this object's argument and result pointer arrays (into the input
+        and output buffers ``__call__`` uses) and work arrays.
+        """
+        fn = getattr(self, "_fn", None)
+        if fn is None:
+            return None
+        return (
+            ctypes.cast(fn, ctypes.c_void_p).value,
+            ctypes.addressof(self._arg),
+            ctypes.addressof(self._res),
+            self._iw,
+            self._w,
+        )
 
     def __call__(self, *inputs: object) -> list[np.ndarray]:
         for buf, value in zip(self._in, inputs, strict=True):

@@ -43,6 +43,7 @@ Inputs are then limited to ``|u_α| ≤ u_alpha_max`` and
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from bisect import bisect_right
 from dataclasses import dataclass
@@ -57,6 +58,12 @@ from orchestrator.aero.polar import hermite_coefficients, read_polar
 from orchestrator.casadi_native import NativeFunction, native
 from orchestrator.errors import KitecosimError, UnitError
 from orchestrator.kite_model import CASADI_MATH, KiteModel, KiteParameters, force_balance
+from orchestrator.native.blocks import (
+    NativeBlock,
+    monitor_block,
+    reference_block,
+    tracking_block,
+)
 from orchestrator.python_units import PythonUnit
 
 DEG = math.pi / 180.0
@@ -172,12 +179,22 @@ class DiveReference(PythonUnit):
             raise UnitError(self.name, "evaluate", "error", time, "not configured")
         self.y[:] = self.reference.evaluate(float(self.u[0]))
 
+    def native_block(self) -> NativeBlock | None:
+        if self.reference is None or type(self).evaluate is not DiveReference.evaluate:
+            return None
+        return reference_block(dataclasses.asdict(self.reference))
+
+
+class PolarRangeError(ValueError):
+    """α lies outside the knots of the controller's polar."""
+
 
 class _LocalPolar:
     """Scalar C_l, C_d and their slopes at one α (the project's Bessel–Hermite rule)."""
 
     def __init__(self, polar_file: str) -> None:
         coefficients = hermite_coefficients(read_polar(polar_file))
+        self.coefficients = coefficients
         self.knots = [float(k) for k in coefficients.knots]
         self.cl = coefficients.cl.tolist()
         self.cd = coefficients.cd.tolist()
@@ -186,13 +203,9 @@ class _LocalPolar:
     def __call__(self, alpha: float) -> tuple[float, float, float, float]:
         knots = self.knots
         if not knots[0] <= alpha <= knots[-1]:
-            raise UnitError(
-                "controller",
-                "evaluate",
-                "error",
-                0.0,
+            raise PolarRangeError(
                 f"alpha = {alpha / DEG:.3f} deg is outside the polar "
-                f"[{knots[0] / DEG:.1f}, {knots[-1] / DEG:.1f}] deg of {self.file}",
+                f"[{knots[0] / DEG:.1f}, {knots[-1] / DEG:.1f}] deg of {self.file}"
             )
         k = min(bisect_right(knots, alpha) - 1, len(knots) - 2)
         s = alpha - knots[k]
@@ -341,7 +354,10 @@ class TrackingController(PythonUnit):
         x = u[0:5]
         wind = u[5:8]
         alpha = float(self._angle(x, wind)[0][0])  # type: ignore[misc]
-        cl, dcl, cd, dcd = self._polar(alpha)  # type: ignore[misc]
+        try:
+            cl, dcl, cd, dcd = self._polar(alpha)  # type: ignore[misc]
+        except PolarRangeError as exc:
+            raise UnitError(self.name, "evaluate", "error", time, str(exc)) from None
         ddtheta_out, f_r_out, g = self._terms(x, wind, (alpha, cl, dcl, cd, dcd))  # type: ignore[misc]
         ddtheta, f_r = float(ddtheta_out[0]), float(f_r_out[0])
         p = self.params
@@ -365,6 +381,31 @@ class TrackingController(PythonUnit):
         u_alpha = (v1 - a1 - b12 * u_e) / b11
         u_alpha = min(max(u_alpha, -self.u_alpha_max), self.u_alpha_max)
         self.y[:] = (u_alpha, u_e, e1, e2, 1.0 if guard else 0.0)
+
+    def native_block(self) -> NativeBlock | None:
+        if type(self).evaluate is not TrackingController.evaluate:
+            return None
+        if self._terms is None or self._polar is None:
+            self.start(self.time)
+        p = self.params
+        numbers = {
+            "mass": p.mass,
+            "drum_inertia": p.drum_inertia,
+            "drum_radius": p.drum_radius,
+            "torque_constant": p.torque_constant,
+            "k_alpha": p.k_alpha,
+            "omega": self.omega,
+            "zeta": self.zeta,
+            "lambda_r": self.lambda_r,
+            "b11_min": self.b11_min,
+            "u_alpha_max": self.u_alpha_max,
+            "u_e_min": self.u_e_min,
+            "u_e_max": self.u_e_max,
+        }
+        polar = self._polar.coefficients  # type: ignore[union-attr]
+        return tracking_block(
+            self._angle, self._terms, polar.knots, polar.cl, polar.cd, numbers, self.polar_file
+        )
 
 
 class RobustnessMonitor(PythonUnit):
@@ -392,6 +433,11 @@ class RobustnessMonitor(PythonUnit):
 
     def evaluate(self, time: float) -> None:
         self.y[0] = self.u[1] / self.wind_nominal * (self.u[0] - self.alpha_crit)
+
+    def native_block(self) -> NativeBlock | None:
+        if type(self).evaluate is not RobustnessMonitor.evaluate:
+            return None
+        return monitor_block(self.alpha_crit, self.wind_nominal)
 
 
 def quasi_steady_alpha0(

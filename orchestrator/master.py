@@ -15,6 +15,10 @@ At every communication point t_k = t_0 + k·h (k an integer counter):
    once, as libcosim's fixed-step algorithm does (feedthrough paths lag by one
    step). With every unit an FMU, the step of all units is one call of a C
    kernel (``orchestrator/native/jacobi_kernel.c``; same calls, same results).
+   In the default mode, with no loop to solve and no step retries, a system of
+   FMUs and stateless Python units with a native twin (the dive's reference,
+   controller and monitor) runs whole steps, records and stop tests included,
+   in a C kernel (``orchestrator/native/gs_kernel.c``; same calls, same results).
 2. Record the point and test the stop conditions on consistent values.
 3. Save every unit's state (if retries are enabled), step every unit over
    [t_k, t_k + h] with inputs held. A unit that rejects the step makes the
@@ -34,6 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from orchestrator.errors import LoopError, ScenarioError, UnitError
+from orchestrator.linear import invert_small, newton_step
 from orchestrator.python_units import python_unit_class
 from orchestrator.results import RunResult
 from orchestrator.scenario import Scenario, StopCondition
@@ -41,6 +46,7 @@ from orchestrator.system import Connection, read_ssd
 from orchestrator.units import Unit
 
 if TYPE_CHECKING:
+    from orchestrator.native.gauss_seidel import GaussSeidelKernel
     from orchestrator.native.jacobi import JacobiKernel
 
 
@@ -536,14 +542,13 @@ class Master:
             if loop.inverse is None or norm > 0.25 * previous:
                 jacobian = self._loop_jacobian(loop, z, r, t)
                 iterations += len(z)
-                try:
-                    loop.inverse = np.linalg.inv(jacobian)
-                except np.linalg.LinAlgError:
-                    loop.inverse = None
-                    raise LoopError(loop.units, t, iterations, float(abs(r).max())) from None
                 loop.jacobian = jacobian
+                # fixed-order elimination, not LAPACK: the native kernel repeats it bit for bit
+                loop.inverse = invert_small(jacobian)
+                if loop.inverse is None:
+                    raise LoopError(loop.units, t, iterations, float(abs(r).max()))
             previous = norm
-            z = z - loop.inverse @ r
+            z = newton_step(z, loop.inverse, r)
             r = self._loop_residual(loop, z, t)
             norm = (abs(r) * inv_scale).max()
             iterations += 1
@@ -731,6 +736,105 @@ class Master:
                 self.units[name].free_state(states[name])
         self._read_all()
 
+    # ------------------------------------------------------------------ native Gauss-Seidel kernel
+    # The default mode without step retries, every unit an FmuUnit or a Python unit with
+    # a native twin: orchestrator/native/gs_kernel.c does _set_slopes + _step_all +
+    # _arrive (point with its loop solves, record row, stop test) for many steps per
+    # call, with the same calls on the same buffers (bit-identical results). Ending,
+    # failing, snapshots and results stay in Python.
+
+    use_gs_kernel: bool = True  # set False (class or instance) to force the Python path
+    _gs_kernel: GaussSeidelKernel | None = None  # the kernel of the current run, if used
+
+    def _make_gs_kernel(self) -> GaussSeidelKernel | None:
+        """The native Gauss-Seidel stepping for this run, or None (the Python path)."""
+        run, st = self.scenario.run, self._run
+        if (
+            not self.use_gs_kernel
+            or run.algorithm == "jacobi"
+            or run.max_step_retries > 0
+            or st.other_names
+        ):
+            return None
+        from orchestrator.native.gauss_seidel import (
+            ACTION_GET,
+            ACTION_LOOP,
+            ACTION_SET_GET,
+            GaussSeidelKernel,
+            GsLoopPlan,
+            GsUnitPlan,
+        )
+
+        names = self.order
+        position = {n: i for i, n in enumerate(names)}
+        plans = [
+            GsUnitPlan(
+                self.units[n],
+                self._in_index[n],
+                self._in_buf[n],
+                self._in_prev[n],
+                self._in_slope[n],
+                self._out_views[n],
+            )
+            for n in names
+        ]
+        loops: list[GsLoopPlan] = []
+        actions: list[tuple[int, int]] = []
+        for group in self.groups:
+            if group.loop is not None and run.solve_loops:
+                actions.append((len(loops), ACTION_LOOP))
+                loops.append(GsLoopPlan(group.loop, [position[n] for n in group.loop.units]))
+                continue
+            for n in group.units:
+                kind = ACTION_SET_GET if self._in_buf[n].size else ACTION_GET
+                actions.append((position[n], kind))
+        schedule = {
+            "order": [position[n] for n in self.order],
+            "reads": [position[n] for n in self._fresh_units],
+            "actions": [a for a, _ in actions],
+            "action_sets": [kind for _, kind in actions],
+            "resets": [position[n] for n in self._reset_inputs],
+            "extrapolated": [position[n] for n in self._extrapolated]
+            if run.input_extrapolation
+            else [],
+        }
+        return GaussSeidelKernel.build(
+            plans,
+            loops,
+            schedule,
+            self.y,
+            {"index": st.rec_idx, "values": st.rec, "times": st.times},
+            {"index": st.stop_idx, "below": st.stop_below, "above": st.stop_above},
+            {
+                "start_time": run.start_time,
+                "step": run.step,
+                "n_steps": st.n_steps,
+                "record_every": self.scenario.record_every,
+                "loop_tolerance": run.loop_tolerance,
+                "loop_max_iterations": run.loop_max_iterations,
+            },
+        )
+
+    def _advance_gs_kernel(self, max_steps: int) -> None:
+        """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path."""
+        from orchestrator.native.gauss_seidel import END, FAILED, STOP
+
+        st, sc, run = self._run, self.scenario, self.scenario.run
+        kernel = self._gs_kernel
+        code, st.k, st.rows = kernel.run(st.k, st.rows, max_steps)  # type: ignore[union-attr]
+        st.t = run.start_time + st.k * run.step
+        try:
+            if code == FAILED:
+                raise kernel.error(st.t)  # type: ignore[union-attr]
+            if code == STOP:
+                first = sc.stop[kernel.stop_hit]  # type: ignore[union-attr]
+                st.status, st.reason = first.status, f"{first.describe()} at t = {st.t:.6g} s"
+                self._end()
+            elif code == END:
+                self._end()
+        except (UnitError, LoopError) as exc:
+            self._fail(exc)
+
     # ------------------------------------------------------------------ run
 
     def _stop_arrays(self, stops: list[StopCondition]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -791,6 +895,7 @@ class Master:
             started=wallclock.perf_counter(),
         )
         self._jacobi_kernel = None
+        self._gs_kernel = None
         try:
             if run.algorithm == "jacobi":
                 self._initialize_jacobi(run.start_time)
@@ -805,6 +910,8 @@ class Master:
                     if name in self._fresh_units or unit.outputs_valid_at_start:
                         unit.get_outputs(self._out_views[name])
             self._arrive()
+            if not self._run.ended:
+                self._gs_kernel = self._make_gs_kernel()
         except (UnitError, LoopError) as exc:
             self._fail(exc)
 
@@ -864,6 +971,9 @@ class Master:
         st, run = self._run, self.scenario.run
         if st.ended:
             return False
+        if self._gs_kernel is not None:  # native Gauss-Seidel fast path
+            self._advance_gs_kernel(1)
+            return not st.ended
         try:
             if self._jacobi_kernel is not None:  # native Jacobi fast path
                 self._step_jacobi_kernel(self._jacobi_kernel, st.t, run.step, run.max_step_retries)
@@ -959,6 +1069,7 @@ class Master:
                 "steps_done": st.k,
                 "retried_steps": self.retried_steps,
                 "jacobi_kernel": self._jacobi_kernel is not None,
+                "gs_kernel": self._gs_kernel is not None,
                 "wall_time_s": wall,
                 "loops": [
                     {
@@ -990,7 +1101,18 @@ class Master:
         self.start()
         st = self._run
         show = sys.stderr.isatty() if progress is None else progress
-        if not show:
+        if self._gs_kernel is not None:  # native steps, in chunks for the progress line
+            chunk = st.n_steps if not show else 500
+            last = st.started
+            while not st.ended:
+                self._advance_gs_kernel(chunk)
+                now = wallclock.perf_counter()
+                if show and now - last > 0.5 and now - st.started > 1.0:
+                    last = now
+                    self._show_progress(now)
+            if show and wallclock.perf_counter() - st.started > 1.0:
+                sys.stderr.write("\n")
+        elif not show:
             step = self.step
             while step():
                 pass
@@ -1000,15 +1122,17 @@ class Master:
                 now = wallclock.perf_counter()
                 if now - last > 0.5 and now - st.started > 1.0:
                     last = now
-                    frac = st.k / max(st.n_steps, 1)
-                    eta = (now - st.started) * (1 - frac) / max(frac, 1e-9)
-                    sys.stderr.write(
-                        f"\r  t = {st.t:8.3f} s  {100 * frac:5.1f} %  eta {eta:5.1f} s"
-                    )
-                    sys.stderr.flush()
+                    self._show_progress(now)
             if wallclock.perf_counter() - st.started > 1.0:
                 sys.stderr.write("\n")
         return self.result()
+
+    def _show_progress(self, now: float) -> None:
+        st = self._run
+        frac = st.k / max(st.n_steps, 1)
+        eta = (now - st.started) * (1 - frac) / max(frac, 1e-9)
+        sys.stderr.write(f"\r  t = {st.t:8.3f} s  {100 * frac:5.1f} %  eta {eta:5.1f} s")
+        sys.stderr.flush()
 
     def _unit_units(self, unit: str, signal: str) -> str:
         var = signal.split(".", 1)[1]

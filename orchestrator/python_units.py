@@ -11,11 +11,15 @@ from __future__ import annotations
 
 import copy
 import importlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from orchestrator.errors import UnitError
 from orchestrator.units import Unit, UnitInterface, Variable
+
+if TYPE_CHECKING:
+    from orchestrator.native.blocks import NativeBlock
 
 
 class PythonUnit(Unit):
@@ -71,6 +75,16 @@ class PythonUnit(Unit):
 
     def advance(self, time: float, step: float) -> None:
         """Advance the internal state from ``time`` by ``step`` [s] (inputs held)."""
+
+    def native_block(self) -> NativeBlock | None:
+        """This unit's ``evaluate`` as a C function, or None (the default).
+
+        A stateless unit (no ``advance``, no ``state_attributes``) may return
+        one (:mod:`orchestrator.native.blocks`) computing bit for bit what
+        :meth:`evaluate` computes; the master's Gauss-Seidel kernel then runs
+        whole steps in C. Return None from a subclass that changes ``evaluate``.
+        """
+        return None
 
     # Unit contract ----------------------------------------------------------
 
