@@ -4,10 +4,11 @@
 
 1. One closed-loop 40 s dive at 10 ms communication step through the master
    (3 FMUs + reference + controller + σ monitor): wall time and real-time factor
-   (goal >= 200x).
+   (goal >= 200x), best of 3, on the native Gauss-Seidel kernel (the default) and
+   on the Python path for comparison.
 2. The same closed loop as one monolithic ODE (casadi model of eq. 4 + the same
-   control law, continuous in time) with scipy ``solve_ivp`` (RK45, rtol 1e-6):
-   goal "co-simulation not slower".
+   control law, continuous in time) with scipy ``solve_ivp`` (RK45, rtol 1e-6),
+   best of 3: goal "co-simulation not slower".
 3. One 20-run turbulence level (μ = 5 %) on 1 and on 2 local Dask workers
    (goal speed-up >= 1.8x), and the peak memory of the driver process before
    and after (should stay flat in the number of runs).
@@ -54,15 +55,25 @@ ALPHA_CRIT = -2.0 * DEG
 DURATION = 40.0
 
 
-def cosimulation(reference: Reference) -> float:
+def cosimulation(reference: Reference, native: bool) -> tuple[float, float]:
+    """Best of 3: (start + stepping [s], the whole ``run()`` with the result table [s]).
+
+    ``native``: the Gauss-Seidel C kernel (the default); False forces the Python path.
+    """
     scenario = dive_scenario(reference, ALPHA_CRIT, stop_time=DURATION)
     scenario.stop = [s for s in scenario.stop if s.status != "completed"]
-    best = math.inf
+    best, best_total = math.inf, math.inf
     for _ in range(3):
         with Master(scenario) as master:
+            master.use_gs_kernel = native
+            started = time.perf_counter()
             result = master.run(progress=False)
+            total = time.perf_counter() - started
+        if result.metadata["gs_kernel"] != native or result.status != "completed":
+            raise RuntimeError(f"unexpected run: {result.status}, kernel {native}")
         best = min(best, result.metadata["wall_time_s"])
-    return best
+        best_total = min(best_total, total)
+    return best, best_total
 
 
 def monolithic(reference: Reference) -> tuple[float, int]:
@@ -81,9 +92,12 @@ def monolithic(reference: Reference) -> tuple[float, int]:
     alpha0 = quasi_steady_alpha0(reference)
     d0, _, r0, _ = reference.evaluate(reference.theta_start)
     x0 = np.array([reference.theta_start, d0, 500.0, r0, alpha0])
-    started = time.perf_counter()
-    sol = solve_ivp(rhs, (0.0, DURATION), x0, method="RK45", rtol=1e-6, atol=1e-8)
-    return time.perf_counter() - started, int(sol.nfev)
+    best = math.inf
+    for _ in range(3):
+        started = time.perf_counter()
+        sol = solve_ivp(rhs, (0.0, DURATION), x0, method="RK45", rtol=1e-6, atol=1e-8)
+        best = min(best, time.perf_counter() - started)
+    return best, int(sol.nfev)
 
 
 def campaign_level(reference: Reference, runs: int, workers: int, folder: Path) -> float:
@@ -140,11 +154,17 @@ def main() -> None:
     values = json.loads(Path(args.reference).read_text()) if args.reference else DEFAULT_OMEGA
     reference = Reference.from_paper_units(values)
 
-    wall = cosimulation(reference)
+    steps = DURATION / 0.01
+    wall, total = cosimulation(reference, native=True)
     print(
         f"co-simulated dive, {DURATION:.0f} s at 10 ms: {wall:.3f} s wall, "
-        f"{DURATION / wall:.0f}x real time ({wall / (DURATION / 0.01) * 1e6:.1f} us/step); "
-        "goal >= 200x"
+        f"{DURATION / wall:.0f}x real time ({wall / steps * 1e6:.1f} us/step); goal >= 200x; "
+        f"{total:.3f} s with the result table ({DURATION / total:.0f}x)"
+    )
+    py_wall, _ = cosimulation(reference, native=False)
+    print(
+        f"  the same on the Python path (use_gs_kernel = False): {py_wall:.3f} s, "
+        f"{DURATION / py_wall:.0f}x real time ({py_wall / steps * 1e6:.1f} us/step)"
     )
     mono, nfev = monolithic(reference)
     print(

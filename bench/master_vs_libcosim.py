@@ -8,7 +8,9 @@ seed 7):
 
 * our master (``Master.run``, recording every signal), in its default mode
   (Gauss-Seidel, tether loop solved, input extrapolation, states saved for
-  step retries) and in Jacobi mode (loop not solved, no extrapolation:
+  step retries), the same without step retries (then the native Gauss-Seidel
+  kernel ``orchestrator/native/gs_kernel.c`` runs whole steps, the loop solve
+  included, in C), and in Jacobi mode (loop not solved, no extrapolation:
   libcosim's algorithm). The Jacobi mode runs on the product's fast path, the
   C kernel ``orchestrator/native/jacobi_kernel.c`` that does the whole step of
   all units in one foreign call: with the default step retries (every state
@@ -72,9 +74,10 @@ JACOBI: dict[str, object] = {
     "solve_loops": False,
     "input_extrapolation": False,
 }
-# label -> (run settings, Jacobi C kernel on)
+# label -> (run settings, C kernels on)
 MODES: dict[str, tuple[dict[str, object], bool]] = {
     "ours, default (gauss-seidel, loop solved)": ({}, False),
+    "ours, default, no step retries, C kernel": ({"max_step_retries": 0}, True),
     "ours, jacobi (as libcosim), C kernel": (JACOBI, True),
     "ours, jacobi, C kernel, no step retries": ({**JACOBI, "max_step_retries": 0}, True),
     "ours, jacobi, python path (kernel off)": (JACOBI, False),
@@ -96,14 +99,19 @@ def scenario(stop: float, run: dict[str, object], tmp: Path) -> object:
 def time_master(
     stop: float, run: dict[str, object], tmp: Path, kernel: bool = True
 ) -> tuple[float, dict[str, float]]:
-    """Seconds per step of one master run (Jacobi C kernel on or off), and its final values."""
+    """Seconds per step of one master run (C kernels on or off), and its final values.
+
+    The Jacobi kernel applies to the Jacobi mode, the Gauss-Seidel kernel to the
+    default mode without step retries."""
     with Master(scenario(stop, run, tmp)) as master:
-        master.use_jacobi_kernel = kernel
+        master.use_jacobi_kernel = master.use_gs_kernel = kernel
         result = master.run(progress=False)
     if result.status != "completed":
         raise RuntimeError(f"bench run ended with {result.status}: {result.reason}")
-    if result.metadata["jacobi_kernel"] != (kernel and run.get("algorithm") == "jacobi"):
-        raise RuntimeError(f"the Jacobi C kernel was {'not ' * kernel}used (compiler missing?)")
+    applies = run.get("algorithm") == "jacobi" or run.get("max_step_retries") == 0
+    used = result.metadata["jacobi_kernel"] or result.metadata["gs_kernel"]
+    if used != (kernel and applies):
+        raise RuntimeError(f"the C kernel was {'not ' * kernel}used (compiler missing?)")
     steps = result.metadata["steps_done"]
     return result.metadata["wall_time_s"] / steps, result.end_values
 
@@ -258,7 +266,7 @@ def profile(
 ) -> None:
     """cProfile one master run; print the functions with the most own time."""
     with Master(scenario(stop, run, tmp)) as master:
-        master.use_jacobi_kernel = kernel
+        master.use_jacobi_kernel = master.use_gs_kernel = kernel
         prof = cProfile.Profile()
         prof.enable()
         master.run(progress=False)
