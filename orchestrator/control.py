@@ -220,6 +220,18 @@ class _LocalPolar:
 
 
 @lru_cache(maxsize=8)
+def _cached_polar(polar_file: str, mtime_ns: int, size: int) -> _LocalPolar:
+    """One parsed polar per file version: a campaign worker starts the controller for
+    every run, and parsing the 720-row file cost 5 ms of a 45 ms dive."""
+    return _LocalPolar(polar_file)
+
+
+def _local_polar(polar_file: str) -> _LocalPolar:
+    stat = Path(polar_file).stat()  # a changed file (mtime, size) is read again
+    return _cached_polar(polar_file, stat.st_mtime_ns, stat.st_size)
+
+
+@lru_cache(maxsize=8)
 def _control_functions(params: KiteParameters) -> tuple[ca.Function, ca.Function]:
     """casadi functions of the controller.
 
@@ -343,7 +355,7 @@ class TrackingController(PythonUnit):
 
     def start(self, time: float) -> None:
         self._angle, self._terms = _native_control_functions(self.params)
-        self._polar = _LocalPolar(self.polar_file)
+        self._polar = _local_polar(self.polar_file)
 
     def evaluate(self, time: float) -> None:
         if self._terms is None:
@@ -440,6 +452,18 @@ class RobustnessMonitor(PythonUnit):
         return monitor_block(self.alpha_crit, self.wind_nominal)
 
 
+def _start_model(polar_file: str, params: KiteParameters) -> KiteModel:
+    stat = Path(polar_file).stat()  # a changed file (mtime, size) is read again
+    return _cached_model(polar_file, stat.st_mtime_ns, stat.st_size, params)
+
+
+@lru_cache(maxsize=4)
+def _cached_model(polar_file: str, mtime_ns: int, size: int, params: KiteParameters) -> KiteModel:
+    """One casadi model per polar version: building its piecewise polar takes 1.4 s, and
+    every dive scenario (two per Table 1 row) needs the model for its start."""
+    return KiteModel(read_polar(polar_file), params)
+
+
 def quasi_steady_alpha0(
     reference: Reference,
     tether_length: float = 500.0,
@@ -458,7 +482,7 @@ def quasi_steady_alpha0(
         If no such α exists (the reference cannot start in equilibrium).
     """
     params = params or KiteParameters()
-    model = KiteModel(read_polar(polar_file), params)
+    model = _start_model(str(Path(polar_file).resolve()), params)
     dtheta, _, dr, _ = reference.evaluate(reference.theta_start)
 
     def f_theta(alpha: float) -> float:

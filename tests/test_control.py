@@ -154,3 +154,19 @@ def test_cosimulated_dive_tracks_its_reference(fmu_paths: dict[str, Path]) -> No
     assert m["dr_error_max_mps"] < 0.01
     assert 40.0 < m["dt_p_s"] < 52.0  # 100 m at |ṙ| from 0.1 to 3 m/s
     assert result.end_values["winch.tether_length"] == pytest.approx(400.0, abs=0.05)
+
+
+def test_controller_polar_is_read_again_when_its_file_changes(tmp_path: Path) -> None:
+    """Campaign workers start the controller for every run from a cached parse of its
+    polar; an edited file (other size or mtime) must not be served from that cache."""
+    polar = tmp_path / "polar.csv"
+    lines = DEFAULT_POLAR.read_text().splitlines()
+    polar.write_text("\n".join(lines) + "\n")
+    first = make_controller(polar_file=str(polar))
+    again = make_controller(polar_file=str(polar))
+    assert again._polar is first._polar  # the same parse, not a new one
+    short = [ln for ln in lines if ln.startswith(("#", "alpha")) or float(ln.split(",")[0]) <= 30]
+    polar.write_text("\n".join(short) + "\n")
+    edited = make_controller(polar_file=str(polar))
+    assert edited._polar is not first._polar
+    assert edited._polar.knots[-1] == pytest.approx(30 * DEG)
