@@ -351,30 +351,31 @@ def _submit_all(
 ) -> None:
     from dask.distributed import as_completed
 
-    futures = {}
-    for spec in todo:
-        future = client.submit(  # type: ignore[attr-defined]
-            execute_run,
-            str(scenario_file),
-            spec.overrides,
-            spec.seed,
-            metrics,
-            pure=False,
-            retries=1,
-        )
-        futures[future] = spec
+    # one map, not a submit per run: one message to the scheduler for the whole batch
+    submitted = client.map(  # type: ignore[attr-defined]
+        execute_run,
+        [str(scenario_file)] * len(todo),
+        [spec.overrides for spec in todo],
+        [spec.seed for spec in todo],
+        [metrics] * len(todo),
+        pure=False,
+        retries=1,
+    )
+    futures = dict(zip(submitted, todo, strict=True))
     finished: list[dict[str, object]] = []
-    iterator = as_completed(list(futures))
-    for future in iterator:
+    # results fetched by the iterator as runs finish (no extra round trip per run)
+    iterator = as_completed(list(futures), with_results=True, raise_errors=False)
+    for future, outcome in iterator:
         spec = futures[future]
         base = {"run_id": spec.run_id, "seed": spec.seed, **spec.tags}
         if future.cancelled():
             continue
-        try:
-            record = {**base, **future.result()}
-        except ScenarioError as exc:
-            raise CampaignError(f"run {spec.run_id}: {exc}") from exc
-        except Exception as exc:  # noqa: BLE001 - a lost worker or a crash becomes a failed run
+        if isinstance(outcome, ScenarioError):
+            raise CampaignError(f"run {spec.run_id}: {outcome}") from outcome
+        if isinstance(outcome, dict):
+            record = {**base, **outcome}
+        else:  # a lost worker or a crash (the exception) becomes a failed run
+            exc = outcome
             record = {
                 **base,
                 "status": "error",
