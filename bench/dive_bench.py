@@ -9,8 +9,8 @@
 2. The same closed loop as one monolithic ODE (casadi model of eq. 4 + the same
    control law, continuous in time) with scipy ``solve_ivp`` (RK45, rtol 1e-6),
    best of 3: goal "co-simulation not slower".
-3. One 20-run turbulence level (μ = 5 %) on 1 and on 2 local Dask workers
-   (goal speed-up >= 1.8x), and the peak memory of the driver process before
+3. One 20-run turbulence level (μ = 5 %) on 1 and on 2 local Dask workers, best
+   of 5 levels each (goal speed-up >= 1.8x), and the peak memory of the driver process before
    and after (should stay flat in the number of runs).
 """
 
@@ -100,8 +100,12 @@ def monolithic(reference: Reference) -> tuple[float, int]:
     return best, int(sol.nfev)
 
 
-def campaign_level(reference: Reference, runs: int, workers: int, folder: Path) -> float:
-    """Wall time of one level on a started, warmed-up cluster (start-up excluded)."""
+def campaign_level(
+    reference: Reference, runs: int, workers: int, folder: Path, repeat: int = 5
+) -> list[float]:
+    """Wall times of ``repeat`` levels on a started, warmed-up cluster (start-up
+    excluded; a fresh store each): with the native kernel a level lasts about a
+    second, short enough for the load of the machine's neighbours to show."""
     from dask.distributed import Client, LocalCluster
 
     doc = dive_scenario_dict(reference, ALPHA_CRIT)
@@ -131,16 +135,19 @@ def campaign_level(reference: Reference, runs: int, workers: int, folder: Path) 
             progress=False,
             metrics="orchestrator.dive:dive_metrics",
         )
-        started = time.perf_counter()
-        run_campaign(
-            scenario,
-            specs,
-            folder / f"w{workers}.sqlite",
-            client=client,
-            progress=False,
-            metrics="orchestrator.dive:dive_metrics",
-        )
-        return time.perf_counter() - started
+        times = []
+        for attempt in range(repeat):
+            started = time.perf_counter()
+            run_campaign(
+                scenario,
+                specs,
+                folder / f"w{workers}_{attempt}.sqlite",
+                client=client,
+                progress=False,
+                metrics="orchestrator.dive:dive_metrics",
+            )
+            times.append(time.perf_counter() - started)
+        return times
 
 
 def main() -> None:
@@ -175,12 +182,17 @@ def main() -> None:
         return
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     with tempfile.TemporaryDirectory() as tmp:
-        one = campaign_level(reference, args.runs, 1, Path(tmp))
-        two = campaign_level(reference, args.runs, 2, Path(tmp))
+        ones = campaign_level(reference, args.runs, 1, Path(tmp))
+        twos = campaign_level(reference, args.runs, 2, Path(tmp))
+    one, two = min(ones), min(twos)
     rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     print(
-        f"{args.runs}-run level (mu = 5 %): 1 worker {one:.1f} s, 2 workers {two:.1f} s, "
-        f"speed-up {one / two:.2f}x (goal >= 1.8x; warmed-up clusters)"
+        f"{args.runs}-run level (mu = 5 %): 1 worker {one:.2f} s, 2 workers {two:.2f} s, "
+        f"speed-up {one / two:.2f}x (goal >= 1.8x; warmed-up clusters, best of {len(ones)})"
+    )
+    print(
+        f"  every level [s]: 1 worker {' '.join(f'{t:.2f}' for t in ones)}; "
+        f"2 workers {' '.join(f'{t:.2f}' for t in twos)}"
     )
     print(f"driver peak RSS: {rss0 / 1024:.0f} MiB before, {rss1 / 1024:.0f} MiB after the levels")
 
