@@ -14,8 +14,10 @@ Exit status 0 only when every step passed and no sanitizer wrote a report.
    rollback, input derivatives) and 1000 instantiate/free cycles of each, with
    ``detect_leaks=1``: any leak or memory error in our code fails the step.
 3. **pytest under the sanitizers**: the FMU tests (conformance, the three
-   units, the fuzz run with ``--fuzz-calls`` calls per FMU, the regressions)
-   and the campaign tests (a short Dask campaign), with
+   units, the fuzz run with ``--fuzz-calls`` calls per FMU, the regressions),
+   the campaign tests (a short Dask campaign) and the tests of the master's C
+   kernels (Jacobi and Gauss-Seidel, the native blocks; built sanitized with
+   ``KITECOSIM_NATIVE_SANITIZE=1`` into ``<out>/native-cache``), with
    ``KITECOSIM_FMU_DIR=<out>/fmus`` and the ASan/UBSan runtimes in
    ``LD_PRELOAD`` (Python is not instrumented, so the runtime must be loaded
    first). Leak detection is OFF here (``ASAN_OPTIONS=detect_leaks=0``):
@@ -59,6 +61,8 @@ PYTEST_FILES = [
     "tests/test_fuzz_fmus.py",
     "tests/test_fmu_regressions.py",
     "tests/test_campaign.py",
+    "tests/test_jacobi_kernel.py",
+    "tests/test_gs_kernel.py",
 ]
 
 
@@ -136,6 +140,10 @@ def pytest_under_sanitizers(out: Path, fmu_dir: Path, log_dir: Path, fuzz_calls:
     env["LD_PRELOAD"] = ":".join([_runtime("libasan.so"), _runtime("libubsan.so")])
     env["KITECOSIM_FMU_DIR"] = str(fmu_dir)
     env["KITECOSIM_FUZZ_CALLS"] = str(fuzz_calls)
+    # the master's C kernels (orchestrator/native) built with the sanitizers too, into a
+    # cache of their own
+    env["KITECOSIM_NATIVE_SANITIZE"] = "1"
+    env["KITECOSIM_CACHE"] = str(out / "native-cache")
     command = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *PYTEST_FILES]
     result = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True,
                             timeout=3600)
@@ -143,7 +151,7 @@ def pytest_under_sanitizers(out: Path, fmu_dir: Path, log_dir: Path, fuzz_calls:
     n_reports = len(_reports(log_dir)) + _printed_reports(result.stdout + result.stderr)
     tail = (result.stdout.strip().splitlines() or ["(no output)"])[-1]
     ok = result.returncode == 0 and n_reports == 0
-    return Step("pytest, FMUs with ASan+UBSan (LD_PRELOAD)", ok, time.monotonic() - t0,
+    return Step("pytest, FMUs and kernels with ASan+UBSan (LD_PRELOAD)", ok, time.monotonic() - t0,
                 f"{tail}; {n_reports} sanitizer reports; log {out / 'pytest.log'}")
 
 

@@ -1,7 +1,9 @@
 """C kernels of the master, compiled at first use and loaded through ctypes.
 
-The C sources live beside this file (``jacobi_kernel.c``: the fast path of the
-Jacobi mode, see :mod:`orchestrator.native.jacobi`). :func:`load_library`
+The C sources live beside this file: ``jacobi_kernel.c``, the fast path of the
+Jacobi mode (:mod:`orchestrator.native.jacobi`); ``gs_kernel.c``, the fast path of
+the default mode, and ``blocks.c``, the native twins of the dive's Python units
+(:mod:`orchestrator.native.gauss_seidel`, :mod:`orchestrator.native.blocks`). :func:`load_library`
 compiles one with the C compiler (``$CC``, else ``cc`` or ``gcc``) into a cache
 folder, ``$KITECOSIM_CACHE`` or ``build/native`` in the repository, under a
 name keyed by a hash of the source and the flags (a changed kernel gets a new
@@ -28,6 +30,12 @@ CACHE_DIR = Path(os.environ.get("KITECOSIM_CACHE", REPO_ROOT / "build" / "native
 # warnings are on but not errors: a newer compiler's new warning must not cost the fast
 # path (tests/test_jacobi_kernel.py builds with -Werror to keep the sources clean)
 CFLAGS = ("-O2", "-std=c11", "-Wall", "-Wextra", "-Wpedantic", "-shared", "-fPIC")
+# KITECOSIM_NATIVE_SANITIZE=1 builds the kernels with ASan and UBSan (bench/sanitize.py
+# runs the kernel tests so, with the runtimes preloaded); the flags are part of the
+# cache key, so sanitized and plain libraries never mix
+if os.environ.get("KITECOSIM_NATIVE_SANITIZE") == "1":
+    CFLAGS += ("-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
+               "-fno-sanitize-recover=all")
 
 _loaded: dict[str, ctypes.CDLL | None] = {}
 
