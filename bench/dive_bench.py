@@ -10,8 +10,10 @@
    control law, continuous in time) with scipy ``solve_ivp`` (RK45, rtol 1e-6),
    best of 3: goal "co-simulation not slower".
 3. One 20-run turbulence level (μ = 5 %) on 1 and on 2 local Dask workers, best
-   of 5 levels each (goal speed-up >= 1.8x), and the peak memory of the driver process before
-   and after (should stay flat in the number of runs).
+   of 5 levels each (goal speed-up >= 1.8x), and the peak memory of the driver
+   process before and after (should stay flat in the number of runs). Beside it,
+   the same runs on a bare multiprocessing pool of 1 and 2 processes: the
+   speed-up this machine gives any scheduler at that run length.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from scipy.integrate import solve_ivp
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from orchestrator.aero.polar import read_polar  # noqa: E402
-from orchestrator.campaign import RunSpec, draw_seeds, run_campaign  # noqa: E402
+from orchestrator.campaign import RunSpec, draw_seeds, execute_run, run_campaign  # noqa: E402
 from orchestrator.control import (  # noqa: E402
     DEFAULT_POLAR,
     DEG,
@@ -53,6 +55,7 @@ DEFAULT_OMEGA = {
 }
 ALPHA_CRIT = -2.0 * DEG
 DURATION = 40.0
+LEVEL_KEY, LEVEL_MU = "units.wind.parameters.intensity_factor", 0.05  # the benchmarked level
 
 
 def cosimulation(reference: Reference, native: bool) -> tuple[float, float]:
@@ -113,7 +116,7 @@ def campaign_level(
     scenario = folder / "scenario.toml"
     scenario.write_text(dump_scenario(doc))
     specs = [
-        RunSpec(f"r{i:03d}", s, {"units.wind.parameters.intensity_factor": 0.05})
+        RunSpec(f"r{i:03d}", s, {LEVEL_KEY: LEVEL_MU})
         for i, s in enumerate(draw_seeds(11, runs))
     ]
     warm = [RunSpec(f"warm{i}", i, {"run.stop_time": 1.0}) for i in range(2 * workers)]
@@ -148,6 +151,34 @@ def campaign_level(
             )
             times.append(time.perf_counter() - started)
         return times
+
+
+def _pool_run(job: tuple[str, int]) -> dict[str, object]:
+    path, seed = job
+    return execute_run(path, {LEVEL_KEY: LEVEL_MU}, seed, "orchestrator.dive:dive_metrics")
+
+
+def pool_levels(reference: Reference, runs: int, folder: Path, repeat: int = 5) -> dict[int, float]:
+    """The same level's runs on a bare ``multiprocessing`` pool of 1 and 2 processes (no
+    Dask, no store), best of ``repeat``: the ceiling of any scheduler on this machine."""
+    import multiprocessing
+
+    doc = dive_scenario_dict(reference, ALPHA_CRIT)
+    doc["run"]["stop_time"] = DURATION
+    scenario = folder / "pool.toml"
+    scenario.write_text(dump_scenario(doc))
+    jobs = [(str(scenario), seed) for seed in draw_seeds(11, runs)]
+    best = {}
+    for processes in (1, 2):
+        with multiprocessing.get_context("spawn").Pool(processes) as pool:
+            pool.map(_pool_run, jobs[: 2 * processes])  # warm-up: imports, FMUs, kernels
+            times = []
+            for _ in range(repeat):
+                started = time.perf_counter()
+                pool.map(_pool_run, jobs, chunksize=1)
+                times.append(time.perf_counter() - started)
+        best[processes] = min(times)
+    return best
 
 
 def main() -> None:
@@ -195,6 +226,13 @@ def main() -> None:
         f"2 workers {' '.join(f'{t:.2f}' for t in twos)}"
     )
     print(f"driver peak RSS: {rss0 / 1024:.0f} MiB before, {rss1 / 1024:.0f} MiB after the levels")
+    with tempfile.TemporaryDirectory() as tmp:
+        pool = pool_levels(reference, args.runs, Path(tmp))
+    print(
+        f"  the same runs on a bare multiprocessing pool (no Dask, no store): 1 process "
+        f"{pool[1]:.2f} s, 2 processes {pool[2]:.2f} s, speed-up {pool[1] / pool[2]:.2f}x "
+        "(this machine's ceiling for any scheduler)"
+    )
 
 
 if __name__ == "__main__":
