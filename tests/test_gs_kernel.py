@@ -331,6 +331,34 @@ def test_loop_failure_inside_the_kernel_is_the_python_loop_error(
 
 
 @needs_compiler
+@pytest.mark.parametrize(
+    "variant",
+    ["inputs held", "loop torn", "every 7th point recorded"],
+)
+def test_other_run_settings_on_the_kernel_are_the_python_run(
+    fmu_paths: dict[str, Path], tmp_path: Path, variant: str
+) -> None:
+    """The settings the kernel reproduces besides the dive's: no input extrapolation, a
+    loop evaluated once in order (one-step delay), a sparser record (with the final point
+    recorded although it is not a 7th)."""
+    run: dict[str, object] = {"stop_time": 3.02}
+    if variant == "inputs held":
+        run["input_extrapolation"] = False
+    elif variant == "loop torn":
+        run["solve_loops"] = False
+    scenario = plant_scenario(tmp_path, 0.5, 0.3, **run)
+    if variant == "every 7th point recorded":
+        scenario.record_every = 7
+    fast, slow = run_both(scenario)
+    assert_same_run(fast, slow)
+    assert fast.status == "completed"
+    rows = len(fast.data)
+    assert rows == (302 // 7 + 2 if variant == "every 7th point recorded" else 303)
+    if variant == "loop torn":
+        assert fast.metadata["loops"][0]["mean_evaluations"] == 0.0  # never solved
+
+
+@needs_compiler
 def test_stepping_api_and_snapshots_on_the_kernel(fmu_paths: dict[str, Path]) -> None:
     """step() one point at a time, snapshot mid-run, go on, restore, go on again: the
     same records as run() on either path."""
