@@ -439,3 +439,15 @@ def test_newton_step_is_z_minus_inverse_times_residual() -> None:
     z, r, inverse = rng.normal(size=3), rng.normal(size=3), rng.normal(size=(3, 3))
     expected = [z[i] - math.fsum(inverse[i, j] * r[j] for j in range(3)) for i in range(3)]
     np.testing.assert_allclose(newton_step(z, inverse, r), expected, rtol=0, atol=1e-15)
+
+
+def test_without_the_kernel_library_the_python_path_runs(
+    fmu_paths: dict[str, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """No kernel library (no compiler, a failed build): the dive runs on the Python path."""
+    monkeypatch.setitem(native._loaded, "gs_kernel", None)  # as after a failed build
+    scenario = dive_scenario(REFERENCE, -2 * DEG, stop_time=1.0)
+    with Master(scenario) as master:
+        result = master.run(progress=False)
+    assert result.metadata["gs_kernel"] is False
+    assert result.status == "completed" and len(result.data) == 101
