@@ -25,6 +25,7 @@ import json
 import math
 import sqlite3
 import sys
+import threading
 import time as wallclock
 import tomllib
 from collections.abc import Callable, Iterable
@@ -92,7 +93,7 @@ def apply_overrides(data: dict, overrides: dict[str, object], file: str) -> dict
 
 # ---------------------------------------------------------------- worker side
 
-_UNIT_CACHE: dict[tuple[str, str], object] = {}
+_UNIT_CACHE: dict[tuple[int, str, str], object] = {}
 
 
 def _close_cache() -> None:
@@ -105,7 +106,8 @@ atexit.register(_close_cache)
 
 
 def _cached_units(scenario: object) -> dict[str, object]:
-    """FMU units of this worker process, instantiated once, reset for each run."""
+    """FMU units of this worker thread, instantiated once, reset for each run (per
+    thread: a worker with several threads runs several maneuvers at once)."""
     from orchestrator.fmu_unit import FmuUnit
     from orchestrator.system import read_ssd
 
@@ -114,7 +116,7 @@ def _cached_units(scenario: object) -> dict[str, object]:
     for name, path in system.components.items():
         override = scenario.units.get(name)  # type: ignore[attr-defined]
         fmu = str(override.fmu if override and override.fmu else path)
-        key = (name, fmu)
+        key = (threading.get_ident(), name, fmu)
         unit = _UNIT_CACHE.get(key)
         if unit is None:
             unit = FmuUnit(name, Path(fmu))

@@ -33,15 +33,32 @@ class NativeFunction:
 
     Call ``f(a, b, ...)`` with one 1-D array (or sequence) per input; it returns
     views of its internal output buffers (copy them to keep them past the next call).
+    The buffers belong to this object: callers in different threads each need their
+    own, from :meth:`copy` (which shares the compiled code).
     """
 
     def __init__(self, function: ca.Function) -> None:
         self.function = function
         self.name = function.name()
         self.n_in, self.n_out = function.n_in(), function.n_out()
+        self._fn = None
+        self._allocate()
+        self._call = self._load()
+
+    def _allocate(self) -> None:
+        function = self.function
         self._in = [np.zeros(function.nnz_in(i)) for i in range(self.n_in)]
         self._out = [np.zeros(function.nnz_out(i)) for i in range(self.n_out)]
-        self._call = self._load()
+
+    def copy(self) -> NativeFunction:
+        """The same compiled function with buffers of its own."""
+        twin = object.__new__(NativeFunction)
+        twin.function, twin.name = self.function, self.name
+        twin.n_in, twin.n_out = self.n_in, self.n_out
+        twin._fn = self._fn
+        twin._allocate()
+        twin._call = twin._bind() if self._fn is not None else twin._python_call()
+        return twin
 
     def _load(self):  # noqa: ANN202 - returns a bound call
         generator = ca.CodeGenerator(
@@ -71,6 +88,13 @@ class NativeFunction:
         lib = ctypes.CDLL(str(library))
         fn = getattr(lib, self.name)
         fn.restype = ctypes.c_int
+        self._lib = lib
+        self._fn = fn
+        return self._bind()
+
+    def _bind(self):  # noqa: ANN202 - returns a bound call
+        """Work arrays and argument pointers into this object's buffers, and the call."""
+        fn = self._fn
         sz_arg, sz_res, sz_iw, sz_w = (
             self.function.sz_arg(),
             self.function.sz_res(),
@@ -82,8 +106,6 @@ class NativeFunction:
         self._res = (dbl_p * max(sz_res, 1))(*[r.ctypes.data_as(dbl_p) for r in self._out])
         self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
         self._w = (ctypes.c_double * max(sz_w, 1))()
-        self._lib = lib
-        self._fn = fn
         arg, res, iw, w = self._arg, self._res, self._iw, self._w
 
         def call() -> int:
@@ -97,7 +119,9 @@ class NativeFunction:
             RuntimeWarning,
             stacklevel=3,
         )
+        return self._python_call()
 
+    def _python_call(self):  # noqa: ANN202
         def call() -> int:
             outs = self.function(*[ca.DM(a) for a in self._in])
             outs = outs if isinstance(outs, tuple | list) else [outs]
@@ -115,7 +139,7 @@ class NativeFunction:
         and of this object's argument and result pointer arrays (into the input
         and output buffers ``__call__`` uses) and work arrays.
         """
-        fn = getattr(self, "_fn", None)
+        fn = self._fn
         if fn is None:
             return None
         return (

@@ -354,7 +354,11 @@ class TrackingController(PythonUnit):
         self.polar_file = str(Path(polar).resolve())
 
     def start(self, time: float) -> None:
-        self._angle, self._terms = _native_control_functions(self.params)
+        angle, terms = _native_control_functions(self.params)  # compiled once per process
+        # buffers of this controller's own: controllers may run in several threads (a
+        # Dask worker with more than one thread), and the native kernel calls them
+        # without the GIL
+        self._angle, self._terms = angle.copy(), terms.copy()
         self._polar = _local_polar(self.polar_file)
 
     def evaluate(self, time: float) -> None:

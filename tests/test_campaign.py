@@ -3,6 +3,7 @@ resumed campaigns, failed runs recorded with their reason, unreachable scheduler
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -167,3 +168,47 @@ def test_a_worker_that_dies_becomes_a_failed_record_and_the_rest_completes(
     assert by_id.loc["r66", "status"] == "error"
     assert "worker failed" in by_id.loc["r66", "reason"]
     assert (by_id.drop(index="r66")["status"] == "completed").all()
+
+
+def test_a_worker_with_two_threads_gives_the_same_dive_records(
+    fmu_paths: dict[str, Path], tmp_path: Path, client_two: object
+) -> None:
+    """Dives (native kernel, compiled controller) on one worker running two maneuvers at
+    once in two threads: each thread has its own FMU instances and controller buffers,
+    so the records are those of single-threaded workers, to the last bit."""
+    from dask.distributed import Client, LocalCluster
+
+    from orchestrator.control import Reference
+    from orchestrator.dive import dive_scenario_dict
+    from orchestrator.scenario import dump_scenario
+
+    omega = {
+        "gamma_theta_degps": -5.8,
+        "mu_theta_per_s": 0.067,
+        "gamma_r_mps": -0.1,
+        "mu_r_mps_per_deg": -0.035,
+    }
+    doc = dive_scenario_dict(Reference.from_paper_units(omega), math.radians(-2.0), stop_time=6.0)
+    scenario = tmp_path / "dive.toml"
+    scenario.write_text(dump_scenario(doc))
+    runs = [
+        RunSpec(f"d{i}", seed, {"units.wind.parameters.intensity_factor": 0.1})
+        for i, seed in enumerate(draw_seeds(5, 8))
+    ]
+    metrics = "orchestrator.dive:dive_metrics"
+    single = run_campaign(
+        scenario, runs, tmp_path / "single.sqlite", client=client_two, progress=False,
+        metrics=metrics,
+    )
+    with (
+        LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=":0",
+                     silence_logs=40) as cluster,
+        Client(cluster) as client,
+    ):
+        threaded = run_campaign(
+            scenario, runs, tmp_path / "threaded.sqlite", client=client, progress=False,
+            metrics=metrics,
+        )
+    assert set(single["status"]) == {"completed"}
+    assert single["turbulence_max_mps"].nunique() == len(runs)  # eight different gusts
+    pd.testing.assert_frame_equal(comparable(threaded), comparable(single), check_exact=True)

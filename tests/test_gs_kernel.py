@@ -451,3 +451,38 @@ def test_without_the_kernel_library_the_python_path_runs(
         result = master.run(progress=False)
     assert result.metadata["gs_kernel"] is False
     assert result.status == "completed" and len(result.data) == 101
+
+
+@needs_compiler
+def test_dives_in_parallel_threads_do_not_share_buffers(fmu_paths: dict[str, Path]) -> None:
+    """The kernel runs without the GIL: two dives in two threads at once (a Dask worker
+    with two threads) give exactly their runs alone. Controllers share compiled code,
+    not buffers (a shared casadi work array would mix the two states)."""
+    import threading
+
+    scenarios = [
+        dive_scenario(REFERENCE, -2 * DEG, intensity_factor=0.1, seed=seed, stop_time=20.0)
+        for seed in (1, 2)
+    ]
+    alone = []
+    for scenario in scenarios:
+        with Master(scenario) as master:
+            alone.append(master.run(progress=False))
+    together: list[list[object]] = [[], []]
+
+    def work(i: int) -> None:
+        for _ in range(3):  # repeated, so that the runs overlap whatever the start order
+            with Master(scenarios[i]) as master:
+                together[i].append(master.run(progress=False))
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for i in range(2):
+        assert len(together[i]) == 3  # no thread died
+        for result in together[i]:
+            assert result.metadata["gs_kernel"] is True
+            assert result.data.equals(alone[i].data)
+    assert not alone[0].data.equals(alone[1].data)  # two different gust histories
