@@ -129,7 +129,7 @@ def dive_scenario_dict(
             {"signal": "kite.theta", "above": math.pi / 2, "status": "ground"},
             {"signal": "winch.tether_length", "below": TETHER_END, "status": "completed"},
         ],
-        "record": {"signals": RECORD},
+        "record": {"signals": list(RECORD)},  # a copy: callers may edit the document
     }
 
 

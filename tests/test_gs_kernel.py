@@ -483,6 +483,6 @@ def test_dives_in_parallel_threads_do_not_share_buffers(fmu_paths: dict[str, Pat
     for i in range(2):
         assert len(together[i]) == 3  # no thread died
         for result in together[i]:
-            assert result.metadata["gs_kernel"] is True
+            assert result.metadata["gs_kernel"] is True, (result.status, result.reason)
             assert result.data.equals(alone[i].data)
     assert not alone[0].data.equals(alone[1].data)  # two different gust histories
