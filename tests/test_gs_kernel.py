@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -108,22 +107,6 @@ def assert_same_run(fast: object, slow: object) -> None:
     assert fast.end_values == slow.end_values
     assert fast.metadata["steps_done"] == slow.metadata["steps_done"]
     assert fast.metadata["loops"] == slow.metadata["loops"]  # Newton evaluations per point
-
-
-# ------------------------------------------------------------------ C sources
-
-
-@needs_compiler
-@pytest.mark.parametrize("name", ["gs_kernel", "blocks"])
-def test_sources_are_warning_free_c11(tmp_path: Path, name: str) -> None:
-    """C11 with -Wall -Wextra -Wpedantic -Werror (the runtime build drops only -Werror)."""
-    source = native.SOURCE_DIR / f"{name}.c"
-    command = [native.find_compiler(), *native.CFLAGS, "-Werror", str(source)]
-    proc = subprocess.run(
-        [*command, "-o", str(tmp_path / "k.so")], capture_output=True, text=True, check=False
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stderr == ""
 
 
 # ------------------------------------------------------------------ blocks

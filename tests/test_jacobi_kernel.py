@@ -67,11 +67,17 @@ def run_both(scenario: object) -> tuple[object, object]:
 
 
 @needs_compiler
-def test_kernel_source_is_warning_free_c11(tmp_path: Path) -> None:
-    """The kernel compiles as C11 with -Wall -Wextra -Wpedantic -Werror (the runtime
-    build drops only -Werror, so that a newer compiler's new warning cannot cost the
-    fast path)."""
-    source = native.SOURCE_DIR / "jacobi_kernel.c"
+@pytest.mark.parametrize("name", ["jacobi_kernel", "gs_kernel", "blocks"])
+def test_kernel_sources_are_warning_free_c11(tmp_path: Path, name: str) -> None:
+    """Every C source of orchestrator/native compiles as C11 with -Wall -Wextra
+    -Wpedantic -Werror (the runtime build drops only -Werror, so that a newer
+    compiler's new warning cannot cost the fast path)."""
+    assert {p.stem for p in native.SOURCE_DIR.glob("*.c")} == {
+        "jacobi_kernel",
+        "gs_kernel",
+        "blocks",
+    }  # a new kernel joins the list above
+    source = native.SOURCE_DIR / f"{name}.c"
     command = [native.find_compiler(), *native.CFLAGS, "-Werror", str(source)]
     proc = subprocess.run(
         [*command, "-o", str(tmp_path / "k.so")], capture_output=True, text=True, check=False

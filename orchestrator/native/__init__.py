@@ -23,6 +23,8 @@ import tempfile
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 from orchestrator.build import REPO_ROOT
 
 SOURCE_DIR = Path(__file__).resolve().parent
@@ -111,6 +113,18 @@ def load_library(name: str) -> ctypes.CDLL | None:
     return _loaded[name]
 
 
+def function_address(handle: object) -> int | None:
+    """Address of a ctypes function handle, for a kernel's function pointer (None: NULL)."""
+    return None if handle is None else ctypes.cast(handle, ctypes.c_void_p).value
+
+
+def writeable_address(array: np.ndarray, what: str) -> int:
+    """Address of a C-contiguous, writeable float64 array a kernel writes into."""
+    if array.dtype != np.float64 or not array.flags.c_contiguous or not array.flags.writeable:
+        raise ValueError(f"{what} must be a writeable C-contiguous float64 array")
+    return array.ctypes.data
+
+
 def _unavailable(name: str, why: str) -> None:
     warnings.warn(
         f"native kernel {name} unavailable, using the Python path ({why})",
@@ -120,4 +134,13 @@ def _unavailable(name: str, why: str) -> None:
     return None
 
 
-__all__ = ["CACHE_DIR", "CFLAGS", "build_library", "find_compiler", "library_path", "load_library"]
+__all__ = [
+    "CACHE_DIR",
+    "CFLAGS",
+    "build_library",
+    "find_compiler",
+    "function_address",
+    "library_path",
+    "load_library",
+    "writeable_address",
+]

@@ -30,14 +30,14 @@ import numpy as np
 
 from orchestrator.errors import LoopError, UnitError
 from orchestrator.fmu_unit import FmuUnit
-from orchestrator.native import load_library
+from orchestrator.native import function_address, load_library, writeable_address
 from orchestrator.native.blocks import NativeBlock
 from orchestrator.python_units import PythonUnit
 
 # return values and phases of kc_gs_run (gs_kernel.c)
 BUDGET, END, STOP, FAILED = 0, 1, 2, 3
 PHASE_FUNCTIONS = ("fmi2SetRealInputDerivatives", "fmi2DoStep", "fmi2SetReal", "fmi2GetReal")
-_SLOPES, _DO_STEP, _SET, _GET, _LOOP = range(5)
+_DO_STEP, _LOOP = 1, 4  # KC_GS_DO_STEP, KC_GS_LOOP (PHASE_FUNCTIONS gives the others)
 _FMU, _BLOCK = 0, 1
 ACTION_GET, ACTION_SET_GET, ACTION_LOOP = 0, 1, 2  # KC_ACTION_* in gs_kernel.c
 _SINGULAR = 2  # KC_LOOP_SINGULAR
@@ -152,16 +152,6 @@ class GsUnitPlan:
     out: np.ndarray  # its slice of y
 
 
-def _address(handle: object) -> int | None:
-    return None if handle is None else ctypes.cast(handle, c_void_p).value
-
-
-def _writeable(array: np.ndarray, what: str) -> int:
-    if array.dtype != np.float64 or not array.flags.c_contiguous or not array.flags.writeable:
-        raise ValueError(f"{what} must be a writeable C-contiguous float64 array")
-    return array.ctypes.data
-
-
 def _native_block(unit: object) -> NativeBlock | None:
     """The unit's native twin, if it is a stateless Python unit with one and the
     base class's calls (which the kernel reproduces)."""
@@ -207,22 +197,22 @@ class GaussSeidelKernel:
             self._keep += [src, plan, unit]
             slot.n_in = src.size
             slot.in_src = src.ctypes.data
-            slot.in_buf = _writeable(plan.in_buf, "an input buffer")
-            slot.in_prev = _writeable(plan.in_prev, "an input history buffer")
-            slot.in_slope = _writeable(plan.in_slope, "an input slope buffer")
+            slot.in_buf = writeable_address(plan.in_buf, "an input buffer")
+            slot.in_prev = writeable_address(plan.in_prev, "an input history buffer")
+            slot.in_slope = writeable_address(plan.in_slope, "an input slope buffer")
             slot.n_out = plan.out.size
-            slot.out = _writeable(plan.out, "an output view")
+            slot.out = writeable_address(plan.out, "an output view")
             if block is None:  # an FmuUnit
                 fmu: FmuUnit = unit  # type: ignore[assignment]
                 if src.size != fmu._n_in or plan.out.size != fmu._n_out:
                     raise ValueError(f"unit '{fmu.name}': buffer sizes do not match its interface")
                 slot.kind = _FMU
                 slot.component = fmu._cp.value
-                slot.set_real = _address(fmu._set_real_c)
-                slot.get_real = _address(fmu._get_real_c)
-                slot.do_step = _address(fmu._do_step_c)
+                slot.set_real = function_address(fmu._set_real_c)
+                slot.get_real = function_address(fmu._get_real_c)
+                slot.do_step = function_address(fmu._do_step_c)
                 if fmu.can_interpolate_inputs and fmu._n_in:
-                    slot.set_derivatives = _address(fmu._set_input_derivatives_c)
+                    slot.set_derivatives = function_address(fmu._set_input_derivatives_c)
                     slot.in_order = ctypes.addressof(fmu._in_order)
                 slot.in_vr = ctypes.addressof(fmu._in_vr)
                 slot.out_vr = ctypes.addressof(fmu._out_vr)
@@ -236,9 +226,9 @@ class GaussSeidelKernel:
                 slot.stale = 1
                 slot.evaluate = block.function
                 slot.block = block.block
-                slot.u = _writeable(py.u, "a unit's input vector")
+                slot.u = writeable_address(py.u, "a unit's input vector")
                 slot.u_index = u_index.ctypes.data
-                slot.y_unit = _writeable(py.y, "a unit's output vector")
+                slot.y_unit = writeable_address(py.y, "a unit's output vector")
 
         self.loops = list(loops)
         self._loops = (KcLoop * max(1, len(self.loops)))()
@@ -284,7 +274,7 @@ class GaussSeidelKernel:
             loops=self._loops,
             loop_tolerance=float(timing.get("loop_tolerance", 0.0)),
             loop_max_iterations=int(timing.get("loop_max_iterations", 0)),
-            y=_writeable(y, "the signal vector"),
+            y=writeable_address(y, "the signal vector"),
             order=order,
             n_order=n_order,
             reads=reads,
@@ -300,8 +290,8 @@ class GaussSeidelKernel:
             step=self.step_size,
             n_steps=int(timing["n_steps"]),
             record_every=int(timing["record_every"]),
-            times=_writeable(times, "the record times"),
-            rec=_writeable(rec, "the record"),
+            times=writeable_address(times, "the record times"),
+            rec=writeable_address(rec, "the record"),
             rec_idx=rec_idx.ctypes.data,
             n_rec=rec_idx.size,
             stop_idx=stop_idx.ctypes.data,

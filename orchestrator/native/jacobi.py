@@ -26,7 +26,7 @@ import numpy as np
 
 from orchestrator.errors import UnitError
 from orchestrator.fmu_unit import FmuUnit
-from orchestrator.native import load_library
+from orchestrator.native import function_address, load_library, writeable_address
 
 # the kernel's phases (KC_SET ... KC_GET in jacobi_kernel.c) and their FMI functions
 PHASE_FUNCTIONS = (
@@ -73,18 +73,6 @@ class KcJacobi(ctypes.Structure):
         ("phase", c_int),
         ("status", c_int),
     ]
-
-
-def _address(handle: object) -> int | None:
-    """Address of a ctypes function handle (None for a missing one)."""
-    return None if handle is None else ctypes.cast(handle, c_void_p).value
-
-
-def _buffer(array: np.ndarray, what: str) -> int:
-    """Address of a C-contiguous, writeable float64 array the kernel writes into."""
-    if array.dtype != np.float64 or not array.flags.c_contiguous or not array.flags.writeable:
-        raise ValueError(f"{what} must be a writeable C-contiguous float64 array")
-    return array.ctypes.data
 
 
 class JacobiKernel:
@@ -142,19 +130,19 @@ class JacobiKernel:
                 raise ValueError(f"unit '{unit.name}': input source outside y")
             self._keep += [src, buf, view, unit._in_vr, unit._out_vr, unit]
             slot.component = unit._cp.value
-            slot.set_real = _address(unit._set_real_c)
-            slot.get_real = _address(unit._get_real_c)
-            slot.do_step = _address(unit._do_step_c)
+            slot.set_real = function_address(unit._set_real_c)
+            slot.get_real = function_address(unit._get_real_c)
+            slot.do_step = function_address(unit._do_step_c)
             if self.save_states:
-                slot.get_state = _address(unit._get_state_c)
-                slot.free_state = _address(unit._free_state_c)
+                slot.get_state = function_address(unit._get_state_c)
+                slot.free_state = function_address(unit._free_state_c)
             slot.in_vr = ctypes.addressof(unit._in_vr)
             slot.n_in = unit._n_in
             slot.in_src = src.ctypes.data
-            slot.in_buf = _buffer(buf, "an input buffer")
+            slot.in_buf = writeable_address(buf, "an input buffer")
             slot.out_vr = ctypes.addressof(unit._out_vr)
             slot.n_out = unit._n_out
-            slot.out = _buffer(view, "an output view")
+            slot.out = writeable_address(view, "an output view")
         self._ctx = KcJacobi(
             units=self._units,
             n_units=len(self.units),
