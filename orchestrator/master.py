@@ -15,10 +15,10 @@ At every communication point t_k = t_0 + k·h (k an integer counter):
    once, as libcosim's fixed-step algorithm does (feedthrough paths lag by one
    step). With every unit an FMU, the step of all units is one call of a C
    kernel (``orchestrator/native/jacobi_kernel.c``; same calls, same results).
-   In the default mode, with no loop to solve and no step retries, a system of
-   FMUs and stateless Python units with a native twin (the dive's reference,
-   controller and monitor) runs whole steps, records and stop tests included,
-   in a C kernel (``orchestrator/native/gs_kernel.c``; same calls, same results).
+   In the default mode without step retries, a system of FMUs and stateless
+   Python units with a native twin (the dive's reference, controller and
+   monitor) runs whole steps, loop solves, records and stop tests included, in a
+   C kernel (``orchestrator/native/gs_kernel.c``; same calls, same results).
 2. Record the point and test the stop conditions on consistent values.
 3. Save every unit's state (if retries are enabled), step every unit over
    [t_k, t_k + h] with inputs held. A unit that rejects the step makes the
@@ -819,7 +819,7 @@ class Master:
         """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path."""
         from orchestrator.native.gauss_seidel import END, FAILED, STOP
 
-        st, sc, run = self._run, self.scenario, self.scenario.run
+        st, run = self._run, self.scenario.run
         kernel = self._gs_kernel
         code, st.k, st.rows = kernel.run(st.k, st.rows, max_steps)  # type: ignore[union-attr]
         st.t = run.start_time + st.k * run.step
@@ -827,9 +827,7 @@ class Master:
             if code == FAILED:
                 raise kernel.error(st.t)  # type: ignore[union-attr]
             if code == STOP:
-                first = sc.stop[kernel.stop_hit]  # type: ignore[union-attr]
-                st.status, st.reason = first.status, f"{first.describe()} at t = {st.t:.6g} s"
-                self._end()
+                self._stop(kernel.stop_hit)  # type: ignore[union-attr]
             elif code == END:
                 self._end()
         except (UnitError, LoopError) as exc:
@@ -927,12 +925,16 @@ class Master:
             values = self.y[st.stop_idx]
             hit = np.nonzero((values < st.stop_below) | (values > st.stop_above))[0]
             if hit.size:
-                first = sc.stop[int(hit[0])]
-                st.status, st.reason = first.status, f"{first.describe()} at t = {st.t:.6g} s"
-                self._end()
+                self._stop(int(hit[0]))
                 return
         if st.k >= st.n_steps:
             self._end()
+
+    def _stop(self, index: int) -> None:
+        """End the run by stop condition ``index`` (its status, and why and when)."""
+        st, first = self._run, self.scenario.stop[index]
+        st.status, st.reason = first.status, f"{first.describe()} at t = {st.t:.6g} s"
+        self._end()
 
     def _record_row(self) -> None:
         st = self._run
