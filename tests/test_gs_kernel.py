@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from master_paths import run_on_both_paths, snapshot_and_restore
 
 import orchestrator.native as native
 from orchestrator.build import REPO_ROOT
@@ -76,23 +77,9 @@ def call_python(unit: object, u: np.ndarray) -> tuple[np.ndarray | None, str]:
     return out, ""
 
 
-def run_both(scenario: object, **master_options: object) -> tuple[object, object]:
-    """The scenario on the kernel path and on the Python path (FMU folders in error
-    texts replaced by ``<unit>``: each instance unzips into a folder of its own)."""
-    results = []
-    for kernel in (True, False):
-        with Master(scenario) as master:
-            master.use_gs_kernel = kernel
-            for key, value in master_options.items():
-                setattr(master, key, value)
-            result = master.run(progress=False)
-            for name, unit in master.units.items():
-                folder = getattr(unit, "_unzip_dir", None)
-                if result.error and folder:
-                    result.error = result.error.replace(str(folder), f"<{name}>")
-                    result.reason = result.reason.replace(str(folder), f"<{name}>")
-        results.append(result)
-    fast, slow = results
+def run_both(scenario: object) -> tuple[object, object]:
+    """The scenario on the Gauss-Seidel kernel path and on the Python path."""
+    fast, slow = run_on_both_paths(scenario, "use_gs_kernel")
     assert fast.metadata["gs_kernel"] is True
     assert slow.metadata["gs_kernel"] is False
     return fast, slow
@@ -347,19 +334,7 @@ def test_stepping_api_and_snapshots_on_the_kernel(fmu_paths: dict[str, Path]) ->
     same records as run() on either path."""
     scenario = dive_scenario(REFERENCE, -2 * DEG, intensity_factor=0.1, seed=4, stop_time=8.0)
     straight, python_path = run_both(scenario)
-    with Master(scenario) as master:
-        master.start()
-        for _ in range(300):
-            assert master.step()
-        snap = master.snapshot()
-        while master.step():
-            pass
-        first = master.result()
-        master.restore(snap)
-        while master.step():
-            pass
-        second = master.result()
-        master.free_snapshot(snap)
+    first, second = snapshot_and_restore(scenario, 300)
     assert second.metadata["gs_kernel"] is True
     for other in (second, straight, python_path):
         assert first.data.equals(other.data)

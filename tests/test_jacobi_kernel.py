@@ -14,6 +14,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from master_paths import run_on_both_paths, snapshot_and_restore
 
 import orchestrator.native as native
 from orchestrator.build import REPO_ROOT
@@ -49,21 +50,8 @@ def plant(
 
 
 def run_both(scenario: object) -> tuple[object, object]:
-    """The scenario run on the kernel path and on the pure-Python Jacobi path.
-
-    Each FMU instance is unzipped into a folder of its own, named in the FMU's log
-    lines: in the results' ``error`` that folder is replaced by ``<unit>``.
-    """
-    results = []
-    for kernel in (True, False):
-        with Master(scenario) as master:
-            master.use_jacobi_kernel = kernel
-            result = master.run(progress=False)
-            for name, unit in master.units.items():
-                if result.error:
-                    result.error = result.error.replace(str(unit._unzip_dir), f"<{name}>")
-        results.append(result)
-    return results[0], results[1]
+    """The scenario on the Jacobi kernel path and on the pure-Python Jacobi path."""
+    return run_on_both_paths(scenario, "use_jacobi_kernel")
 
 
 @needs_compiler
@@ -148,19 +136,7 @@ def test_snapshot_restore_on_the_kernel_path(fmu_paths: dict[str, Path], tmp_pat
     records, and the same as a run that never stopped and as the Python path."""
     scenario = plant(tmp_path, stop_time=2.0)
     straight, python_path = run_both(scenario)
-    with Master(scenario) as master:
-        master.start()
-        for _ in range(80):
-            master.step()
-        snap = master.snapshot()
-        while master.step():
-            pass
-        first = master.result()
-        master.restore(snap)
-        while master.step():
-            pass
-        second = master.result()
-        master.free_snapshot(snap)
+    first, second = snapshot_and_restore(scenario, 80)
     assert second.metadata["jacobi_kernel"] is True
     assert first.data.equals(second.data)
     assert first.data.equals(straight.data)

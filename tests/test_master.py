@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from master_paths import snapshot_and_restore
 from scipy.integrate import solve_ivp
 
 from orchestrator.aero.polar import read_polar
@@ -334,19 +335,7 @@ def test_system_snapshot_restore_reproduces_the_run_bit_for_bit(fmu_paths: dict[
     scenario.stop = []
     with Master(scenario) as master:
         straight = master.run(progress=False).data
-    with Master(scenario) as master:
-        master.start()
-        for _ in range(250):
-            master.step()
-        snap = master.snapshot()
-        while master.step():
-            pass
-        first = master.result().data
-        master.restore(snap)
-        while master.step():
-            pass
-        second = master.result().data
-        master.free_snapshot(snap)
+    first, second = (r.data for r in snapshot_and_restore(scenario, 250))
     assert first.equals(second)
     assert first.equals(straight)
     assert len(first) == 601
