@@ -219,6 +219,12 @@ class _LocalPolar:
         )
 
 
+def _file_version(path: str) -> tuple[str, int, int]:
+    """(path, mtime [ns], size [B]): a cache key under which an edited file is read again."""
+    stat = Path(path).stat()
+    return path, stat.st_mtime_ns, stat.st_size
+
+
 @lru_cache(maxsize=8)
 def _cached_polar(polar_file: str, mtime_ns: int, size: int) -> _LocalPolar:
     """One parsed polar per file version: a campaign worker starts the controller for
@@ -227,8 +233,7 @@ def _cached_polar(polar_file: str, mtime_ns: int, size: int) -> _LocalPolar:
 
 
 def _local_polar(polar_file: str) -> _LocalPolar:
-    stat = Path(polar_file).stat()  # a changed file (mtime, size) is read again
-    return _cached_polar(polar_file, stat.st_mtime_ns, stat.st_size)
+    return _cached_polar(*_file_version(polar_file))
 
 
 @lru_cache(maxsize=8)
@@ -457,8 +462,7 @@ class RobustnessMonitor(PythonUnit):
 
 
 def _start_model(polar_file: str, params: KiteParameters) -> KiteModel:
-    stat = Path(polar_file).stat()  # a changed file (mtime, size) is read again
-    return _cached_model(polar_file, stat.st_mtime_ns, stat.st_size, params)
+    return _cached_model(*_file_version(polar_file), params)
 
 
 @lru_cache(maxsize=4)
