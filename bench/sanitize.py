@@ -134,7 +134,9 @@ def native_asan(out: Path, fmus: dict[str, Path], log_dir: Path) -> Step:
                 f"{n_reports} sanitizer reports\n    {summary}")
 
 
-def pytest_under_sanitizers(out: Path, fmu_dir: Path, log_dir: Path, fuzz_calls: int) -> Step:
+def pytest_under_sanitizers(
+    out: Path, fmu_dir: Path, log_dir: Path, fuzz_calls: int, select: str | None = None
+) -> Step:
     t0 = time.monotonic()
     env = _sanitizer_env(log_dir, "pytest", leaks=False)
     env["LD_PRELOAD"] = ":".join([_runtime("libasan.so"), _runtime("libubsan.so")])
@@ -144,15 +146,30 @@ def pytest_under_sanitizers(out: Path, fmu_dir: Path, log_dir: Path, fuzz_calls:
     # cache of their own
     env["KITECOSIM_NATIVE_SANITIZE"] = "1"
     env["KITECOSIM_CACHE"] = str(out / "native-cache")
-    command = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *PYTEST_FILES]
+    command = [sys.executable, "-m", "pytest", "-q", "-rfE", "-p", "no:cacheprovider",
+               *PYTEST_FILES, *(["-k", select] if select else [])]
     result = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True,
                             timeout=3600)
     (out / "pytest.log").write_text(result.stdout + result.stderr)
     n_reports = len(_reports(log_dir)) + _printed_reports(result.stdout + result.stderr)
     tail = (result.stdout.strip().splitlines() or ["(no output)"])[-1]
     ok = result.returncode == 0 and n_reports == 0
+    summary = f"{tail}; {n_reports} sanitizer reports; log {out / 'pytest.log'}"
+    if result.returncode != 0:
+        # the log stays in the build folder, which a CI run does not keep: name the
+        # failing tests and show their assertion lines here
+        summary += "\n    " + "\n    ".join(_failure_lines(result.stdout))
     return Step("pytest, FMUs and kernels with ASan+UBSan (LD_PRELOAD)", ok, time.monotonic() - t0,
-                f"{tail}; {n_reports} sanitizer reports; log {out / 'pytest.log'}")
+                summary)
+
+
+def _failure_lines(pytest_output: str, limit: int = 60) -> list[str]:
+    """The ``FAILED``/``ERROR`` summary lines of a pytest run and the first ``E`` lines
+    of each failure, at most ``limit`` lines in all."""
+    lines = pytest_output.splitlines()
+    summary = [line for line in lines if line.startswith(("FAILED ", "ERROR "))]
+    errors = [line for line in lines if line.startswith("E ")]
+    return (summary + errors)[:limit] or lines[-limit:]
 
 
 def valgrind(out: Path) -> Step:
@@ -189,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "sanitize")
     parser.add_argument("--fuzz-calls", type=int, default=10_000,
                         help="fuzzed FMI calls per FMU in the pytest step")
+    parser.add_argument("-k", dest="select", metavar="EXPR",
+                        help="only the pytest tests matching EXPR (pytest -k)")
     parser.add_argument("--skip-native", action="store_true")
     parser.add_argument("--skip-pytest", action="store_true")
     parser.add_argument("--skip-valgrind", action="store_true")
@@ -205,7 +224,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_native:
         steps.append(native_asan(out, fmus, log_dir))
     if not args.skip_pytest:
-        steps.append(pytest_under_sanitizers(out, out / "fmus", log_dir, args.fuzz_calls))
+        steps.append(pytest_under_sanitizers(out, out / "fmus", log_dir, args.fuzz_calls,
+                                             args.select))
     if not args.skip_valgrind:
         steps.append(valgrind(out))
 
