@@ -372,7 +372,11 @@ def _submit_all(
         base = {"run_id": spec.run_id, "seed": spec.seed, **spec.tags}
         if future.cancelled():
             continue
-        if isinstance(outcome, ScenarioError):
+        if future.status == "error":
+            # with raise_errors=False an erred future's result is (type, exception, traceback)
+            outcome = outcome[1] if isinstance(outcome, tuple) else outcome
+        if isinstance(outcome, ScenarioError):  # bad input: stop, keep what is stored
+            _cancel_unfinished(futures)
             raise CampaignError(f"run {spec.run_id}: {outcome}") from outcome
         if isinstance(outcome, dict):
             record = {**base, **outcome}
@@ -393,7 +397,11 @@ def _submit_all(
             sys.stderr.write(state.line())
             sys.stderr.flush()
         if stop_when is not None and stop_when(finished):
-            for other in futures:
-                if not other.done():
-                    other.cancel()
+            _cancel_unfinished(futures)
             break
+
+
+def _cancel_unfinished(futures: Iterable[object]) -> None:
+    for future in futures:
+        if not future.done():  # type: ignore[attr-defined]
+            future.cancel()  # type: ignore[attr-defined]

@@ -131,6 +131,27 @@ def test_failing_run_becomes_a_record_and_the_campaign_goes_on(
     assert (by_id.drop(index="r99")["status"] == "completed").all()
 
 
+def test_a_run_with_bad_input_stops_the_campaign_naming_run_and_key(
+    fmu_paths: dict[str, Path], tmp_path: Path, client_two: object
+) -> None:
+    """A ScenarioError inside a worker (here an override naming a variable the unit does
+    not have) is the campaign's input error, not a failed run: CampaignError names the
+    run and the key, and the runs already stored stay stored."""
+    store = tmp_path / "bad.sqlite"
+    good = specs(2)
+    run_campaign(TURBULENT, good, store, client=client_two, progress=False)
+    bad = RunSpec("r77", 7, {"units.wind.parameters.intensity_factr": 0.1})
+    with pytest.raises(CampaignError) as caught:
+        run_campaign(TURBULENT, [*good, bad], store, client=client_two, progress=False)
+    message = str(caught.value)
+    assert message.startswith("run r77: ") and "open_loop_turbulence.toml" in message
+    assert "units.wind.parameters.intensity_factr" in message
+    assert "has no variable 'intensity_factr'" in message
+    kept = RunStore(store)
+    assert sorted(kept.done()) == ["r00", "r01"]  # nothing lost, nothing recorded for r77
+    kept.close()
+
+
 def test_unreachable_scheduler_is_a_clear_error(tmp_path: Path) -> None:
     with pytest.raises(CampaignError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"):
         run_campaign(
@@ -166,7 +187,8 @@ def test_a_worker_that_dies_becomes_a_failed_record_and_the_rest_completes(
                                progress=False, metrics="crash_metrics:crash_on_fatal_seed")
     by_id = records.set_index("run_id")
     assert by_id.loc["r66", "status"] == "error"
-    assert "worker failed" in by_id.loc["r66", "reason"]
+    # the reason is the exception Dask gives for the run, not its (type, value, traceback)
+    assert by_id.loc["r66", "reason"].startswith("worker failed: KilledWorker: ")
     assert (by_id.drop(index="r66")["status"] == "completed").all()
 
 
