@@ -15,9 +15,10 @@ Exit status 0 only when every step passed and no sanitizer wrote a report.
    ``detect_leaks=1``: any leak or memory error in our code fails the step.
 3. **pytest under the sanitizers**: the FMU tests (conformance, the three
    units, the fuzz run with ``--fuzz-calls`` calls per FMU, the regressions),
-   the campaign tests (a short Dask campaign) and the tests of the master's C
-   kernels (Jacobi and Gauss-Seidel, the native blocks; built sanitized with
-   ``KITECOSIM_NATIVE_SANITIZE=1`` into ``<out>/native-cache``), with
+   the campaign tests (a short Dask campaign), FMU units loaded from several
+   threads, and the tests of the master's C kernels (Jacobi and Gauss-Seidel,
+   the native blocks; built sanitized with ``KITECOSIM_NATIVE_SANITIZE=1`` into
+   ``<out>/native-cache``), with
    ``KITECOSIM_FMU_DIR=<out>/fmus`` and the ASan/UBSan runtimes in
    ``LD_PRELOAD`` (Python is not instrumented, so the runtime must be loaded
    first). Leak detection is OFF here (``ASAN_OPTIONS=detect_leaks=0``):
@@ -63,6 +64,7 @@ PYTEST_FILES = [
     "tests/test_campaign.py",
     "tests/test_jacobi_kernel.py",
     "tests/test_gs_kernel.py",
+    "tests/test_fmu_unit.py",
 ]
 
 
@@ -146,7 +148,8 @@ def pytest_under_sanitizers(
     # cache of their own
     env["KITECOSIM_NATIVE_SANITIZE"] = "1"
     env["KITECOSIM_CACHE"] = str(out / "native-cache")
-    command = [sys.executable, "-m", "pytest", "-q", "-rfE", "-p", "no:cacheprovider",
+    command = [sys.executable, "-m", "pytest", "-q", "-rfE", "--durations=15", "-p",
+               "no:cacheprovider",
                *PYTEST_FILES, *(["-k", select] if select else [])]
     result = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True,
                             timeout=3600)

@@ -13,7 +13,9 @@ costs one foreign call and a dictionary look-up (about 0.4 us instead of
 from __future__ import annotations
 
 import itertools
+import os
 import shutil
+import threading
 from collections import deque
 from collections.abc import Callable
 from ctypes import POINTER, byref, c_double, c_int, c_size_t, c_uint, c_void_p, cast
@@ -45,6 +47,14 @@ _POINTER_CACHE_SIZE = 32  # value arrays whose pointer an instance remembers
 _LOG_SINKS: dict[int, Callable[[int, str], None]] = {}
 _next_sink = itertools.count(1)
 
+# Loading an FMU with fmpy is not thread-safe: the library is loaded after an
+# os.chdir into its folder and a chdir back (the working directory is the process's:
+# two threads loading at once leave each other in the wrong folder, or in one already
+# deleted), and the model description is validated by lxml's XML Schema parser, which
+# fails spuriously when two threads parse at once. Units of one process (a Dask worker
+# with several threads) are therefore loaded one at a time; stepping is not serialised.
+_LOAD_LOCK = threading.Lock()
+
 
 def _dispatch(env, instance, status, category, message) -> None:  # noqa: ANN001
     sink = _LOG_SINKS.get(env or 0)
@@ -53,6 +63,22 @@ def _dispatch(env, instance, status, category, message) -> None:  # noqa: ANN001
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+
+
+def _load_slave(model_description: object, unzip_dir: str, name: str) -> FMU2Slave:
+    """fmpy's FMU2Slave, loaded under the process's load lock; the working directory,
+    which fmpy leaves in the library's folder when loading fails, is restored."""
+    with _LOAD_LOCK:
+        work_dir = os.getcwd()
+        try:
+            return FMU2Slave(
+                guid=model_description.guid,  # type: ignore[attr-defined]
+                unzipDirectory=unzip_dir,
+                modelIdentifier=model_description.coSimulation.modelIdentifier,  # type: ignore[attr-defined]
+                instanceName=name,
+            )
+        finally:
+            os.chdir(work_dir)
 
 
 def make_callbacks(sink: Callable[[int, str], None]) -> tuple[fmi2CallbackFunctions, int]:
@@ -122,7 +148,8 @@ class FmuUnit(Unit):
         self.messages: deque[str] = deque(maxlen=log_size)
         self.time = 0.0
         try:
-            self.model_description = read_model_description(self._unzip_dir)
+            with _LOAD_LOCK:
+                self.model_description = read_model_description(self._unzip_dir)
             if self.model_description.coSimulation is None:
                 raise UnitError(
                     name, "load", "error", 0.0, f"{self.path} is not a co-simulation FMU"
@@ -130,12 +157,7 @@ class FmuUnit(Unit):
             self.interface = read_interface(self.model_description)
             self._vr = {v.name: v.valueReference for v in self.model_description.modelVariables}
             self._type = {v.name: v.type for v in self.model_description.modelVariables}
-            self.slave = FMU2Slave(
-                guid=self.model_description.guid,
-                unzipDirectory=self._unzip_dir,
-                modelIdentifier=self.model_description.coSimulation.modelIdentifier,
-                instanceName=name,
-            )
+            self.slave = _load_slave(self.model_description, self._unzip_dir, name)
 
             def _log(status: int, text: str) -> None:
                 self.messages.append(f"[{_STATUS.get(status, status)}] {text}")
