@@ -4,7 +4,22 @@ from __future__ import annotations
 
 
 class KitecosimError(Exception):
-    """Base class of every error kitecosim raises on purpose."""
+    """Base class of every error kitecosim raises on purpose.
+
+    Errors pickle with their message and attributes (a Dask worker sends the error of
+    a run to the client): the default pickling calls ``__init__`` with the message
+    alone, which fails for every subclass whose ``__init__`` takes its context.
+    """
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return _rebuild, (type(self), self.args, self.__dict__)
+
+
+def _rebuild(cls: type[KitecosimError], args: tuple[object, ...], state: dict) -> KitecosimError:
+    error = cls.__new__(cls)
+    Exception.__init__(error, *args)
+    error.__dict__.update(state)
+    return error
 
 
 class InvalidValueError(KitecosimError, ValueError):
