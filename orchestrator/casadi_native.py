@@ -12,13 +12,17 @@ compiler the casadi function itself is used, with the same interface.
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
 import shutil
 import subprocess
 import tempfile
+import threading
 import warnings
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
@@ -26,6 +30,31 @@ import numpy as np
 from orchestrator.build import REPO_ROOT
 
 CACHE_DIR = Path(os.environ.get("KITECOSIM_CACHE", REPO_ROOT / "build" / "casadi"))
+
+# casadi's evaluation is thread-safe, its symbolics are not (reference counts and
+# caches of SX/MX/DM nodes; casadi/casadi#1355, #3518), and its Python calls release
+# the GIL: expressions are built by one thread at a time
+_BUILD_LOCK = threading.RLock()
+_Built = TypeVar("_Built")
+
+
+def built_once(maxsize: int) -> Callable[[Callable[..., _Built]], Callable[..., _Built]]:
+    """``functools.lru_cache(maxsize)`` whose misses are built under one process-wide
+    lock: threads asking at once (a Dask worker with several threads) get one object,
+    built once, and never build casadi expressions concurrently."""
+
+    def decorate(build: Callable[..., _Built]) -> Callable[..., _Built]:
+        cached = functools.lru_cache(maxsize=maxsize)(build)
+
+        @functools.wraps(build)
+        def get(*args: object) -> _Built:
+            with _BUILD_LOCK:
+                return cached(*args)
+
+        get.cache_clear = cached.cache_clear  # type: ignore[attr-defined]
+        return get
+
+    return decorate
 
 
 class NativeFunction:

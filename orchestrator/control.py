@@ -47,7 +47,6 @@ import dataclasses
 import math
 from bisect import bisect_right
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
@@ -55,7 +54,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from orchestrator.aero.polar import hermite_coefficients, read_polar
-from orchestrator.casadi_native import NativeFunction, native
+from orchestrator.casadi_native import NativeFunction, built_once, native
 from orchestrator.errors import KitecosimError, UnitError
 from orchestrator.kite_model import CASADI_MATH, KiteModel, KiteParameters, force_balance
 from orchestrator.native.blocks import (
@@ -225,7 +224,7 @@ def _file_version(path: str) -> tuple[str, int, int]:
     return path, stat.st_mtime_ns, stat.st_size
 
 
-@lru_cache(maxsize=8)
+@built_once(maxsize=8)
 def _cached_polar(polar_file: str, mtime_ns: int, size: int) -> _LocalPolar:
     """One parsed polar per file version: a campaign worker starts the controller for
     every run, and parsing the 720-row file cost 5 ms of a 45 ms dive."""
@@ -236,7 +235,7 @@ def _local_polar(polar_file: str) -> _LocalPolar:
     return _cached_polar(*_file_version(polar_file))
 
 
-@lru_cache(maxsize=8)
+@built_once(maxsize=8)
 def _control_functions(params: KiteParameters) -> tuple[ca.Function, ca.Function]:
     """casadi functions of the controller.
 
@@ -261,7 +260,7 @@ def _control_functions(params: KiteParameters) -> tuple[ca.Function, ca.Function
     return angle, terms
 
 
-@lru_cache(maxsize=8)
+@built_once(maxsize=8)
 def _native_control_functions(params: KiteParameters) -> tuple[NativeFunction, NativeFunction]:
     angle, terms = _control_functions(params)
     return native(angle), native(terms)
@@ -465,7 +464,7 @@ def _start_model(polar_file: str, params: KiteParameters) -> KiteModel:
     return _cached_model(*_file_version(polar_file), params)
 
 
-@lru_cache(maxsize=4)
+@built_once(maxsize=4)
 def _cached_model(polar_file: str, mtime_ns: int, size: int, params: KiteParameters) -> KiteModel:
     """One casadi model per polar version: building its piecewise polar takes 1.4 s, and
     every dive scenario (two per Table 1 row) needs the model for its start."""

@@ -170,3 +170,36 @@ def test_controller_polar_is_read_again_when_its_file_changes(tmp_path: Path) ->
     edited = make_controller(polar_file=str(polar))
     assert edited._polar is not first._polar
     assert edited._polar.knots[-1] == pytest.approx(30 * DEG)
+
+
+def test_threads_asking_at_once_share_one_build_of_the_controller_functions() -> None:
+    """casadi symbolics are not thread-safe: the controller's casadi functions (and the
+    start model) are built once per process under one lock. Four threads asking at the
+    same moment for functions not built yet get the same object; without the lock each
+    builds its own, concurrently."""
+    import dataclasses
+    import threading
+
+    from orchestrator.control import _cached_model, _native_control_functions
+    from orchestrator.kite_model import KiteParameters
+
+    params = dataclasses.replace(KiteParameters(), mass=KiteParameters().mass + 0.123)
+    polar = str(Path(DEFAULT_POLAR).resolve())
+    version = (polar, Path(polar).stat().st_mtime_ns, Path(polar).stat().st_size)
+    together = threading.Barrier(4)
+    functions: list[object] = []
+    models: list[object] = []
+
+    def ask() -> None:
+        together.wait()
+        functions.append(_native_control_functions(params))
+        models.append(_cached_model(*version, params))
+
+    threads = [threading.Thread(target=ask) for _ in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert len(functions) == len(models) == 4  # no thread died
+    assert all(f is functions[0] for f in functions)
+    assert all(m is models[0] for m in models)
