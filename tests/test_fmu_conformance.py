@@ -6,7 +6,6 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -16,6 +15,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from fmu_harness import LoadedFmu
+from tools import interpreter_tool
 
 from orchestrator.build import MODELS_DIR, UNITS
 
@@ -49,11 +49,9 @@ def test_fmpy_validate_finds_no_problem(fmu_paths: dict[str, Path], name: str) -
 
 @pytest.mark.parametrize("name", UNIT_NAMES)
 def test_fmutool_check_passes(fmu_paths: dict[str, Path], name: str) -> None:
-    fmutool = shutil.which("fmutool")
-    if fmutool is None:
-        pytest.fail("fmutool (pip fmu-manipulation-toolbox) is not installed")
+    fmutool = interpreter_tool("fmutool", "fmu-manipulation-toolbox")
     result = subprocess.run(
-        [fmutool, "-input", str(fmu_paths[name]), "-check"],
+        [str(fmutool), "-input", str(fmu_paths[name]), "-check"],
         capture_output=True,
         text=True,
         timeout=120,
@@ -244,7 +242,7 @@ def test_fmpy_compile_rebuilds_an_identical_unit(
     copy = tmp_path / "WinchMotor.fmu"
     shutil.copy(fmu_paths["WinchMotor"], copy)
     result = subprocess.run(
-        [str(Path(sys.executable).with_name("fmpy")), "compile", str(copy)],
+        [str(interpreter_tool("fmpy", "fmpy")), "compile", str(copy)],
         capture_output=True,
         text=True,
         timeout=300,
