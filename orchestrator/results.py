@@ -1,4 +1,11 @@
-"""Run results: a DataFrame of recorded signals plus the run's metadata, and writers."""
+"""Run results: a DataFrame of recorded signals plus the run's metadata, writers and a reader.
+
+Tables are written at full precision: every float as the shortest text that reads back
+to the same double (Python's ``repr``), so ``read_results`` of a run folder gives the
+same numbers as the run. The SI unit of each column is kept in ``summary.json``
+(``units``) and, for Parquet, in the file's own metadata; :func:`read_results` puts
+it in ``frame.attrs["units"]``.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +18,53 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from orchestrator.errors import KitecosimError
+
 SUMMARY_FILE = "summary.json"
+CSV_FILE = "results.csv"
+PARQUET_FILE = "results.parquet"
+
+
+class ResultWriteError(KitecosimError, OSError):
+    """A result table could not be written in the format asked for.
+
+    Parameters
+    ----------
+    path : Path
+        The file that was not written.
+    reason : str
+        Why; the message also says what was written instead.
+    """
+
+    def __init__(self, path: Path, reason: str) -> None:
+        self.path = Path(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+def parquet_engine_problem() -> str | None:
+    """Why ``--parquet`` cannot work here (no engine installed), or None when it can."""
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        return (
+            "writing Parquet needs pyarrow, which is not installed: "
+            "pip install pyarrow (make setup installs it)"
+        )
+    return None
+
+
+def write_table(frame: pd.DataFrame, path: Path) -> Path:
+    """Write ``frame`` as CSV at full precision, atomically (temporary name, then rename).
+
+    Floats are written as the shortest text that reads back to the same double, so
+    ``pandas.read_csv`` returns the values bit for bit.
+    """
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    frame.to_csv(tmp, index=False)  # no float_format: pandas writes repr(), which round-trips
+    tmp.replace(path)
+    return path
 
 
 def versions() -> dict[str, str]:
@@ -99,30 +152,66 @@ class RunResult:
         }
 
     def write(self, out_dir: Path, parquet: bool = False) -> list[Path]:
-        """Write ``results.csv`` (or ``results.parquet``) and ``summary.json``.
+        """Write ``summary.json`` and ``results.csv`` (or ``results.parquet``).
 
-        Each file is written to a temporary name and renamed, so a reader
-        never sees half a file.
+        Each file is written to a temporary name and renamed, so a reader never sees
+        half a file. The summary is written first; if the Parquet writer fails, the
+        table is written as CSV instead and :class:`ResultWriteError` is raised after
+        both files are in place (a finished run is never lost to a writer).
         """
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        written = []
-        if parquet:
-            target = out_dir / "results.parquet"
-            tmp = target.with_suffix(".parquet.tmp")
-            self.data.to_parquet(tmp)
-        else:
-            target = out_dir / "results.csv"
-            tmp = target.with_suffix(".csv.tmp")
-            self.data.to_csv(tmp, index=False, float_format="%.10g")
-        tmp.replace(target)
-        written.append(target)
         summary = out_dir / SUMMARY_FILE
-        tmp = summary.with_suffix(".json.tmp")
+        tmp = summary.with_name(summary.name + ".tmp")
         tmp.write_text(json.dumps(self.summary(), indent=2, default=str) + "\n")
         tmp.replace(summary)
-        written.append(summary)
-        return written
+        failure: str | None = None
+        if parquet:
+            target = out_dir / PARQUET_FILE
+            tmp = target.with_name(target.name + ".tmp")
+            try:
+                self.data.to_parquet(tmp)  # pandas keeps frame.attrs (the units) in the file
+                tmp.replace(target)
+                return [target, summary]
+            except (ImportError, ValueError, OSError) as exc:
+                tmp.unlink(missing_ok=True)
+                failure = f"Parquet writer failed ({type(exc).__name__}: {exc})"
+        target = write_table(self.data, out_dir / CSV_FILE)
+        if failure:
+            raise ResultWriteError(out_dir / PARQUET_FILE, f"{failure}; wrote {target} instead")
+        return [target, summary]
+
+
+def read_results(folder: Path) -> pd.DataFrame:
+    """The recorded signals of a run folder, as written: every double bit for bit.
+
+    Parameters
+    ----------
+    folder : Path
+        A folder written by :meth:`RunResult.write` (``kitecosim run``/``dive``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Column ``time`` [s] and one per signal; ``attrs["units"]`` maps each column to
+        its SI unit (from ``summary.json``, or the Parquet file's metadata).
+    """
+    folder = Path(folder)
+    parquet, csv = folder / PARQUET_FILE, folder / CSV_FILE
+    if parquet.exists():
+        frame = pd.read_parquet(parquet)
+    elif csv.exists():
+        # pandas >= 3 parses floats exactly by default (and deprecates the option)
+        exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+        frame = pd.read_csv(csv, **exact)
+    else:
+        raise ResultWriteError(csv, f"no {CSV_FILE} or {PARQUET_FILE} in {folder}")
+    summary = folder / SUMMARY_FILE
+    if summary.exists():
+        units = json.loads(summary.read_text()).get("units")
+        if isinstance(units, dict):
+            frame.attrs["units"] = units
+    return frame
 
 
 def _json_number(value: float) -> float | None:
