@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from orchestrator.build import REPO_ROOT
-from orchestrator.control import DEG, Reference, quasi_steady_alpha0
+from orchestrator.control import DEFAULT_POLAR, DEG, Reference, quasi_steady_alpha0
 from orchestrator.scenario import Scenario, parse_scenario
 
 SYSTEM = REPO_ROOT / "systems" / "kite_plant"
@@ -115,7 +115,8 @@ def dive_scenario_dict(
             "reference": {"class": "orchestrator.control:DiveReference", "options": paper},
             "controller": {
                 "class": "orchestrator.control:TrackingController",
-                "options": dict(controller or {}),
+                # the polar named, so that a run folder carries its copy (orchestrator.bundle)
+                "options": {"polar_file": str(DEFAULT_POLAR), **(controller or {})},
             },
             "monitor": {
                 "class": "orchestrator.control:RobustnessMonitor",

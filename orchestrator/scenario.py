@@ -36,7 +36,11 @@ Example (``scenarios/open_loop_reel_in.toml``)::
     signals = "all"                        # or a list of "unit.variable"
     every = 1                              # record every n-th communication point
 
-Every path is relative to the scenario file. Unknown keys, wrong types and
+Every path is relative to the scenario file: ``system``, ``units.<u>.fmu``, Python
+unit options whose name ends in ``_file``, and String parameters written as
+``"./name"`` or ``"../name"`` (a file beside the scenario; other strings go to the
+FMU as they are). A scenario beside a ``SHA256SUMS`` (a run folder, see
+:mod:`orchestrator.bundle`) is checked against it when loaded. Unknown keys, wrong types and
 impossible values raise :class:`~orchestrator.errors.ScenarioError` naming the
 file and the key.
 """
@@ -48,6 +52,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orchestrator.bundle import FILE_OPTION_SUFFIX, is_file_parameter, verify_bundle
 from orchestrator.errors import ScenarioError
 
 STATUSES = ("completed", "collapsed", "slack", "ground", "error")
@@ -264,11 +269,13 @@ def parse_scenario(data: dict, path: Path | None = None) -> Scenario:
                 raise c.fail(f"{key}.fmu", f"{override.fmu} is not an .fmu file")
         params = c.table(table.get("parameters", {}), f"{key}.parameters")
         for name, value in params.items():
+            where = f"{key}.parameters.{name}"
             if isinstance(value, dict | list):
-                raise c.fail(
-                    f"{key}.parameters.{name}", f"must be a scalar, got {_type_name(value)}"
-                )
-        override.parameters = dict(params)
+                raise c.fail(where, f"must be a scalar, got {_type_name(value)}")
+            # "./x.csv": a file beside the scenario, given to the FMU as an absolute path
+            override.parameters[name] = (
+                str(c.path(value, where, base)) if is_file_parameter(value) else value
+            )
         scenario.units[unit] = override
 
     for unit, table in c.table(data.get("python_units", {}), "python_units").items():
@@ -277,9 +284,12 @@ def parse_scenario(data: dict, path: Path | None = None) -> Scenario:
         c.only(table, {"class", "options"}, key)
         if "class" not in table:
             raise c.fail(f"{key}.class", "missing: a builtin name or module:Class")
+        options = dict(c.table(table.get("options", {}), f"{key}.options"))
+        for name, value in options.items():
+            if name.endswith(FILE_OPTION_SUFFIX) and isinstance(value, str):
+                options[name] = str(c.path(value, f"{key}.options.{name}", base))
         scenario.python_units[unit] = PythonUnitSpec(
-            c.string(table["class"], f"{key}.class"),
-            dict(c.table(table.get("options", {}), f"{key}.options")),
+            c.string(table["class"], f"{key}.class"), options
         )
 
     connections = data.get("connections", [])
@@ -342,6 +352,30 @@ def parse_scenario(data: dict, path: Path | None = None) -> Scenario:
     return scenario
 
 
+def read_scenario_document(path: Path | str) -> tuple[dict, Path]:
+    """The TOML document of a scenario file, unchecked, and the file's absolute path.
+
+    A scenario beside a ``SHA256SUMS`` (a run folder) has its files checked first.
+
+    Raises
+    ------
+    ScenarioError
+        For a missing file, a TOML syntax error, or a run-folder file that changed.
+    """
+    path = Path(path).resolve()
+    if not path.exists():
+        raise ScenarioError(str(path), "", "no such scenario file")
+    if not path.is_file():
+        raise ScenarioError(str(path), "", "not a file (a scenario is a TOML file)")
+    verify_bundle(path)  # a run folder's files are the ones that ran
+    try:
+        return tomllib.loads(path.read_text()), path
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(path), "", f"TOML syntax error: {exc}") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(str(path), "", f"cannot read: {exc}") from exc
+
+
 def load_scenario(path: Path | str) -> Scenario:
     """Read and check a scenario TOML file.
 
@@ -350,15 +384,7 @@ def load_scenario(path: Path | str) -> Scenario:
     ScenarioError
         For a missing file, a TOML syntax error, or any invalid key or value.
     """
-    path = Path(path).resolve()
-    if not path.exists():
-        raise ScenarioError(str(path), "", "no such scenario file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(str(path), "", f"TOML syntax error: {exc}") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(str(path), "", f"cannot read: {exc}") from exc
+    data, path = read_scenario_document(path)
     return parse_scenario(data, path)
 
 
