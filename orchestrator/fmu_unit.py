@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -212,6 +213,13 @@ class FmuUnit(Unit):
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
             self._unzip_dir = None
 
+    def _failed_call(self, function: str, exc: Exception, what: str = "") -> UnitError:
+        """The UnitError of an fmpy call that raised: an FMI status from fmpy is reported
+        once, as the status, with the FMU's log; any other exception by its text."""
+        if isinstance(exc, FMICallException):
+            return self._fail(function, exc.status, what)
+        return self._fail(function, 3, f"{what}: {exc}" if what else str(exc))
+
     def _fail(self, function: str, status: int | str, detail: str = "") -> UnitError:
         log = " | ".join(self.messages)
         text = "; ".join(t for t in (detail, log) if t)
@@ -320,7 +328,7 @@ class FmuUnit(Unit):
             else:
                 self.slave.setString(vr, [str(value)])
         except Exception as exc:
-            raise self._fail(f"fmi2Set{var.type}", 3, f"{name} = {value!r}: {exc}") from exc
+            raise self._failed_call(f"fmi2Set{var.type}", exc, f"{name} = {value!r}") from exc
 
     def initialize(self, start_time: float) -> None:
         self.enter_initialization(start_time)
@@ -340,14 +348,14 @@ class FmuUnit(Unit):
             try:
                 call()
             except Exception as exc:
-                raise self._fail(function, 3, str(exc)) from exc
+                raise self._failed_call(function, exc) from exc
 
     def exit_initialization(self) -> None:
         """Leave initialisation mode (after :meth:`enter_initialization`)."""
         try:
             self.slave.exitInitializationMode()
         except Exception as exc:
-            raise self._fail("fmi2ExitInitializationMode", 3, str(exc)) from exc
+            raise self._failed_call("fmi2ExitInitializationMode", exc) from exc
 
     def set_inputs(self, values: np.ndarray) -> None:
         ptr = self._in_ptrs.get(id(values))
@@ -403,7 +411,7 @@ class FmuUnit(Unit):
                 return bool(self.slave.getBoolean(vr)[0])
             return self.slave.getString(vr)[0].decode()
         except Exception as exc:
-            raise self._fail(f"fmi2Get{var.type}", 3, f"{name}: {exc}") from exc
+            raise self._failed_call(f"fmi2Get{var.type}", exc, name) from exc
 
     def get_state(self) -> object:
         if self._get_state_c is None:
@@ -422,6 +430,9 @@ class FmuUnit(Unit):
         if status > 1:
             raise self._fail("fmi2SetFMUstate", status)
         self.time = time
+        # what the FMU logged after that state belongs to a step now undone: a retried step
+        # that fails again reports its own log, not every attempt's
+        self.messages.clear()
 
     def free_state(self, token: object) -> None:
         state, _ = token  # type: ignore[misc]
@@ -436,7 +447,7 @@ class FmuUnit(Unit):
         try:
             self.slave.reset()
         except Exception as exc:
-            raise self._fail("fmi2Reset", 3, str(exc)) from exc
+            raise self._failed_call("fmi2Reset", exc) from exc
         self.messages.clear()
         self.time = 0.0
 
@@ -444,7 +455,7 @@ class FmuUnit(Unit):
         try:
             self.slave.terminate()
         except Exception as exc:
-            raise self._fail("fmi2Terminate", 3, str(exc)) from exc
+            raise self._failed_call("fmi2Terminate", exc) from exc
 
     def close(self) -> None:
         if getattr(self, "slave", None) is not None and self._unzip_dir is not None:

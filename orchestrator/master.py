@@ -261,11 +261,12 @@ class Master:
                 values["seed"] = derive_seed(self.scenario.run.seed, name)
             if "seed" in values:
                 self.seeds[name] = int(values["seed"])  # type: ignore[arg-type]
-            if values:
+            for var_name, value in values.items():  # one by one: the error names its key
                 try:
-                    unit.set_parameters(values)
+                    unit.set_parameters({var_name: value})
                 except UnitError as exc:
-                    raise ScenarioError(file, f"units.{name}.parameters", str(exc)) from exc
+                    where = f"units.{name}.parameters.{var_name}"
+                    raise ScenarioError(file, where, str(exc)) from exc
 
     def _collect_connections(self, from_system: list[Connection]) -> list[Connection]:
         file = self.scenario.file
