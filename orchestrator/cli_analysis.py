@@ -221,7 +221,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     _polar("--polar", args.polar)  # a readable polar, or an error naming the option
     opt = get_optimizer(args.polar, spec)  # type: ignore[arg-type]
     res = opt.optimize(alpha_crit * DEG, sigma_ref * DEG, starts=args.starts)
-    values = res.to_json_dict()
+    values = res.to_reference_json()
     if args.out is not None:
         out = _out_dir("--out", args.out)
         (out / "optimum.json").write_text(json.dumps(values, indent=2) + "\n", encoding="utf-8")
@@ -303,6 +303,10 @@ def _cmd_table1(args: argparse.Namespace) -> int:
 
         ensure_fmus()
     solved = solve_table1(rows, polar=polar, spec=spec)  # type: ignore[arg-type]
+    if not args.optimizer_only:  # a row store of another job: refused before anything is written
+        from orchestrator.table1_campaign import claim_row_stores
+
+        claim_row_stores(solved, out, args.runs, args.seed, args.force_new)
     frame = write_table1(out, solved)
     _plot_table1(frame, out / "table1.png")
     if not args.optimizer_only:
@@ -317,6 +321,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             master_seed=args.seed,
             workers=args.workers,
             scheduler=args.scheduler,
+            force_new=args.force_new,
         )
     print((out / "table1.md").read_text(encoding="utf-8"))
     print(f"wrote {out / 'table1.csv'}, {out / 'table1.md'}, {out / 'table1.png'}")
@@ -458,5 +463,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2, help="local Dask workers (2)")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler")
     p.add_argument("--out", default="results/table1", help="output folder")
+    p.add_argument(
+        "--force-new",
+        action="store_true",
+        help="discard the runs stored under --out/campaigns/ for these rows "
+        "(else a store of another job is refused)",
+    )
     _add_optimizer_options(p)
     p.set_defaults(func=_cmd_table1)

@@ -108,6 +108,8 @@ DEFAULT_POLAR = (
 )
 
 #: Keys of :meth:`OptimizerResult.to_json_dict`, in order (issue 4).
+#: the row a reference was optimised for, at the head of ``optimize --json`` [deg]
+ROW_KEYS = ("alpha_crit_deg", "sigma_ref_deg")
 JSON_KEYS = (
     "gamma_theta_degps",
     "mu_theta_per_s",
@@ -851,6 +853,12 @@ class OptimizerResult:
             self.sigma_min / DEG,
         )
         return {k: float(v) for k, v in zip(JSON_KEYS, values, strict=True)}
+
+    def to_reference_json(self) -> dict[str, float]:
+        """What ``kitecosim optimize --json`` writes: the row (:data:`ROW_KEYS`, deg) that
+        defines the reference, then :meth:`to_json_dict`."""
+        row = (self.alpha_crit / DEG, self.sigma_ref / DEG)
+        return {**dict(zip(ROW_KEYS, map(float, row), strict=True)), **self.to_json_dict()}
 
 
 def _result_from_evaluation(

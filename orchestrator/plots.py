@@ -77,7 +77,9 @@ def plot_run(result: RunResult, out_dir: Path, name: str = "run") -> list[Path]:
             ax.legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(
-        f"{result.metadata.get('scenario', name)}: {result.status} ({result.reason})", fontsize=9
+        f"{result.metadata.get('scenario', name)}, seed {result.metadata.get('master_seed', '?')}: "
+        f"{result.status} ({result.reason})",
+        fontsize=9,
     )
     path = out_dir / f"{name}_timeseries.png"
     fig.savefig(path, dpi=110)
@@ -102,9 +104,21 @@ def plot_run(result: RunResult, out_dir: Path, name: str = "run") -> list[Path]:
 
 
 def plot_dive(
-    result: RunResult, out_dir: Path, alpha_crit_deg: float, sigma_ref_deg: float
+    result: RunResult, out_dir: Path, definition: dict, description: str
 ) -> list[Path]:
-    """The paper's Fig. 6 layout for one dive: θ, r, α with α∘, σ with σ_ref, T, power, W_t."""
+    """The paper's Fig. 6 layout for one dive: θ, r, α with α∘, σ with σ_ref, T, power, W_t.
+
+    Parameters
+    ----------
+    definition : dict
+        What defines the dive (``alpha_crit_deg``, ``sigma_ref_deg`` [deg] or None, ``omega``),
+        see :func:`orchestrator.cli_dive.dive_definition`.
+    description : str
+        The dive's one-line name for the title (row, μ, seed).
+    """
+    alpha_crit_deg = definition["alpha_crit_deg"]
+    sigma_ref_deg = definition["sigma_ref_deg"]
+    omega = definition["omega"]
     import matplotlib
 
     matplotlib.use("Agg")
@@ -123,7 +137,8 @@ def plot_dive(
     ax[2].set(ylabel="[deg]", title="angle of attack")
     ax[2].legend(fontsize=8)
     ax[3].plot(t, np.degrees(d["monitor.sigma"]), label="σ")
-    ax[3].axhline(sigma_ref_deg, color="r", ls="--", label="σ_ref")
+    if sigma_ref_deg is not None:
+        ax[3].axhline(sigma_ref_deg, color="r", ls="--", label="σ_ref")
     ax[3].set(ylabel="[deg]", title="robustness index (eq. 6)")
     ax[3].legend(fontsize=8)
     ax[4].plot(t, d["kite.tension"])
@@ -148,9 +163,11 @@ def plot_dive(
         a.set_xlabel("t [s]")
     metrics = result.metadata.get("dive_metrics", {})
     fig.suptitle(
-        f"Dive (α∘, σ_ref) = ({alpha_crit_deg:g}°, {sigma_ref_deg:g}°): {result.status}; "
+        f"Dive {description}: {result.status}; "
         f"P_cyc = {metrics.get('P_cyc_kW', float('nan')):.2f} kW, "
-        f"Δt_p = {metrics.get('dt_p_s', float('nan')):.1f} s",
+        f"Δt_p = {metrics.get('dt_p_s', float('nan')):.1f} s\n"
+        f"Ω = (γ_θ {omega['gamma_theta_degps']:.4g} °/s, μ_θ {omega['mu_theta_per_s']:.4g} 1/s, "
+        f"γ_r {omega['gamma_r_mps']:.4g} m/s, μ_r {omega['mu_r_mps_per_deg']:.4g} m/s/°)",
         fontsize=10,
     )
     path = out_dir / "dive.png"

@@ -19,6 +19,7 @@ import pytest
 
 from orchestrator.optimizer import (
     JSON_KEYS,
+    ROW_KEYS,
     InfeasibleError,
     OptimizerError,
     OptimizerResult,
@@ -218,7 +219,9 @@ def test_cli_optimize_json() -> None:
     out = run_cli("optimize", "--alpha-crit-deg", "-2", "--sigma-ref-deg", "6", "--json")
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout.strip().splitlines()[-1])
-    assert tuple(d) == JSON_KEYS
+    # the row the reference was optimised for leads, so that `dive --reference` can name it
+    assert tuple(d) == ROW_KEYS + JSON_KEYS
+    assert (d["alpha_crit_deg"], d["sigma_ref_deg"]) == (-2.0, 6.0)
     assert d["sigma_min_deg"] >= 6.0 - 1e-5
 
 
