@@ -68,31 +68,45 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from orchestrator.build import ensure_fmus
+    from orchestrator.bundle import bundle_scenario
     from orchestrator.master import Master
-    from orchestrator.scenario import load_scenario
+    from orchestrator.results import ResultWriteError, parquet_engine_problem
+    from orchestrator.scenario import parse_scenario, read_scenario_document
 
-    scenario = load_scenario(args.scenario)
+    if args.parquet and (problem := parquet_engine_problem()):
+        raise UsageError(f"--parquet: {problem}")
+    data, path = read_scenario_document(args.scenario)
+    checked = parse_scenario(data, path)  # every key checked before anything is written
+    run = data.setdefault("run", {})
     if args.stop_time is not None:
-        if args.stop_time <= scenario.run.start_time:
+        if args.stop_time <= checked.run.start_time:
             raise UsageError(
                 f"--stop-time {args.stop_time} must be after the start time "
-                f"{scenario.run.start_time}"
+                f"{checked.run.start_time}"
             )
-        scenario.run.stop_time = args.stop_time
+        run["stop_time"] = float(args.stop_time)
     if args.seed is not None:
-        scenario.run.seed = args.seed
-    from orchestrator.build import ensure_fmus
-
+        run["seed"] = args.seed
     ensure_fmus()
-    with Master(scenario) as master:
+    scenario = parse_scenario(data, path)
+    with Master(scenario) as master:  # set-up errors name the user's file and key
         result = master.run(progress=None if not args.quiet else False)
     out = Path(args.out)
-    written = result.write(out, parquet=args.parquet)
+    # the run folder holds what ran: its scenario, system, FMUs and data files
+    result.metadata["files"] = bundle_scenario(data, path, out).files
+    write_error = None
+    try:
+        written = result.write(out, parquet=args.parquet)
+    except ResultWriteError as exc:  # the table went to CSV instead: report, exit 1
+        written, write_error = [exc.path.with_name("results.csv"), out / "summary.json"], exc
     if args.plot:
         from orchestrator.plots import plot_run
 
         written += plot_run(result, out, name=scenario.name)
-    print(f"{scenario.name}: {result.status} at t = {result.end_time:.3f} s ({result.reason})")
+    # an error's text goes to stderr, once, below
+    reason = "" if result.status == "error" else f" ({result.reason})"
+    print(f"{scenario.name}: {result.status} at t = {result.end_time:.3f} s{reason}")
     meta = result.metadata
     print(
         f"  {meta['steps_done']} steps of {meta['step']} s in {meta['wall_time_s']:.2f} s wall"
@@ -105,6 +119,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"  wrote {path}")
     if result.status == "error":
         print(f"kitecosim run: {result.error}", file=sys.stderr)
+        return 1
+    if write_error is not None:
+        print(f"kitecosim run: {write_error}", file=sys.stderr)
         return 1
     return 0
 
@@ -161,11 +178,60 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _single_value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """Every option string, of the parser and its verbs, that takes exactly one value."""
+    found: set[str] = set()
+    for action in parser._actions:  # argparse keeps no public list of them
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                found |= _single_value_options(sub)
+        elif action.option_strings and action.nargs is None:
+            found.update(s for s in action.option_strings if s.startswith("--"))
+    return found
+
+
+def join_dash_values(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
+    """``--rows -2:6,-3:1`` -> ``--rows=-2:6,-3:1``: argparse takes a value that starts
+    with ``-`` (and is not a plain negative number) for an option and fails with
+    "expected one argument"; an option that takes one value takes the next word."""
+    options = _single_value_options(parser)
+    out: list[str] = []
+    words = iter(argv)
+    for word in words:
+        if word in options:
+            value = next(words, None)
+            if value is None:
+                out.append(word)
+            elif value.startswith("-") and value != "--" and value not in options:
+                out.append(f"{word}={value}")
+            else:
+                out += [word, value]
+        else:
+            out.append(word)
+    return out
+
+
+def _check_out_option(args: argparse.Namespace) -> None:
+    """``--out`` must be a folder or a path where one can be made (checked before a run)."""
+    out = getattr(args, "out", None)
+    if out is None:
+        return
+    path = Path(out)
+    for candidate in (path, *path.parents):
+        if candidate.exists():
+            if not candidate.is_dir():
+                what = "is a file" if candidate == path else f"lies under the file {candidate}"
+                raise UsageError(f"--out {out}: {what}, not a folder")
+            break
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``kitecosim`` console script."""
     parser = make_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(join_dash_values(argv, parser))
     try:
+        _check_out_option(args)
         return int(args.func(args))
     except KitecosimError as exc:
         print(f"kitecosim {args.command}: {exc}", file=sys.stderr)
