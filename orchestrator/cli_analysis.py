@@ -131,7 +131,9 @@ def _cmd_equilibria(args: argparse.Namespace) -> int:
         [es.table.assign(reel_speed_mps=es.reel_speed) for es in sets], ignore_index=True
     )
     table = table[["reel_speed_mps"] + [c for c in table.columns if c != "reel_speed_mps"]]
-    table.to_csv(out / "equilibria.csv", index=False, float_format="%.8g")
+    from orchestrator.results import write_table  # pandas only when a table is written
+
+    write_table(table, out / "equilibria.csv")
     edges = pd.DataFrame(
         [
             {
@@ -147,7 +149,7 @@ def _cmd_equilibria(args: argparse.Namespace) -> int:
             for es in sets
         ]
     )
-    edges.to_csv(out / "window_edge.csv", index=False, float_format="%.8g")
+    write_table(edges, out / "window_edge.csv")
     plot_equilibria(sets, out / "equilibria.png")
     lines = [
         "# θ-equilibria (θ̇ = 0), paper Fig. 4",
@@ -194,7 +196,9 @@ def _cmd_maps(args: argparse.Namespace) -> int:
     frame = quasi_steady_map(
         model, rates, speeds, tether_length=r, wind=wind, alpha_crit=alpha_crit
     )
-    frame.to_csv(out / "maps.csv", index=False, float_format="%.8g")
+    from orchestrator.results import write_table
+
+    write_table(frame, out / "maps.csv")
     plot_maps(frame, out / "maps.png")
     print(
         f"wrote {out / 'maps.csv'}, {out / 'maps.png'} "
@@ -225,7 +229,9 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     if args.out is not None:
         out = _out_dir("--out", args.out)
         (out / "optimum.json").write_text(json.dumps(values, indent=2) + "\n", encoding="utf-8")
-        _slot_frame(res).to_csv(out / "slots.csv", index=False, float_format="%.8g")
+        from orchestrator.results import write_table
+
+        write_table(_slot_frame(res), out / "slots.csv")
     if args.json:
         print(json.dumps(values))
         return 0

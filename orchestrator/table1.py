@@ -35,6 +35,7 @@ from orchestrator.optimizer import (
     SolverError,
     get_optimizer,
 )
+from orchestrator.results import write_table
 
 #: What one row's solve gives: the optimum, or why there is none.
 RowOutcome = OptimizerResult | InfeasibleError | SolverError
@@ -350,7 +351,7 @@ def write_table1(
     except OSError as exc:
         raise Table1Error(f"--out {out_dir}: cannot create folder ({exc})") from exc
     frame = table1_frame(solved)
-    frame.to_csv(out_dir / "table1.csv", index=False, float_format="%.6g")
+    write_table(frame, out_dir / "table1.csv")
     total = sum(s for _, _, s in solved)
     text = ("# Table 1, optimiser columns: ours / paper\n\n"
             f"{len(solved)} rows solved in {total:.2f} s. Calibration rows (P_cyc only): "
