@@ -80,9 +80,10 @@ def is_file_parameter(value: object) -> bool:
 class _Copier:
     """Copies files into one folder under unique names, once each."""
 
-    def __init__(self, out_dir: Path, file: str) -> None:
+    def __init__(self, out_dir: Path, file: str, write: bool) -> None:
         self.out_dir = out_dir
         self.file = file
+        self.write = write
         self.files: dict[str, str] = {}
         self._by_source: dict[Path, str] = {}
 
@@ -99,18 +100,22 @@ class _Copier:
         while relative in self.files:
             relative = f"{folder}/{stem}-{n}{suffix}"
             n += 1
-        target = self.out_dir / relative
-        target.parent.mkdir(parents=True, exist_ok=True)
-        if target.resolve() != source:
-            tmp = target.with_name(target.name + ".tmp")
-            shutil.copyfile(source, tmp)
-            tmp.replace(target)
-        self.files[relative] = sha256_of(target)
+        if self.write:
+            target = self.out_dir / relative
+            target.parent.mkdir(parents=True, exist_ok=True)
+            if target.resolve() != source:
+                tmp = target.with_name(target.name + ".tmp")
+                shutil.copyfile(source, tmp)
+                tmp.replace(target)
+            source = target
+        self.files[relative] = sha256_of(source)
         self._by_source[source] = relative
         return relative
 
 
-def bundle_scenario(data: dict, source: Path | None, out_dir: Path) -> Bundle:
+def bundle_scenario(
+    data: dict, source: Path | None, out_dir: Path, write: bool = True
+) -> Bundle:
     """Copy a scenario and every file it refers to into ``out_dir``.
 
     Parameters
@@ -123,6 +128,9 @@ def bundle_scenario(data: dict, source: Path | None, out_dir: Path) -> Bundle:
         working directory).
     out_dir : Path
         The run folder or campaign store (created).
+    write : bool
+        False: write nothing, only say what would be written, with the digests (a
+        campaign's job is known before its store is touched).
 
     Returns
     -------
@@ -132,11 +140,12 @@ def bundle_scenario(data: dict, source: Path | None, out_dir: Path) -> Bundle:
     from orchestrator.system import read_ssd
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if write:
+        out_dir.mkdir(parents=True, exist_ok=True)
     base = Path(source).resolve().parent if source is not None else Path.cwd()
     file = str(source) if source is not None else "<scenario>"
     doc = copy.deepcopy(data)
-    copier = _Copier(out_dir, file)
+    copier = _Copier(out_dir, file, write)
     if "system" not in doc:
         raise ScenarioError(file, "system", "missing: the system (.ssd) to run")
     system_path = (base / str(doc["system"])).resolve()
@@ -178,16 +187,18 @@ def bundle_scenario(data: dict, source: Path | None, out_dir: Path) -> Bundle:
                 if key.endswith(FILE_OPTION_SUFFIX) and isinstance(value, str):
                     where = f"python_units.{name}.options.{key}"
                     options[key] = copier.add(base / value, DATA_DIR, where)
-    ssd_out = out_dir / SYSTEM_FILE
-    _write_text(ssd_out, _rewrite_sources(ssd_text, sources))
-    copier.files[SYSTEM_FILE] = sha256_of(ssd_out)
+    ssd_text = _rewrite_sources(ssd_text, sources)
+    copier.files[SYSTEM_FILE] = hashlib.sha256(ssd_text.encode("utf-8")).hexdigest()
     doc["system"] = SYSTEM_FILE
     from orchestrator.scenario import dump_scenario
 
     scenario_file = out_dir / SCENARIO_FILE
-    _write_text(scenario_file, dump_scenario(doc))
     files = dict(sorted(copier.files.items()))
-    _write_text(out_dir / MANIFEST, "".join(f"{sha}  {rel}\n" for rel, sha in files.items()))
+    if write:
+        _write_text(out_dir / SYSTEM_FILE, ssd_text)
+        _write_text(scenario_file, dump_scenario(doc))
+        manifest = "".join(f"{sha}  {rel}\n" for rel, sha in files.items())
+        _write_text(out_dir / MANIFEST, manifest)
     return Bundle(scenario_file=scenario_file, files=files, document=doc)
 
 
@@ -207,7 +218,8 @@ def _rewrite_sources(ssd_text: str, sources: dict[str, str]) -> str:
 
 def _write_text(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
+    with open(tmp, "w", encoding="utf-8", newline="") as stream:  # bytes as hashed
+        stream.write(text)
     tmp.replace(path)
 
 
