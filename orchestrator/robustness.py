@@ -11,18 +11,30 @@ two levels that decide the answer, μ† (passes) and μ† + 1 (fails), have bo
 run in full. A level stops early as soon as it has more failures than allowed
 (its outcome is then decided), so failing levels cost few runs. Every run is
 stored (one SQLite store per row), so a rerun resumes and a finished search
-costs nothing. Seeds: one family per level, drawn from the master seed.
+costs nothing (no cluster is started). Seeds: one family per level, drawn from
+the master seed.
+
+The store knows its job (:func:`robustness_job`: the dive scenario document, the
+runs per level, the failures allowed, the master seed and the metrics): a search
+of another row, or with other settings, on the same folder is refused before
+anything runs or is written (the folder's ``scenario.toml`` included), unless
+``force_new`` discards the old store. ``μ_max`` is not part of the job: a level's
+outcome does not depend on it.
 """
 
 from __future__ import annotations
 
 import math
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
+from orchestrator.bundle import bundle_scenario, describe_bundle
 from orchestrator.campaign import (
+    CampaignError,
     RunSpec,
     RunStore,
     close_client,
@@ -30,7 +42,6 @@ from orchestrator.campaign import (
     run_campaign,
     start_client,
 )
-from orchestrator.scenario import dump_scenario
 
 METRICS = "orchestrator.dive:dive_metrics"
 
@@ -59,6 +70,56 @@ class AdmissibleTurbulence:
         return pd.DataFrame([lv.__dict__ for lv in sorted(self.levels, key=lambda lv: lv.mu_pct)])
 
 
+def robustness_job(
+    scenario: dict,
+    runs: int,
+    max_failures: int,
+    master_seed: int,
+    metrics: str = METRICS,
+) -> dict[str, object]:
+    """The job description of a μ† search's store (see :class:`~orchestrator.campaign.RunStore`).
+
+    Parameters
+    ----------
+    scenario : dict
+        The dive scenario document (its wind intensity is set per level); the job holds
+        it as its store folder does (relative paths, :mod:`orchestrator.bundle`) and the
+        sha256 of every file it reads.
+    runs, max_failures : int
+        Maneuvers per level and failures allowed: they decide a level's outcome.
+    master_seed : int
+        The seed every level's seeds derive from.
+    metrics : str
+        ``module:function`` of the per-run metrics.
+    """
+    bundle = describe_bundle(scenario, None)
+    return {
+        "command": "robustness",
+        "scenario": bundle.document,
+        "runs": int(runs),
+        "max_failures": int(max_failures),
+        "seed": int(master_seed),
+        "metrics": metrics,
+        "files": bundle.files,
+    }
+
+
+def claim_store(store_dir: Path, job: dict[str, object], force_new: bool = False) -> int:
+    """Check (or write) the job of the store in ``store_dir`` and return its stored runs.
+
+    Raises
+    ------
+    CampaignError
+        The folder cannot hold a store, or its store holds another job (one line naming
+        the store and the differences).
+    """
+    store = RunStore(Path(store_dir) / "runs.sqlite", job=job, force_new=force_new)
+    try:
+        return len(store.done())
+    finally:
+        store.close()
+
+
 def _stored(store: Path, mu_pct: int) -> pd.DataFrame:
     if not store.exists():
         return pd.DataFrame()
@@ -81,6 +142,7 @@ def admissible_turbulence(
     scheduler: str | None = None,
     client: object | None = None,
     progress: bool | None = None,
+    force_new: bool = False,
 ) -> AdmissibleTurbulence:
     """Search μ† for one dive scenario (a scenario document, see :mod:`orchestrator.dive`).
 
@@ -98,20 +160,36 @@ def admissible_turbulence(
         Seeds of every level derive from it.
     workers, scheduler, client
         Where the runs execute (see :func:`orchestrator.campaign.run_campaign`).
+    progress : bool, optional
+        Progress line on stderr (default: when stderr is a terminal).
+    force_new : bool
+        Discard the folder's store first (else a store of another job is refused).
+
+    Raises
+    ------
+    CampaignError
+        The folder holds the store of another job (before anything runs or is written).
     """
     store_dir = Path(store_dir)
-    store_dir.mkdir(parents=True, exist_ok=True)
-    scenario_file = store_dir / "scenario.toml"
-    text = dump_scenario(scenario)
-    if not scenario_file.exists() or scenario_file.read_text() != text:
-        tmp = scenario_file.with_suffix(".toml.tmp")
-        tmp.write_text(text)
-        tmp.replace(scenario_file)
+    if store_dir.exists() and not store_dir.is_dir():
+        raise CampaignError(f"{store_dir}: is a file, not a store folder")
+    job = robustness_job(scenario, runs, max_failures, master_seed)
+    stored = claim_store(store_dir, job, force_new)  # first: refuse another job's folder
+    if stored:
+        print(f"resuming: {stored} runs done in {store_dir / 'runs.sqlite'}", file=sys.stderr)
+    # the folder holds the dive's scenario and every file its runs read, once
+    scenario_file = bundle_scenario(scenario, None, store_dir).scenario_file
     store = store_dir / "runs.sqlite"
     results: dict[int, LevelResult] = {}
-    own_client = client is None
-    if own_client:
-        client = start_client(workers, scheduler)  # one cluster for every level
+    started: list[object] = []  # the cluster of every level, started when a run is due
+
+    def get_client() -> object:
+        if client is not None:
+            return client
+        if not started:
+            started.append(start_client(workers, scheduler))
+        return started[0]
+
     try:
         return _search(
             scenario_file,
@@ -121,12 +199,13 @@ def admissible_turbulence(
             max_failures,
             mu_max_pct,
             master_seed,
-            client,
+            get_client,
             progress,
+            job,
         )
     finally:
-        if own_client:
-            close_client(client)
+        for own in started:
+            close_client(own)
 
 
 def _search(
@@ -137,8 +216,9 @@ def _search(
     max_failures: int,
     mu_max_pct: int,
     master_seed: int,
-    client: object,
+    get_client: Callable[[], object],
     progress: bool | None,
+    job: dict[str, object],
 ) -> AdmissibleTurbulence:
 
     def level(mu_pct: int) -> LevelResult:
@@ -163,7 +243,8 @@ def _search(
             failed_now = sum(r["status"] != "completed" for r in finished)
             return failed_before + failed_now > allowed
 
-        if failed_before > allowed:  # decided in an earlier, interrupted search
+        complete = len(stored) > 0 and {s.run_id for s in specs} <= set(stored["run_id"])
+        if failed_before > allowed or complete:  # decided, or run in full, by an earlier search
             records = stored
         else:
             records = run_campaign(
@@ -172,8 +253,10 @@ def _search(
                 store,
                 metrics=METRICS,
                 progress=progress,
-                client=client,
+                client=get_client(),
                 stop_when=decided,
+                job=job,
+                say_resuming=False,  # said once for the search
             )
         mine = records[records["mu_pct"] == mu_pct] if len(records) else records
         failures = int((mine["status"] != "completed").sum()) if len(mine) else 0

@@ -4,7 +4,10 @@ For every optimised row: one dive without turbulence (the closed loop's P_cyc, �
 θ̲, σ_min and tracking errors beside the optimiser's) and the μ† search of
 :mod:`orchestrator.robustness` (20 maneuvers per level, at most 1 failure). All rows
 share one Dask cluster; every run is stored under ``out/campaigns/<row>/`` so an
-interrupted table resumes.
+interrupted table resumes. Each row's store knows its job (the row's dive scenario,
+runs, failures allowed, seed): every row's store is checked before the first run, and
+one of another job (other ``--runs``, ``--seed``, optimiser settings...) is refused
+unless ``force_new`` discards the stores of the rows asked for.
 """
 
 from __future__ import annotations
@@ -20,7 +23,10 @@ from orchestrator.campaign import close_client, start_client
 from orchestrator.control import DEG, Reference
 from orchestrator.dive import dive_metrics, dive_scenario, dive_scenario_dict
 from orchestrator.master import Master
-from orchestrator.robustness import admissible_turbulence
+from orchestrator.robustness import admissible_turbulence, claim_store, robustness_job
+
+#: failures a turbulence level may have in its runs (the paper's 1 in 20)
+MAX_FAILURES = 1
 
 #: closed-loop columns added per row (without turbulence)
 CLOSED_LOOP = (
@@ -33,6 +39,32 @@ CLOSED_LOOP = (
 )
 
 
+def claim_row_stores(
+    solved: Sequence[tuple[object, object, float]],
+    out: Path,
+    runs: int = 20,
+    master_seed: int = 0,
+    force_new: bool = False,
+) -> None:
+    """Check (or write) the job of every optimised row's store under ``out/campaigns/``.
+
+    Raises
+    ------
+    CampaignError
+        A row's store holds another job (other runs, seed, reference...), named in one
+        line; ``force_new`` discards the stores of these rows instead.
+    """
+    from orchestrator.optimizer import OptimizerResult
+
+    for row, outcome, _seconds in solved:
+        if isinstance(outcome, OptimizerResult):
+            ac = row.alpha_crit_deg  # type: ignore[attr-defined]
+            reference = Reference.from_paper_units(outcome.to_json_dict())
+            doc = dive_scenario_dict(reference, ac * DEG)
+            job = robustness_job(doc, runs, MAX_FAILURES, master_seed)
+            claim_store(_row_folder(out, row), job, force_new)
+
+
 def campaign_columns(
     solved: Sequence[tuple[object, object, float]],
     out: Path,
@@ -42,6 +74,7 @@ def campaign_columns(
     workers: int = 2,
     scheduler: str | None = None,
     progress: bool | None = None,
+    force_new: bool = False,
 ) -> pd.DataFrame:
     """Closed-loop and μ† columns for the rows of :func:`orchestrator.table1.solve_table1`.
 
@@ -49,9 +82,16 @@ def campaign_columns(
     for the keys of :data:`CLOSED_LOOP`, ``closed_loop_status``, ``mu_dagger_pct``,
     ``Wt_max_mps`` with ``_paper`` and ``_dev``, ``mu_capped``, ``campaign_runs`` and
     ``campaign_time_s``. Infeasible rows get NaN and their status.
+
+    Raises
+    ------
+    CampaignError
+        Before any run, when the store of a row holds another job (``force_new``
+        discards the stores of these rows instead).
     """
     from orchestrator.optimizer import OptimizerResult
 
+    claim_row_stores(solved, out, runs, master_seed, force_new)  # before the first run
     client = start_client(workers, scheduler)
     records = []
     try:
@@ -77,8 +117,9 @@ def campaign_columns(
                 rec["closed_loop_status"] = result.status
                 search = admissible_turbulence(
                     dive_scenario_dict(reference, ac * DEG),
-                    out / "campaigns" / f"alpha{ac:+g}_sigma{sr:g}",
+                    _row_folder(out, row),
                     runs=runs,
+                    max_failures=MAX_FAILURES,
                     mu_max_pct=mu_max_pct,
                     master_seed=master_seed,
                     client=client,
@@ -111,6 +152,12 @@ def campaign_columns(
     finally:
         close_client(client)
     return pd.DataFrame.from_records(records)
+
+
+def _row_folder(out: Path, row: object) -> Path:
+    """The store folder of a row: ``out/campaigns/alpha-2_sigma6``."""
+    ac, sr = row.alpha_crit_deg, row.sigma_ref_deg  # type: ignore[attr-defined]
+    return out / "campaigns" / f"alpha{ac:+g}_sigma{sr:g}"
 
 
 def merge_tables(optimizer_frame: pd.DataFrame, campaign_frame: pd.DataFrame) -> pd.DataFrame:

@@ -52,10 +52,15 @@ def test_calibration_rows_are_declared_and_few() -> None:
 
 
 @pytest.fixture(scope="module")
-def frame() -> pd.DataFrame:
+def solved() -> list:
     rows = [paper_row(-3, 3), paper_row(-3, 5), paper_row(-2, 5)]
-    solved = solve_table1(rows)
-    assert all(isinstance(res, OptimizerResult) for _, res, _ in solved)
+    outcome = solve_table1(rows)
+    assert all(isinstance(res, OptimizerResult) for _, res, _ in outcome)
+    return outcome
+
+
+@pytest.fixture(scope="module")
+def frame(solved: list) -> pd.DataFrame:
     return table1_frame(solved)
 
 
@@ -104,3 +109,49 @@ def test_cli_table1_bad_rows_and_runs_name_the_option(tmp_path: Path) -> None:
         assert out.returncode == 2, out.stderr
         last = out.stderr.strip().splitlines()[-1]
         assert name in last and "Traceback" not in out.stderr
+
+
+# ---------------------------------------------------------------- row stores know their job
+
+
+def test_row_stores_know_their_job(solved: list, tmp_path: Path) -> None:
+    from orchestrator.campaign import CampaignError, RunStore
+    from orchestrator.table1_campaign import claim_row_stores
+
+    claim_row_stores(solved, tmp_path, runs=20, master_seed=0)
+    folders = sorted(p.name for p in (tmp_path / "campaigns").iterdir())
+    assert folders == ["alpha-2_sigma5", "alpha-3_sigma3", "alpha-3_sigma5"]
+    claim_row_stores(solved, tmp_path, runs=20, master_seed=0)  # the same job: accepted
+    with pytest.raises(CampaignError) as caught:
+        claim_row_stores(solved, tmp_path, runs=10, master_seed=0)
+    message = str(caught.value)
+    first = tmp_path / "campaigns" / "alpha-3_sigma3" / "runs.sqlite"
+    assert message.startswith(f"{first}: holds the runs of another job (runs: 20 -> 10)")
+    claim_row_stores(solved, tmp_path, runs=10, master_seed=0, force_new=True)
+    for name in folders:
+        store = RunStore(tmp_path / "campaigns" / name / "runs.sqlite")
+        job = store.job()
+        store.close()
+        assert job is not None and job["runs"] == 10 and job["command"] == "robustness"
+
+
+def test_cli_table1_refuses_a_row_store_of_another_job_before_writing(
+    solved: list, tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from orchestrator.cli import main
+    from orchestrator.table1_campaign import claim_row_stores
+
+    def refuse(*args: object, **kwargs: object) -> object:
+        raise AssertionError("a Dask client was started")
+
+    monkeypatch.setattr("orchestrator.table1_campaign.start_client", refuse)
+    claim_row_stores(solved[:1], tmp_path, runs=20, master_seed=0)  # row (-3, 3), 20 runs
+    code = main(["table1", "--rows=-3:3", "--runs", "10", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    store = tmp_path / "campaigns" / "alpha-3_sigma3" / "runs.sqlite"
+    assert lines[0].startswith(f"kitecosim table1: {store}: holds the runs of another job (")
+    assert "runs: 20 -> 10" in lines[0] and "--force-new" in lines[0]
+    assert not (tmp_path / "table1.csv").exists()  # refused before anything was written
