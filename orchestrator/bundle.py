@@ -266,3 +266,9 @@ def verify_bundle(scenario_path: Path) -> dict[str, str] | None:
                 " (the file was changed after the run)",
             )
     return files
+
+
+def describe_bundle(data: dict, source: Path | None) -> Bundle:
+    """What a bundle of ``data`` holds (relative document, file digests), written nowhere:
+    the same for every folder, so it describes a campaign's job before its store is used."""
+    return bundle_scenario(data, source, Path(), write=False)

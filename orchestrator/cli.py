@@ -8,6 +8,7 @@ failures.
 
 from __future__ import annotations
 
+import _thread
 import argparse
 import sys
 from pathlib import Path
@@ -225,6 +226,35 @@ def _check_out_option(args: argparse.Namespace) -> None:
             break
 
 
+class _CtrlC:
+    """A Ctrl-C that lands in a finaliser is not lost, nor printed as a traceback.
+
+    Python raises KeyboardInterrupt wherever the main thread is, and one raised inside a
+    ``__del__`` (Dask's futures release themselves there) is "ignored": a traceback on
+    stderr, and the command goes on to the end with status 0. While a verb runs, such an
+    interrupt is noted, not printed, and raised again at the next instruction.
+    """
+
+    def __init__(self) -> None:
+        self.seen = False
+        self._previous = sys.unraisablehook
+
+    def __enter__(self) -> _CtrlC:
+        self._previous = sys.unraisablehook
+        sys.unraisablehook = self._hook
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        sys.unraisablehook = self._previous
+
+    def _hook(self, unraisable: object) -> None:
+        if isinstance(getattr(unraisable, "exc_value", None), KeyboardInterrupt):
+            self.seen = True
+            _thread.interrupt_main()  # the main thread raises it again, outside the finaliser
+            return
+        self._previous(unraisable)  # type: ignore[arg-type]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``kitecosim`` console script."""
     parser = make_parser()
@@ -232,7 +262,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(join_dash_values(argv, parser))
     try:
         _check_out_option(args)
-        return int(args.func(args))
+        with _CtrlC() as ctrl_c:
+            code = int(args.func(args))
+        if ctrl_c.seen:  # interrupted where it could not be raised again in time
+            raise KeyboardInterrupt
+        return code
     except KitecosimError as exc:
         print(f"kitecosim {args.command}: {exc}", file=sys.stderr)
         return 2

@@ -15,15 +15,37 @@ class DiveOptionError(KitecosimError, ValueError):
     """A dive option is invalid (the message names it)."""
 
 
+#: the row of the main job and of every dive verb without options [deg]
+DEFAULT_ROW_DEG = (-2.0, 6.0)
+OMEGA_KEYS = ("gamma_theta_degps", "mu_theta_per_s", "gamma_r_mps", "mu_r_mps_per_deg")
+
+
 def reference_for(
-    alpha_crit_deg: float,
-    sigma_ref_deg: float,
+    alpha_crit_deg: float | None,
+    sigma_ref_deg: float | None,
     reference_json: str | None,
     reel_speed_scale: float = 1.0,
 ) -> tuple[object, dict[str, float]]:
     """The eq. (10) reference of a row: from an ``optimize --json`` file or solved now.
 
-    Returns the :class:`~orchestrator.control.Reference` and the optimiser's JSON dict.
+    Parameters
+    ----------
+    alpha_crit_deg, sigma_ref_deg : float or None
+        The row [deg] as given on the command line; None where not given. A reference
+        file names its own row (``alpha_crit_deg``, ``sigma_ref_deg``): an option that
+        contradicts it is an error; without a file, a missing option takes
+        :data:`DEFAULT_ROW_DEG`.
+    reference_json : str or None
+        A file of ``kitecosim optimize --json``.
+    reel_speed_scale : float
+        Reel in this many times faster than optimised.
+
+    Returns
+    -------
+    tuple
+        The :class:`~orchestrator.control.Reference` and the optimiser's JSON dict, with
+        ``alpha_crit_deg`` and ``sigma_ref_deg`` of the row (``sigma_ref_deg`` None when a
+        file of an older kitecosim does not say and no option gives it).
     """
     from orchestrator.control import Reference
 
@@ -35,18 +57,31 @@ def reference_for(
             values = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError) as exc:
             raise DiveOptionError(f"--reference {path}: cannot read a JSON object ({exc})") from exc
-        missing = [
-            k
-            for k in ("gamma_theta_degps", "mu_theta_per_s", "gamma_r_mps", "mu_r_mps_per_deg")
-            if k not in values
-        ]
+        if not isinstance(values, dict):
+            raise DiveOptionError(f"--reference {path}: not a JSON object")
+        missing = [k for k in OMEGA_KEYS if k not in values]
         if missing:
             raise DiveOptionError(f"--reference {path}: missing keys {', '.join(missing)}")
+        values = dict(values)
+        for key, given, default in (
+            ("alpha_crit_deg", alpha_crit_deg, DEFAULT_ROW_DEG[0]),
+            ("sigma_ref_deg", sigma_ref_deg, None),
+        ):
+            stored = values.get(key)
+            option = "--" + key.replace("_", "-")
+            if stored is not None and given is not None and float(stored) != given:
+                raise DiveOptionError(
+                    f"{option} {given:g} contradicts {key} = {stored:g} in --reference {path}"
+                )
+            values[key] = float(stored) if stored is not None else given
+            if values[key] is None:
+                values[key] = default
     else:
         from orchestrator.optimizer import optimize
 
-        result = optimize(math.radians(alpha_crit_deg), math.radians(sigma_ref_deg))
-        values = result.to_json_dict()
+        alpha = DEFAULT_ROW_DEG[0] if alpha_crit_deg is None else alpha_crit_deg
+        sigma = DEFAULT_ROW_DEG[1] if sigma_ref_deg is None else sigma_ref_deg
+        values = optimize(math.radians(alpha), math.radians(sigma)).to_reference_json()
     return Reference.from_paper_units(values, reel_speed_scale=reel_speed_scale), values
 
 
@@ -55,9 +90,38 @@ def _check_mu(mu_pct: float) -> None:
         raise DiveOptionError(f"--mu-pct {mu_pct} must be within [0, 100]")
 
 
+def dive_definition(
+    optimised: dict[str, float], mu_pct: float, seed: int, reel_speed_scale: float, source: str
+) -> dict[str, object]:
+    """What defines a dive, for its summary and plot titles: the row (α∘, σ_ref) [deg],
+    μ [%], the master seed, Ω (paper units) and where the reference came from."""
+    return {
+        "alpha_crit_deg": optimised["alpha_crit_deg"],
+        "sigma_ref_deg": optimised["sigma_ref_deg"],
+        "mu_pct": mu_pct,
+        "seed": seed,
+        "omega": {k: optimised[k] for k in OMEGA_KEYS},
+        "reel_speed_scale": reel_speed_scale,
+        "reference": source,
+    }
+
+
+def describe_dive(definition: dict[str, object]) -> str:
+    """One line naming a dive: ``(α∘, σ_ref) = (-2°, 6°), μ = 11 %, seed 1``."""
+    sigma = definition["sigma_ref_deg"]
+    sigma_text = "?" if sigma is None else f"{sigma:g}°"
+    text = (
+        f"(α∘, σ_ref) = ({definition['alpha_crit_deg']:g}°, {sigma_text}), "
+        f"μ = {definition['mu_pct']:g} %, seed {definition['seed']}"
+    )
+    if definition.get("reel_speed_scale", 1.0) != 1.0:
+        text += f", reel speed ×{definition['reel_speed_scale']:g}"
+    return text
+
+
 def run_dive(
-    alpha_crit_deg: float,
-    sigma_ref_deg: float,
+    alpha_crit_deg: float | None,
+    sigma_ref_deg: float | None,
     out: Path,
     mu_pct: float = 0.0,
     seed: int = 0,
@@ -66,36 +130,43 @@ def run_dive(
     reel_speed_scale: float = 1.0,
     quiet: bool = False,
 ) -> dict[str, float]:
-    """One closed-loop dive: run it, write results, plots and a summary; return its metrics."""
+    """One closed-loop dive: run it, write results, plots and a summary; return its metrics.
+
+    The run folder is self-contained (:mod:`orchestrator.bundle`): ``kitecosim run
+    OUT/scenario.toml --out OTHER`` repeats the dive bit for bit.
+    """
     from orchestrator.build import ensure_fmus
+    from orchestrator.bundle import bundle_scenario
     from orchestrator.dive import dive_metrics, dive_scenario_dict
     from orchestrator.master import Master
-    from orchestrator.scenario import dump_scenario, parse_scenario
+    from orchestrator.scenario import parse_scenario
 
     _check_mu(mu_pct)
     ensure_fmus()
     reference, optimised = reference_for(
         alpha_crit_deg, sigma_ref_deg, reference_json, reel_speed_scale
     )
+    alpha_crit_deg = float(optimised["alpha_crit_deg"])
+    definition = dive_definition(
+        optimised, mu_pct, seed, reel_speed_scale, reference_json or "optimiser"
+    )
     doc = dive_scenario_dict(
         reference, math.radians(alpha_crit_deg), intensity_factor=mu_pct / 100.0, seed=seed
     )
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "scenario.toml").write_text(dump_scenario(doc))
-    with Master(parse_scenario(doc, out / "scenario.toml")) as master:
+    with Master(parse_scenario(doc)) as master:
         result = master.run(progress=None if not quiet else False)
     metrics = dive_metrics(result)
+    result.metadata["dive"] = definition
     result.metadata["optimizer"] = optimised
     result.metadata["dive_metrics"] = metrics
+    result.metadata["files"] = bundle_scenario(doc, None, out).files
     written = result.write(out)
     if plot:
         from orchestrator.plots import plot_dive
 
-        written += plot_dive(result, out, alpha_crit_deg, sigma_ref_deg)
-    print(
-        f"dive (alpha_crit, sigma_ref) = ({alpha_crit_deg:g}, {sigma_ref_deg:g}) deg, "
-        f"mu = {mu_pct:g} %: {result.status} ({result.reason})"
-    )
+        written += plot_dive(result, out, definition, describe_dive(definition))
+    reason = "" if result.status == "error" else f" ({result.reason})"  # errors: stderr, once
+    print(f"dive {describe_dive(definition)}: {result.status}{reason}")
     rows = [
         ("P_cyc [kW]", metrics["P_cyc_kW"], optimised.get("P_cyc_kW")),
         ("dt_p [s]", metrics["dt_p_s"], optimised.get("dt_p_s")),
@@ -148,10 +219,10 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     if not 1 <= args.mu_max_pct <= 100:
         raise DiveOptionError(f"--mu-max-pct {args.mu_max_pct} must be within [1, 100]")
     ensure_fmus()
-    reference, _ = reference_for(
+    reference, optimised = reference_for(
         args.alpha_crit_deg, args.sigma_ref_deg, args.reference, args.reel_speed_scale
     )
-    doc = dive_scenario_dict(reference, math.radians(args.alpha_crit_deg))
+    doc = dive_scenario_dict(reference, math.radians(optimised["alpha_crit_deg"]))
     out = Path(args.out)
     result = admissible_turbulence(
         doc,
@@ -162,9 +233,12 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
         master_seed=args.seed,
         workers=args.workers,
         scheduler=args.scheduler,
+        force_new=args.force_new,
     )
     frame = result.levels_frame()
-    frame.to_csv(out / "levels.csv", index=False)
+    from orchestrator.results import write_table
+
+    write_table(frame, out / "levels.csv")
     if result.mu_dagger_pct is None:
         print("mu_dagger: the dive fails without turbulence")
         return 1
@@ -220,8 +294,9 @@ def _dive_result(alpha_crit_deg: float, sigma_ref_deg: float) -> object:
 
 
 def _add_row(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--alpha-crit-deg", type=float, default=-2.0, help="α∘ [deg] (default -2)")
-    p.add_argument("--sigma-ref-deg", type=float, default=6.0, help="σ_ref [deg] (default 6)")
+    # None where not given: a --reference file names its own row (DEFAULT_ROW_DEG otherwise)
+    p.add_argument("--alpha-crit-deg", type=float, help="α∘ [deg] (default -2)")
+    p.add_argument("--sigma-ref-deg", type=float, help="σ_ref [deg] (default 6)")
     p.add_argument(
         "--reference",
         metavar="JSON",
@@ -260,6 +335,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2, help="local Dask workers (default 2)")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler")
     p.add_argument("--out", default="results/robustness", help="store and output folder")
+    p.add_argument(
+        "--force-new",
+        action="store_true",
+        help="discard the store in --out (else a store of another job is refused)",
+    )
     p.set_defaults(func=_cmd_robustness)
 
     p = sub.add_parser("figure", help="paper figures 6 (one turbulent dive) and 7 (paths)")
@@ -297,36 +377,69 @@ def _parse_assignment(text: str) -> tuple[str, object]:
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from orchestrator.build import ensure_fmus
-    from orchestrator.campaign import RunSpec, draw_seeds, run_campaign
-    from orchestrator.scenario import load_scenario
+    from orchestrator.bundle import bundle_scenario, describe_bundle
+    from orchestrator.campaign import (
+        RunSpec,
+        RunStore,
+        apply_overrides,
+        campaign_job,
+        check_scenario,
+        draw_seeds,
+        resolve_metrics,
+        run_campaign,
+    )
+    from orchestrator.results import write_table
+    from orchestrator.scenario import load_scenario, read_scenario_document
 
     if args.runs < 1:
         raise DiveOptionError(f"--runs {args.runs} must be >= 1")
     load_scenario(args.scenario)  # check it once, here, with file-and-key messages
+    scenario_file = Path(args.scenario).resolve()
     overrides = dict(_parse_assignment(a) for a in args.set or [])
+    resolve_metrics(args.metrics)  # a bad --metrics: one line before any cluster starts
     ensure_fmus()
+    check_scenario(scenario_file, overrides)  # a --set typo: one line here, not on workers
     out = Path(args.out)
-    specs = [
-        RunSpec(f"run{i:05d}", seed, overrides)
-        for i, seed in enumerate(draw_seeds(args.seed, args.runs))
-    ]
+    base, _ = read_scenario_document(scenario_file)
+    ran = apply_overrides(base, overrides, str(scenario_file))  # what every run starts from
+    job = campaign_job(
+        describe_bundle(base, scenario_file).document,
+        overrides,
+        args.seed,
+        args.metrics,
+        files=describe_bundle(ran, scenario_file).files,
+    )
+    store = out / "runs.sqlite"
+    RunStore(store, job=job, force_new=args.force_new).close()  # another job: refused here
+    # the store holds its scenario (overrides applied) and every file the runs read, once
+    bundle = bundle_scenario(ran, scenario_file, out)
+    seeds = draw_seeds(args.seed, args.runs)
+    specs = [RunSpec(f"run{i:05d}", seed) for i, seed in enumerate(seeds)]
     records = run_campaign(
-        Path(args.scenario),
+        bundle.scenario_file,
         specs,
-        out / "runs.sqlite",
+        store,
         workers=args.workers,
         scheduler=args.scheduler,
         metrics=args.metrics,
+        job=job,
     )
-    tmp = out / "records.csv.tmp"
-    records.to_csv(tmp, index=False, float_format="%.17g")
-    tmp.replace(out / "records.csv")
+    write_table(records, out / "records.csv")
     counts = records["status"].value_counts().to_dict()
     print(
         f"{len(records)} runs in {out / 'runs.sqlite'}: "
         + ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
     )
     print(f"  wrote {out / 'records.csv'}")
+    errors = records[records["status"] == "error"]
+    if len(errors):  # a unit or the metrics failed (slack, ground... are outcomes, not errors)
+        first = errors.iloc[0]
+        print(
+            f"kitecosim campaign: {len(errors)} of {len(records)} runs ended in error; "
+            f"first, {first['run_id']}: {' '.join(str(first['reason']).split())}",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -354,4 +467,9 @@ def register_campaign(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2, help="local Dask workers (default 2)")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler")
     p.add_argument("--out", required=True, help="store folder (reused to resume)")
+    p.add_argument(
+        "--force-new",
+        action="store_true",
+        help="discard the store in --out (else a store of another job is refused)",
+    )
     p.set_defaults(func=_cmd_campaign)

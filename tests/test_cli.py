@@ -230,3 +230,97 @@ def test_fmu_error_during_a_run_names_unit_function_status_time_and_keeps_result
     assert summary["status"] == "error"
     rows = (tmp_path / "out" / "results.csv").read_text().splitlines()
     assert len(rows) > 2  # the points before the failure are kept
+
+
+def _interrupt_once_runs_are_stored(argv: list[str], out: Path, tmp_path: Path) -> tuple[int, str]:
+    """Run ``kitecosim ARGV --out OUT`` in its own process group; once its store holds a
+    run, send SIGINT to the whole group (as Ctrl-C on a terminal does). Returns the exit
+    status and stderr."""
+    import os
+    import signal
+    import sqlite3
+    import subprocess
+    import sys
+    import time
+
+    # SIGINT back to Python's handler, whatever the test runner's disposition (a runner in
+    # the background has it ignored, and children inherit that)
+    launcher = (
+        "import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "runpy.run_module('orchestrator.cli', run_name='__main__', alter_sys=True)"
+    )
+    err_path = tmp_path / "stderr.txt"
+    with open(err_path, "w") as err_file:
+        proc = subprocess.Popen(
+            [sys.executable, "-c", launcher, *argv, "--out", str(out)],
+            cwd=REPO_ROOT,
+            env={**os.environ, "PYTHONPATH": str(REPO_ROOT)},
+            stdout=subprocess.DEVNULL,
+            stderr=err_file,
+            start_new_session=True,
+        )
+        try:
+            deadline = time.monotonic() + 240  # cluster start and a first run, on 2 slow cores
+            while True:
+                if proc.poll() is not None:
+                    pytest.fail(f"ended before a run was stored: {err_path.read_text()}")
+                if time.monotonic() > deadline:
+                    pytest.fail("no run stored within 240 s")
+                try:
+                    with sqlite3.connect(f"file:{out / 'runs.sqlite'}?mode=ro", uri=True) as db:
+                        if db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]:
+                            break
+                except sqlite3.Error:  # not created yet
+                    pass
+                time.sleep(0.1)
+            os.killpg(proc.pid, signal.SIGINT)
+            code = proc.wait(timeout=120)
+        finally:
+            try:  # whatever is left of the group (nothing, when the driver closed its cluster)
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait(timeout=60)
+    return code, err_path.read_text()
+
+
+@pytest.mark.parametrize("verb", ["campaign", "robustness"])
+def test_ctrl_c_ends_with_one_line_and_exit_130(
+    fmu_paths: dict[str, Path], tmp_path: Path, verb: str
+) -> None:
+    """No traceback of a Dask worker (the workers do not see the terminal's SIGINT; the
+    driver closes them quietly)."""
+    if verb == "campaign":  # 60 open-loop runs of 20 s: about 8 s of work on 2 workers
+        argv = ["campaign", str(REPO_ROOT / "scenarios" / "open_loop_turbulence.toml"),
+                "--runs", "60", "--set", "stop=[]", "--workers", "2"]
+    else:
+        reference = tmp_path / "omega.json"
+        reference.write_text(json.dumps({"gamma_theta_degps": -5.8, "mu_theta_per_s": 0.067,
+                                         "gamma_r_mps": -0.1, "mu_r_mps_per_deg": -0.035}))
+        argv = ["robustness", "--reference", str(reference), "--runs", "8", "--workers", "2"]
+    code, err = _interrupt_once_runs_are_stored(argv, tmp_path / "out", tmp_path)
+    assert code == 130, err
+    assert [line for line in err.splitlines() if line.strip()] == [f"kitecosim {verb}: interrupted"]
+
+
+def test_campaign_whose_metrics_fail_on_the_workers_prints_one_line_exit_1(
+    fmu_paths: dict[str, Path], tmp_path: Path
+) -> None:
+    """The whole stderr of the process and its Dask workers: one line (no worker logs)."""
+    import os
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli", "campaign",
+         str(REPO_ROOT / "scenarios" / "open_loop_turbulence.toml"), "--runs", "2",
+         "--set", "run.stop_time=0.5", "--metrics", "orchestrator.dive:dive_metrics",
+         "--workers", "1", "--out", str(tmp_path / "out")],
+        cwd=REPO_ROOT, env={**os.environ, "PYTHONPATH": str(REPO_ROOT)},
+        capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 1, out.stderr
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, out.stderr
+    assert lines[0].startswith("kitecosim campaign: 2 of 2 runs ended in error; first, run00000: "
+                               "metrics orchestrator.dive:dive_metrics: KeyError: ")
