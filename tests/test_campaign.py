@@ -517,3 +517,36 @@ def test_bad_input_on_a_worker_is_one_error_without_dask_logs(
         run_campaign(TURBULENT, [bad], tmp_path / "bad.sqlite", workers=1, progress=False)
     err = capfd.readouterr().err
     assert "distributed." not in err and "Traceback" not in err, err
+
+
+def test_the_store_holds_what_its_runs_read_and_a_run_repeats_from_it(
+    camp: Path, tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import tomllib
+    from types import SimpleNamespace
+
+    from orchestrator.bundle import read_manifest
+    from orchestrator.campaign import default_metrics
+    from orchestrator.cli import main
+    from orchestrator.results import read_results
+
+    document = tomllib.loads((camp / "scenario.toml").read_text())
+    assert document["system"] == "SystemStructure.ssd"
+    assert document["run"]["stop_time"] == 2.0  # the overrides, applied: what every run ran
+    assert document["units"]["wind"]["parameters"]["intensity_factor"] == 0.1
+    store = RunStore(camp / "runs.sqlite")
+    job = store.job()
+    store.close()
+    assert job is not None and job["files"] == read_manifest(camp)
+    assert {"fmus/KitePlant.fmu", "fmus/WinchMotor.fmu", "fmus/DrydenWind.fmu"} <= set(
+        job["files"]
+    )
+    # one member of the campaign, run again from the store alone, elsewhere
+    record = read_records(camp).iloc[3]
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "member"
+    assert main(["run", str(camp / "scenario.toml"), "--seed", str(record["seed"]),
+                 "--out", str(out), "--quiet"]) == 0
+    again = default_metrics(SimpleNamespace(data=read_results(out)))
+    for key, value in again.items():
+        assert value == record[key], key  # bit for bit: same files, same seed
