@@ -22,3 +22,17 @@ def fmu_paths() -> dict[str, Path]:
     if prebuilt:
         return fmu_paths_in(Path(prebuilt))
     return ensure_fmus()
+
+
+@pytest.fixture(scope="module")
+def client_two() -> object:
+    """A local Dask cluster of 2 worker processes (one thread each), per test module."""
+    from dask.distributed import Client, LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
+    )
+    client = Client(cluster)
+    yield client
+    client.close()
+    cluster.close()
