@@ -28,28 +28,15 @@ def test_scenario_document_round_trips_through_toml() -> None:
     assert tomllib.loads(dump_scenario(doc)) == doc  # floats written with repr: bit for bit
 
 
-@pytest.fixture(scope="module")
-def client() -> object:
-    from dask.distributed import Client, LocalCluster
-
-    cluster = LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
-    )
-    c = Client(cluster)
-    yield c
-    c.close()
-    cluster.close()
-
-
 def test_search_runs_the_deciding_levels_and_resumes(
-    fmu_paths: dict[str, Path], tmp_path: Path, client: object
+    fmu_paths: dict[str, Path], tmp_path: Path, client_two: object
 ) -> None:
     doc = dive_scenario_dict(Reference.from_paper_units(OMEGA), -2 * DEG)
     doc["run"]["stop_time"] = 12.0  # a shortened dive keeps the test fast; 20 m reeled in
     doc["stop"] = [s for s in doc["stop"] if s["status"] != "completed"]
     # 40 % turbulence (sigma_w = 4 m/s) ends the dive early: a failing level exists
     kwargs = dict(
-        runs=4, max_failures=1, mu_max_pct=40, master_seed=5, client=client, progress=False
+        runs=4, max_failures=1, mu_max_pct=40, master_seed=5, client=client_two, progress=False
     )
     result = admissible_turbulence(doc, tmp_path, **kwargs)
     levels = {lv.mu_pct: lv for lv in result.levels}
@@ -95,11 +82,11 @@ def stored_runs(folder: Path) -> int:
 
 @pytest.fixture(scope="module")
 def searched(
-    fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory, client: object
+    fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory, client_two: object
 ) -> Path:
     """The folder of a finished small search (tests work on copies of it)."""
     folder = tmp_path_factory.mktemp("searched") / "row"
-    admissible_turbulence(short_dive(OMEGA), folder, client=client, **SEARCH)
+    admissible_turbulence(short_dive(OMEGA), folder, client=client_two, **SEARCH)
     return folder
 
 
@@ -148,9 +135,9 @@ def test_a_search_of_another_job_is_refused_before_anything_is_written(
     assert stored_runs(row_folder) == runs_before
 
 
-def test_force_new_discards_the_search_of_another_row(row_folder: Path, client: object) -> None:
+def test_force_new_discards_the_search_of_another_row(row_folder: Path, client_two: object) -> None:
     doc = short_dive(OTHER_ROW)
-    result = admissible_turbulence(doc, row_folder, client=client, force_new=True, **SEARCH)
+    result = admissible_turbulence(doc, row_folder, client=client_two, force_new=True, **SEARCH)
     # the folder's scenario is the new row's, as a bundle writes it (relative paths)
     bundled = describe_bundle(doc, None).document
     assert (row_folder / "scenario.toml").read_text() == dump_scenario(bundled)
