@@ -100,16 +100,16 @@ class _Copier:
         while relative in self.files:
             relative = f"{folder}/{stem}-{n}{suffix}"
             n += 1
+        copied = source
         if self.write:
-            target = self.out_dir / relative
-            target.parent.mkdir(parents=True, exist_ok=True)
-            if target.resolve() != source:
-                tmp = target.with_name(target.name + ".tmp")
+            copied = self.out_dir / relative
+            copied.parent.mkdir(parents=True, exist_ok=True)
+            if copied.resolve() != source:
+                tmp = copied.with_name(copied.name + ".tmp")
                 shutil.copyfile(source, tmp)
-                tmp.replace(target)
-            source = target
-        self.files[relative] = sha256_of(source)
-        self._by_source[source] = relative
+                tmp.replace(copied)
+        self.files[relative] = sha256_of(copied)
+        self._by_source[source] = relative  # a file used twice is copied once
         return relative
 
 
@@ -137,56 +137,42 @@ def bundle_scenario(
     Bundle
         The written ``scenario.toml``, the copied files and their sha256.
     """
+    from orchestrator.scenario import parse_scenario
     from orchestrator.system import read_ssd
 
     out_dir = Path(out_dir)
     if write:
         out_dir.mkdir(parents=True, exist_ok=True)
-    base = Path(source).resolve().parent if source is not None else Path.cwd()
-    file = str(source) if source is not None else "<scenario>"
+    # parsed: checked, and every path in it resolved the one way scenario.py resolves them
+    scenario = parse_scenario(data, Path(source).resolve() if source is not None else None)
     doc = copy.deepcopy(data)
-    copier = _Copier(out_dir, file, write)
-    if "system" not in doc:
-        raise ScenarioError(file, "system", "missing: the system (.ssd) to run")
-    system_path = (base / str(doc["system"])).resolve()
-    if system_path.is_dir():
-        system_path = system_path / SYSTEM_FILE
+    copier = _Copier(out_dir, scenario.file, write)
+    system_path = scenario.system / SYSTEM_FILE if scenario.system.is_dir() else scenario.system
     system = read_ssd(system_path)
-    units = doc.get("units", {}) if isinstance(doc.get("units", {}), dict) else {}
+    units = doc.get("units", {})
     sources: dict[str, str] = {}  # component -> bundled path of its FMU
-    ssd_text = system_path.read_text(encoding="utf-8")
     for name, fmu_path in system.components.items():
-        swap = units.get(name, {}).get("fmu") if isinstance(units.get(name), dict) else None
-        if swap is not None:
-            bundled = copier.add(base / str(swap), FMU_DIR, f"units.{name}.fmu")
-            units[name]["fmu"] = bundled
+        override = scenario.units.get(name)
+        if override is not None and override.fmu is not None:
+            sources[name] = units[name]["fmu"] = copier.add(
+                override.fmu, FMU_DIR, f"units.{name}.fmu"
+            )
         else:
-            bundled = copier.add(fmu_path, FMU_DIR, f"{system_path}: Component {name}")
-        sources[name] = bundled
-    for name, table in units.items():
-        if not isinstance(table, dict):
-            continue
-        if "fmu" in table and name not in system.components:
-            table["fmu"] = copier.add(base / str(table["fmu"]), FMU_DIR, f"units.{name}.fmu")
-        params = table.get("parameters", {})
-        if isinstance(params, dict):
-            for key, value in params.items():
-                if is_file_parameter(value):
-                    where = f"units.{name}.parameters.{key}"
-                    params[key] = "./" + copier.add(base / value, DATA_DIR, where)
-                elif isinstance(value, str) and Path(value).is_absolute():
-                    where = f"units.{name}.parameters.{key}"
-                    params[key] = "./" + copier.add(Path(value), DATA_DIR, where)
-    python_units = doc.get("python_units", {})
-    if isinstance(python_units, dict):
-        for name, table in python_units.items():
-            options = table.get("options", {}) if isinstance(table, dict) else {}
-            if not isinstance(options, dict):
-                continue
-            for key, value in options.items():
-                if key.endswith(FILE_OPTION_SUFFIX) and isinstance(value, str):
-                    where = f"python_units.{name}.options.{key}"
-                    options[key] = copier.add(base / value, DATA_DIR, where)
+            sources[name] = copier.add(fmu_path, FMU_DIR, f"{system_path}: Component {name}")
+    for name, override in scenario.units.items():
+        for key, value in override.parameters.items():
+            # "./x" (resolved by the parser) or an absolute path: a file the FMU reads
+            if isinstance(value, str) and Path(value).is_absolute():
+                where = f"units.{name}.parameters.{key}"
+                units[name]["parameters"][key] = "./" + copier.add(Path(value), DATA_DIR, where)
+    for name, spec in scenario.python_units.items():
+        for key, value in spec.options.items():
+            if key.endswith(FILE_OPTION_SUFFIX) and isinstance(value, str):
+                where = f"python_units.{name}.options.{key}"
+                doc["python_units"][name]["options"][key] = copier.add(
+                    Path(value), DATA_DIR, where
+                )
+    ssd_text = system_path.read_text(encoding="utf-8")
     ssd_text = _rewrite_sources(ssd_text, sources)
     copier.files[SYSTEM_FILE] = hashlib.sha256(ssd_text.encode("utf-8")).hexdigest()
     doc["system"] = SYSTEM_FILE

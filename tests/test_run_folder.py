@@ -249,3 +249,21 @@ def test_the_turbulent_example_starts_in_a_state_the_plant_holds(
             result = master.run(progress=False)
         assert result.status == "completed", (seed, result.reason)
         assert np.all(result.data["kite.tension"] > 0.0), seed
+
+
+def test_a_file_named_twice_is_bundled_once(fmu_paths: dict[str, Path], tmp_path: Path) -> None:
+    from orchestrator.bundle import bundle_scenario
+    from orchestrator.control import DEFAULT_POLAR
+
+    data = tomllib.loads(TURBULENT.read_text())
+    for block in ("first", "second"):  # two blocks reading one polar
+        data["python_units"][block] = {
+            "class": "constant", "options": {"polar_file": str(DEFAULT_POLAR)}
+        }
+    bundle = bundle_scenario(data, TURBULENT, tmp_path)
+    assert {bundle.document["python_units"][b]["options"]["polar_file"]
+            for b in ("first", "second")} == {"files/naca4415.csv"}
+    assert sorted(bundle.files) == [
+        "SystemStructure.ssd", "files/naca4415.csv", "fmus/DrydenWind.fmu",
+        "fmus/KitePlant.fmu", "fmus/WinchMotor.fmu",
+    ]
