@@ -554,24 +554,23 @@ def close_client(client: object) -> None:
             cluster.close()
 
 
-def check_scenario(scenario_file: Path, overrides: dict[str, object]) -> None:
-    """Check a campaign's scenario with its overrides in this process, before dispatching.
+def check_scenario(data: dict, path: Path) -> None:
+    """Check a campaign's scenario document (overrides applied) in this process, before
+    dispatching.
 
-    Applies the overrides, parses the scenario and builds its :class:`Master` once (the
-    units check every parameter name and value), then frees it: a ``--set`` typo is one
-    ScenarioError here, not an error on every worker.
+    Parses it and builds its :class:`Master` once (the units check every parameter name and
+    value), then frees it: a ``--set`` typo is one ScenarioError here, not an error on
+    every worker.
 
     Raises
     ------
     ScenarioError, UnitError
-        Naming the file and the key.
+        Naming the file (``path``) and the key.
     """
     from orchestrator.master import Master
     from orchestrator.scenario import parse_scenario
 
-    path = Path(scenario_file).resolve()
-    data = apply_overrides(read_scenario_document(path)[0], overrides, str(path))
-    Master(parse_scenario(data, path)).close()
+    Master(parse_scenario(data, Path(path).resolve())).close()
 
 
 def run_campaign(

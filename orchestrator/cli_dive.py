@@ -212,7 +212,7 @@ def _cmd_dive(args: argparse.Namespace) -> int:
 def _cmd_robustness(args: argparse.Namespace) -> int:
     from orchestrator.build import ensure_fmus
     from orchestrator.dive import dive_scenario_dict
-    from orchestrator.robustness import admissible_turbulence
+    from orchestrator.robustness import MAX_FAILURES, admissible_turbulence
 
     if args.runs < 1:
         raise DiveOptionError(f"--runs {args.runs} must be >= 1")
@@ -228,7 +228,7 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
         doc,
         out,
         runs=args.runs,
-        max_failures=args.max_failures,
+        max_failures=MAX_FAILURES if args.max_failures is None else args.max_failures,
         mu_max_pct=args.mu_max_pct,
         master_seed=args.seed,
         workers=args.workers,
@@ -329,7 +329,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("robustness", help="admissible turbulence μ† of one row (Monte Carlo)")
     _add_row(p)
     p.add_argument("--runs", type=int, default=20, help="maneuvers per level (default 20)")
-    p.add_argument("--max-failures", type=int, default=1, help="allowed failures (default 1)")
+    # default: robustness.MAX_FAILURES (not imported here: it would load pandas at every start)
+    p.add_argument("--max-failures", type=int, help="allowed failures (default 1)")
     p.add_argument("--mu-max-pct", type=int, default=30, help="highest level [%%] (default 30)")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     p.add_argument("--workers", type=int, default=2, help="local Dask workers (default 2)")
@@ -389,19 +390,18 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         run_campaign,
     )
     from orchestrator.results import write_table
-    from orchestrator.scenario import load_scenario, read_scenario_document
+    from orchestrator.scenario import parse_scenario, read_scenario_document
 
     if args.runs < 1:
         raise DiveOptionError(f"--runs {args.runs} must be >= 1")
-    load_scenario(args.scenario)  # check it once, here, with file-and-key messages
-    scenario_file = Path(args.scenario).resolve()
+    base, scenario_file = read_scenario_document(args.scenario)
+    parse_scenario(base, scenario_file)  # checked once, here, with file-and-key messages
     overrides = dict(_parse_assignment(a) for a in args.set or [])
     resolve_metrics(args.metrics)  # a bad --metrics: one line before any cluster starts
     ensure_fmus()
-    check_scenario(scenario_file, overrides)  # a --set typo: one line here, not on workers
-    out = Path(args.out)
-    base, _ = read_scenario_document(scenario_file)
     ran = apply_overrides(base, overrides, str(scenario_file))  # what every run starts from
+    check_scenario(ran, scenario_file)  # a --set typo: one line here, not on workers
+    out = Path(args.out)
     job = campaign_job(
         describe_bundle(base, scenario_file).document,
         overrides,
