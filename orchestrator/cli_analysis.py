@@ -326,8 +326,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             mu_max_pct=args.mu_max_pct,
             master_seed=args.seed,
             workers=args.workers,
-            scheduler=args.scheduler,
-            force_new=args.force_new,
+            scheduler=args.scheduler,  # the row stores were claimed (and --force-new done) above
         )
     print((out / "table1.md").read_text(encoding="utf-8"))
     print(f"wrote {out / 'table1.csv'}, {out / 'table1.md'}, {out / 'table1.png'}")

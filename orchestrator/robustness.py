@@ -44,6 +44,8 @@ from orchestrator.campaign import (
 )
 
 METRICS = "orchestrator.dive:dive_metrics"
+#: failures a turbulence level may have in its runs (the paper's 1 in 20)
+MAX_FAILURES = 1
 
 
 @dataclass(frozen=True)
@@ -135,7 +137,7 @@ def admissible_turbulence(
     scenario: dict,
     store_dir: Path,
     runs: int = 20,
-    max_failures: int = 1,
+    max_failures: int = MAX_FAILURES,
     mu_max_pct: int = 30,
     master_seed: int = 0,
     workers: int = 2,

@@ -23,10 +23,12 @@ from orchestrator.campaign import close_client, start_client
 from orchestrator.control import DEG, Reference
 from orchestrator.dive import dive_metrics, dive_scenario, dive_scenario_dict
 from orchestrator.master import Master
-from orchestrator.robustness import admissible_turbulence, claim_store, robustness_job
-
-#: failures a turbulence level may have in its runs (the paper's 1 in 20)
-MAX_FAILURES = 1
+from orchestrator.robustness import (
+    MAX_FAILURES,
+    admissible_turbulence,
+    claim_store,
+    robustness_job,
+)
 
 #: closed-loop columns added per row (without turbulence)
 CLOSED_LOOP = (
