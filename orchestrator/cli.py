@@ -72,7 +72,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from orchestrator.build import ensure_fmus
     from orchestrator.bundle import bundle_scenario
     from orchestrator.master import Master
-    from orchestrator.results import ResultWriteError, parquet_engine_problem
+    from orchestrator.results import (
+        CSV_FILE,
+        SUMMARY_FILE,
+        ResultWriteError,
+        parquet_engine_problem,
+    )
     from orchestrator.scenario import parse_scenario, read_scenario_document
 
     if args.parquet and (problem := parquet_engine_problem()):
@@ -100,7 +105,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     try:
         written = result.write(out, parquet=args.parquet)
     except ResultWriteError as exc:  # the table went to CSV instead: report, exit 1
-        written, write_error = [exc.path.with_name("results.csv"), out / "summary.json"], exc
+        written, write_error = [out / CSV_FILE, out / SUMMARY_FILE], exc
     if args.plot:
         from orchestrator.plots import plot_run
 
