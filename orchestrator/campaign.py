@@ -436,6 +436,8 @@ class RunStore:
             )
             if wanted is None or run_id in wanted
         ]
+        if not rows:  # the columns every record has, so that an empty table can be indexed
+            return pd.DataFrame(columns=list(BASE_COLUMNS))
         return pd.DataFrame(rows)
 
     def close(self) -> None:

@@ -14,6 +14,7 @@ import pytest
 
 from orchestrator.build import REPO_ROOT
 from orchestrator.campaign import (
+    BASE_COLUMNS,
     CampaignError,
     RunSpec,
     RunStore,
@@ -338,3 +339,15 @@ def test_the_store_holds_what_its_runs_read_and_a_run_repeats_from_it(
     again = default_metrics(SimpleNamespace(data=read_results(out)))
     for key, value in again.items():
         assert value == record[key], key  # bit for bit: same files, same seed
+
+
+def test_an_empty_store_gives_a_table_with_the_record_columns(tmp_path: Path) -> None:
+    # a driver killed before its first run leaves a store with a job and no runs: reading it
+    # must give a table that can be filtered by its columns, not a frame without any
+    store = RunStore(tmp_path / "runs.sqlite")
+    try:
+        frame = store.records()
+    finally:
+        store.close()
+    assert list(frame.columns) == list(BASE_COLUMNS) and frame.empty
+    assert frame.drop(columns=["wall_time_s"]).empty

@@ -3,9 +3,11 @@ run, and its final table equals an uninterrupted one (issue 6, durable campaigns
 
 from __future__ import annotations
 
+import contextlib
 import os
 import random
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -52,6 +54,18 @@ def table(out: Path) -> pd.DataFrame:
     return frame.drop(columns=["wall_time_s"]).sort_values("run_id").reset_index(drop=True)
 
 
+def stored_runs(out: Path) -> int:
+    """Runs recorded in the store so far (0 before it exists)."""
+    path = out / "runs.sqlite"
+    if not path.exists():
+        return 0
+    with contextlib.closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as db:
+        try:
+            return db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        except sqlite3.OperationalError:  # the driver has not made the table yet
+            return 0
+
+
 def test_sigkill_at_random_points_loses_and_duplicates_nothing(
     fmu_paths: dict[str, Path], tmp_path: Path
 ) -> None:
@@ -60,8 +74,11 @@ def test_sigkill_at_random_points_loses_and_duplicates_nothing(
     subprocess.run(command(straight), check=True, env=env, capture_output=True, timeout=300)
     killed = tmp_path / "killed"
     rng = random.Random(20261213)
+    # kill when the store holds a chosen number of runs (not after a fixed sleep: on a slow
+    # machine the cluster's start-up alone can outlast it), plus a random delay within a run
+    targets = sorted(rng.sample(range(1, 50), 3))
     kills, partial = 0, []
-    for _ in range(3):
+    for target in targets:
         proc = subprocess.Popen(
             command(killed),
             env=env,
@@ -69,13 +86,17 @@ def test_sigkill_at_random_points_loses_and_duplicates_nothing(
             stderr=subprocess.DEVNULL,
             start_new_session=True,
         )
-        time.sleep(rng.uniform(3.0, 6.0))  # past the cluster's start-up, into the runs
+        deadline = time.monotonic() + 240
+        while proc.poll() is None and stored_runs(killed) < target:
+            if time.monotonic() > deadline:
+                break
+            time.sleep(0.05)
+        time.sleep(rng.uniform(0.0, 0.2))
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)  # the driver and its Dask workers
             kills += 1
             proc.wait(timeout=60)
-            if (killed / "runs.sqlite").exists():
-                partial.append(len(table(killed)))
+            partial.append(stored_runs(killed))
         proc.wait(timeout=60)
     subprocess.run(command(killed), check=True, env=env, capture_output=True, timeout=300)
     final = table(killed)
