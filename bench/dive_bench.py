@@ -32,19 +32,19 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from orchestrator.aero.polar import read_polar  # noqa: E402
-from orchestrator.campaign import RunSpec, draw_seeds, execute_run, run_campaign  # noqa: E402
-from orchestrator.control import (  # noqa: E402
+from orchestrator.cosim.campaign import RunSpec, draw_seeds, execute_run, run_campaign  # noqa: E402
+from orchestrator.cosim.master import Master  # noqa: E402
+from orchestrator.cosim.scenario import dump_scenario  # noqa: E402
+from orchestrator.dive.control import (  # noqa: E402
     DEFAULT_POLAR,
     DEG,
     Reference,
     TrackingController,
     quasi_steady_alpha0,
 )
-from orchestrator.dive import dive_scenario, dive_scenario_dict  # noqa: E402
-from orchestrator.kite_model import KiteModel  # noqa: E402
-from orchestrator.master import Master  # noqa: E402
-from orchestrator.scenario import dump_scenario  # noqa: E402
+from orchestrator.dive.scenarios import dive_scenario, dive_scenario_dict  # noqa: E402
+from orchestrator.kite.aero.polar import read_polar  # noqa: E402
+from orchestrator.kite.model import KiteModel  # noqa: E402
 
 # an optimiser-like reference for (alpha_crit, sigma_ref) = (-2, 2) deg
 DEFAULT_OMEGA = {
@@ -116,8 +116,7 @@ def campaign_level(
     scenario = folder / "scenario.toml"
     scenario.write_text(dump_scenario(doc))
     specs = [
-        RunSpec(f"r{i:03d}", s, {LEVEL_KEY: LEVEL_MU})
-        for i, s in enumerate(draw_seeds(11, runs))
+        RunSpec(f"r{i:03d}", s, {LEVEL_KEY: LEVEL_MU}) for i, s in enumerate(draw_seeds(11, runs))
     ]
     warm = [RunSpec(f"warm{i}", i, {"run.stop_time": 1.0}) for i in range(2 * workers)]
     with (
@@ -136,7 +135,7 @@ def campaign_level(
             folder / f"warm{workers}.sqlite",
             client=client,
             progress=False,
-            metrics="orchestrator.dive:dive_metrics",
+            metrics="orchestrator.dive.scenarios:dive_metrics",
         )
         times = []
         for attempt in range(repeat):
@@ -147,7 +146,7 @@ def campaign_level(
                 folder / f"w{workers}_{attempt}.sqlite",
                 client=client,
                 progress=False,
-                metrics="orchestrator.dive:dive_metrics",
+                metrics="orchestrator.dive.scenarios:dive_metrics",
             )
             times.append(time.perf_counter() - started)
         return times
@@ -155,7 +154,9 @@ def campaign_level(
 
 def _pool_run(job: tuple[str, int]) -> dict[str, object]:
     path, seed = job
-    return execute_run(path, {LEVEL_KEY: LEVEL_MU}, seed, "orchestrator.dive:dive_metrics")
+    return execute_run(
+        path, {LEVEL_KEY: LEVEL_MU}, seed, "orchestrator.dive.scenarios:dive_metrics"
+    )
 
 
 def pool_levels(reference: Reference, runs: int, folder: Path, repeat: int = 5) -> dict[int, float]:

@@ -20,7 +20,7 @@ import fmpy
 from fmpy import extract, read_model_description
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from orchestrator.build import ensure_fmus  # noqa: E402
+from orchestrator.kite.fmus import ensure_fmus  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 

@@ -1,4 +1,4 @@
-"""Long fuzz run of the plant FMUs (the CI-sized run is tests/test_fuzz_fmus.py).
+"""Long fuzz run of the plant FMUs (the CI-sized run is tests/fmus/test_fuzz_fmus.py).
 
     python bench/fuzz_fmus.py --calls 10000 [--units KitePlant ...] [--seed 1]
                               [--call-timeout 10] [--fmu-dir DIR] [--jobs 2]
@@ -30,11 +30,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from fmu_fuzz import FuzzStats, FuzzWorker, ModelInfo, cases, check_case  # noqa: E402
 from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
 from hypothesis import seed as hypothesis_seed  # noqa: E402
+from support.fmu_fuzz import FuzzStats, FuzzWorker, ModelInfo, cases, check_case  # noqa: E402
 
-from orchestrator.build import UNITS, ensure_fmus, fmu_paths  # noqa: E402
+from orchestrator.kite.fmus import UNITS, ensure_fmus, fmu_paths  # noqa: E402
 
 BATCH = 200  # examples per hypothesis run (each run has its own seed)
 
@@ -98,8 +98,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     paths = fmu_paths(args.fmu_dir) if args.fmu_dir else ensure_fmus()
-    print(f"fuzzing {', '.join(args.units)}: >= {args.calls} calls each, seed {args.seed}, "
-          f"call timeout {args.call_timeout} s")
+    print(
+        f"fuzzing {', '.join(args.units)}: >= {args.calls} calls each, seed {args.seed}, "
+        f"call timeout {args.call_timeout} s"
+    )
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [
             pool.submit(fuzz_unit, paths[unit], args.calls, args.seed, args.call_timeout)
@@ -107,28 +109,41 @@ def main(argv: list[str] | None = None) -> int:
         ]
         results = [f.result() for f in futures]
 
-    header = (f"{'unit':<11} {'cases':>6} {'calls':>8} {'OK':>7} {'Discard':>7} {'Error':>7} "
-              f"{'crash':>5} {'hang':>4} {'unlogged':>8} {'nonfinite':>9} {'forbidOK':>8} "
-              f"{'slowest':>8} {'calls/s':>7}")
+    header = (
+        f"{'unit':<11} {'cases':>6} {'calls':>8} {'OK':>7} {'Discard':>7} {'Error':>7} "
+        f"{'crash':>5} {'hang':>4} {'unlogged':>8} {'nonfinite':>9} {'forbidOK':>8} "
+        f"{'slowest':>8} {'calls/s':>7}"
+    )
     print(header)
     failed = False
     for r in results:
         s = r["statuses"]
-        print(f"{r['unit']:<11} {r['cases']:>6} {r['calls']:>8} {s.get('OK', 0):>7} "
-              f"{s.get('Discard', 0):>7} {s.get('Error', 0):>7} {r['crashes']:>5} "
-              f"{r['hangs']:>4} {r['unlogged_rejections']:>8} {r['nonfinite_outputs']:>9} "
-              f"{r['forbidden_answered_ok']:>8} {r['slowest_call_s']:>7.3f}s "
-              f"{r['calls'] / r['seconds']:>7.0f}")
-        bad = (r["crashes"] + r["hangs"] + r["unlogged_rejections"] + r["nonfinite_outputs"]
-               + r["forbidden_answered_ok"])
+        print(
+            f"{r['unit']:<11} {r['cases']:>6} {r['calls']:>8} {s.get('OK', 0):>7} "
+            f"{s.get('Discard', 0):>7} {s.get('Error', 0):>7} {r['crashes']:>5} "
+            f"{r['hangs']:>4} {r['unlogged_rejections']:>8} {r['nonfinite_outputs']:>9} "
+            f"{r['forbidden_answered_ok']:>8} {r['slowest_call_s']:>7.3f}s "
+            f"{r['calls'] / r['seconds']:>7.0f}"
+        )
+        bad = (
+            r["crashes"]
+            + r["hangs"]
+            + r["unlogged_rejections"]
+            + r["nonfinite_outputs"]
+            + r["forbidden_answered_ok"]
+        )
         failed |= bad > 0
     for r in results:
         for example in r["examples"]:
             print(f"\n[{r['unit']}] {example}")
     if args.json:
         args.json.write_text(json.dumps({"seed": args.seed, "results": results}, indent=1))
-    print("\nresult:", "FAILED" if failed else "no crash, hang, unlogged rejection, non-finite "
-          "output or forbidden call answered OK")
+    print(
+        "\nresult:",
+        "FAILED"
+        if failed
+        else "no crash, hang, unlogged rejection, non-finite output or forbidden call answered OK",
+    )
     return 1 if failed else 0
 
 

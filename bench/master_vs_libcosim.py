@@ -9,10 +9,10 @@ seed 7):
 * our master (``Master.run``, recording every signal), in its default mode
   (Gauss-Seidel, tether loop solved, input extrapolation, states saved for
   step retries), the same without step retries (then the native Gauss-Seidel
-  kernel ``orchestrator/native/gs_kernel.c`` runs whole steps, the loop solve
+  kernel ``orchestrator/cosim/native/gs_kernel.c`` runs whole steps, the loop solve
   included, in C), and in Jacobi mode (loop not solved, no extrapolation:
   libcosim's algorithm). The Jacobi mode runs on the product's fast path, the
-  C kernel ``orchestrator/native/jacobi_kernel.c`` that does the whole step of
+  C kernel ``orchestrator/cosim/native/jacobi_kernel.c`` that does the whole step of
   all units in one foreign call: with the default step retries (every state
   saved before each step, as the default mode does), without them
   (``max_step_retries = 0``: libcosim's calls exactly), and, for comparison,
@@ -55,10 +55,11 @@ import numpy as np
 from fmpy import extract, read_model_description
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from orchestrator.build import REPO_ROOT, ensure_fmus  # noqa: E402
-from orchestrator.master import Master  # noqa: E402
-from orchestrator.scenario import parse_scenario  # noqa: E402
-from orchestrator.system import read_ssd  # noqa: E402
+from orchestrator.cosim.master import Master  # noqa: E402
+from orchestrator.cosim.scenario import parse_scenario  # noqa: E402
+from orchestrator.cosim.ssp import read_ssd  # noqa: E402
+from orchestrator.kite.fmus import ensure_fmus  # noqa: E402
+from orchestrator.paths import REPO_ROOT  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 SSD = REPO_ROOT / "systems" / "kite_plant" / "SystemStructure.ssd"

@@ -12,7 +12,7 @@ Reports
   time is the fairer number, both are printed;
 * the whole 15-row optimiser table (sum of one solve per row);
 * a baseline: ``scipy.optimize.differential_evolution`` on the *same* slot model
-  (the vectorised numpy evaluator of ``orchestrator.optimizer.evaluate_slots``,
+  (the vectorised numpy evaluator of ``orchestrator.dive.optimizer.evaluate_slots``,
   the whole population per call, the strongest way to run DE here), with the
   constraints of eq. (11) as a penalty, started with a fixed seed. It is timed
   until its best feasible point is within 1e-3, 1e-4 and 1e-6 (relative) of our
@@ -38,13 +38,13 @@ from scipy.optimize import differential_evolution
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from orchestrator.aero.polar import read_polar  # noqa: E402
-from orchestrator.optimizer import (  # noqa: E402
+from orchestrator.dive.optimizer import (  # noqa: E402
     DEFAULT_POLAR,
     SlotOptimizer,
     evaluate_slots,
 )
-from orchestrator.table1 import PAPER_TABLE1  # noqa: E402
+from orchestrator.dive.table1 import PAPER_TABLE1  # noqa: E402
+from orchestrator.kite.aero.polar import read_polar  # noqa: E402
 
 DEG = math.pi / 180.0
 QUICK_ROWS = ((-3.0, 2.0), (-3.0, 8.0), (-2.0, 3.0), (-2.0, 6.0))
@@ -52,6 +52,7 @@ QUICK_ROWS = ((-3.0, 2.0), (-3.0, 8.0), (-2.0, 3.0), (-2.0, 6.0))
 
 class _TargetReachedError(Exception):
     """Raised inside DE's objective once the tightest target is reached (stops the run)."""
+
 
 GAPS = (1e-3, 1e-4, 1e-6)
 
@@ -121,9 +122,16 @@ def de_baseline(
     reached = 0
     try:
         differential_evolution(
-            objective, list(zip(lb, ub, strict=True)), seed=seed, maxiter=maxiter,
-            popsize=popsize, tol=1e-12, polish=False, vectorized=vectorized,
-            updating="deferred", callback=callback,
+            objective,
+            list(zip(lb, ub, strict=True)),
+            seed=seed,
+            maxiter=maxiter,
+            popsize=popsize,
+            tol=1e-12,
+            polish=False,
+            vectorized=vectorized,
+            updating="deferred",
+            callback=callback,
         )
     except _TargetReachedError:
         reached = 1
@@ -148,23 +156,30 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", choices=("all", "quick"), default="all")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--de-rows", type=int, default=2,
-                        help="how many rows the DE baseline runs on (slow)")
-    parser.add_argument("--de-scalar-rows", type=int, default=0,
-                        help="also run DE with one slot-model call per Omega on this many rows")
+    parser.add_argument(
+        "--de-rows", type=int, default=2, help="how many rows the DE baseline runs on (slow)"
+    )
+    parser.add_argument(
+        "--de-scalar-rows",
+        type=int,
+        default=0,
+        help="also run DE with one slot-model call per Omega on this many rows",
+    )
     parser.add_argument("--out", type=Path, default=None, help="write bench.json here")
     args = parser.parse_args(argv)
 
     t0 = time.perf_counter()
     opt = SlotOptimizer(read_polar(DEFAULT_POLAR))
     build = time.perf_counter() - t0
-    rows = ([r.key for r in PAPER_TABLE1] if args.rows == "all" else list(QUICK_ROWS))
+    rows = [r.key for r in PAPER_TABLE1] if args.rows == "all" else list(QUICK_ROWS)
     report: dict[str, object] = {"nlp_build_s": build, "rows": []}
     print(f"NLP build (once per polar): {build:.2f} s")
     for a, s in rows[:2]:  # first use builds the warm-start solver: not timed
         opt.optimize(a * DEG, s * DEG)
-    print("| alpha_crit | sigma_ref | P_cyc [kW] | median wall [s] | median CPU [s] | "
-          "min wall [s] | max wall [s] | NLP solves |")
+    print(
+        "| alpha_crit | sigma_ref | P_cyc [kW] | median wall [s] | median CPU [s] | "
+        "min wall [s] | max wall [s] | NLP solves |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     medians, cpu_medians = [], []
     results = {}
@@ -180,53 +195,89 @@ def main(argv: list[str] | None = None) -> int:
         medians.append(med)
         cpu_medians.append(cmed)
         results[(a, s)] = (res, med, cmed)
-        report["rows"].append({"alpha_crit_deg": a, "sigma_ref_deg": s,  # type: ignore[union-attr]
-                               "p_cyc_kW": res.p_cyc / 1e3, "median_s": med,
-                               "median_cpu_s": cmed, "times_s": times,
-                               "nlp_solves": res.stats["nlp_solves"]})
-        print(f"| {a:g} | {s:g} | {res.p_cyc / 1e3:.3f} | {med:.3f} | {cmed:.3f} | "
-              f"{min(times):.3f} | {max(times):.3f} | {res.stats['nlp_solves']} |")
-    print(f"median over rows of the per-row median: wall {statistics.median(medians):.3f} s, "
-          f"CPU {statistics.median(cpu_medians):.3f} s (goal <= 1 s); the {len(rows)} rows: "
-          f"wall {sum(medians):.2f} s, CPU {sum(cpu_medians):.2f} s")
+        report["rows"].append(
+            {
+                "alpha_crit_deg": a,
+                "sigma_ref_deg": s,  # type: ignore[union-attr]
+                "p_cyc_kW": res.p_cyc / 1e3,
+                "median_s": med,
+                "median_cpu_s": cmed,
+                "times_s": times,
+                "nlp_solves": res.stats["nlp_solves"],
+            }
+        )
+        print(
+            f"| {a:g} | {s:g} | {res.p_cyc / 1e3:.3f} | {med:.3f} | {cmed:.3f} | "
+            f"{min(times):.3f} | {max(times):.3f} | {res.stats['nlp_solves']} |"
+        )
+    print(
+        f"median over rows of the per-row median: wall {statistics.median(medians):.3f} s, "
+        f"CPU {statistics.median(cpu_medians):.3f} s (goal <= 1 s); the {len(rows)} rows: "
+        f"wall {sum(medians):.2f} s, CPU {sum(cpu_medians):.2f} s"
+    )
     report["median_of_medians_s"] = statistics.median(medians)
     report["median_of_medians_cpu_s"] = statistics.median(cpu_medians)
     report["table_s"] = sum(medians)
     report["table_cpu_s"] = sum(cpu_medians)
 
-    print("\nDE baseline (same slot model, vectorised, penalty); DE CPU time to within "
-          "1e-3 / 1e-4 / 1e-6 of our P_cyc, speed-up at 1e-6:")
-    print("| alpha_crit | sigma_ref | ours wall/CPU [s] | DE CPU to 1e-3, 1e-4, 1e-6 [s] | "
-          "DE reached 1e-6 | DE best [kW] | evaluations | speed-up wall/CPU |")
+    print(
+        "\nDE baseline (same slot model, vectorised, penalty); DE CPU time to within "
+        "1e-3 / 1e-4 / 1e-6 of our P_cyc, speed-up at 1e-6:"
+    )
+    print(
+        "| alpha_crit | sigma_ref | ours wall/CPU [s] | DE CPU to 1e-3, 1e-4, 1e-6 [s] | "
+        "DE reached 1e-6 | DE best [kW] | evaluations | speed-up wall/CPU |"
+    )
     print("|---|---|---|---|---|---|---|---|")
-    preferred = [k for k in ((-2.0, 6.0), (-3.0, 4.0), (-3.0, 8.0), (-2.0, 3.0), (-3.0, 2.0))
-                 if k in results]
+    preferred = [
+        k for k in ((-2.0, 6.0), (-3.0, 4.0), (-3.0, 8.0), (-2.0, 3.0), (-3.0, 2.0)) if k in results
+    ]
     de_rows = (preferred + [k for k in results if k not in preferred])[: args.de_rows]
     report["de"] = []
     for a, s in de_rows:
         res, med, cmed = results[(a, s)]
         de = de_baseline(opt, a * DEG, s * DEG, res.p_cyc)
         speed, cspeed = de["time_s"] / med, de["cpu_s"] / cmed
-        report["de"].append({"alpha_crit_deg": a, "sigma_ref_deg": s, "ours_s": med,  # type: ignore[union-attr]
-                             "ours_cpu_s": cmed, **de, "speed_up": speed,
-                             "speed_up_cpu": cspeed})
+        report["de"].append(
+            {
+                "alpha_crit_deg": a,
+                "sigma_ref_deg": s,
+                "ours_s": med,  # type: ignore[union-attr]
+                "ours_cpu_s": cmed,
+                **de,
+                "speed_up": speed,
+                "speed_up_cpu": cspeed,
+            }
+        )
         steps = ", ".join(f"{de[f'cpu_{g:g}_s']:.2f}" for g in GAPS)
-        print(f"| {a:g} | {s:g} | {med:.3f} / {cmed:.3f} | {steps} | {bool(de['reached'])} | "
-              f"{de['best_p_cyc_W'] / 1e3:.4f} | {de['evaluations']:.0f} | "
-              f"{speed:.0f}x / {cspeed:.0f}x |")
+        print(
+            f"| {a:g} | {s:g} | {med:.3f} / {cmed:.3f} | {steps} | {bool(de['reached'])} | "
+            f"{de['best_p_cyc_W'] / 1e3:.4f} | {de['evaluations']:.0f} | "
+            f"{speed:.0f}x / {cspeed:.0f}x |"
+        )
     if args.de_scalar_rows > 0:
         print("\nDE with a scalar objective (one Omega per slot-model call), to within 1e-6:")
-        print("| alpha_crit | sigma_ref | ours CPU [s] | DE CPU [s] | reached | evaluations | "
-              "speed-up |")
+        print(
+            "| alpha_crit | sigma_ref | ours CPU [s] | DE CPU [s] | reached | evaluations | "
+            "speed-up |"
+        )
         print("|---|---|---|---|---|---|---|")
         report["de_scalar"] = []
         for a, s in de_rows[: args.de_scalar_rows]:
             res, med, cmed = results[(a, s)]
             de = de_baseline(opt, a * DEG, s * DEG, res.p_cyc, vectorized=False)
-            report["de_scalar"].append({"alpha_crit_deg": a, "sigma_ref_deg": s,  # type: ignore[union-attr]
-                                        "ours_cpu_s": cmed, **de})
-            print(f"| {a:g} | {s:g} | {cmed:.3f} | {de['cpu_s']:.1f} | {bool(de['reached'])} | "
-                  f"{de['evaluations']:.0f} | {de['cpu_s'] / cmed:.0f}x |")
+            report["de_scalar"].append(
+                {
+                    "alpha_crit_deg": a,
+                    "sigma_ref_deg": s,  # type: ignore[union-attr]
+                    "ours_cpu_s": cmed,
+                    **de,
+                }
+            )
+            print(
+                f"| {a:g} | {s:g} | {cmed:.3f} | {de['cpu_s']:.1f} | {bool(de['reached'])} | "
+                f"{de['evaluations']:.0f} | {de['cpu_s'] / cmed:.0f}x |"
+            )
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "bench.json").write_text(json.dumps(report, indent=2), encoding="utf-8")

@@ -8,7 +8,7 @@ Exit status 0 only when every step passed and no sanitizer wrote a report.
 1. **Build** the FMUs with ``-fsanitize=address,undefined -fno-sanitize-recover=all``
    (CMake option ``KC_SANITIZE``) into a separate folder, ``<out>/fmus``
    (build tree ``<out>/cmake``); ``fmus/`` is left alone.
-2. **Native ASan + LSan**: the plain-C driver ``tests/native/kc_fmu_driver.c``,
+2. **Native ASan + LSan**: the plain-C driver ``tests/support/kc_fmu_driver.c``,
    itself compiled with the sanitizers, runs the 20 s open-loop reel-in
    maneuver of the three sanitized FMUs (state save/serialise/restore, a
    rollback, input derivatives) and 1000 instantiate/free cycles of each, with
@@ -50,21 +50,21 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from kc_native import compile_driver, unzip_fmu  # noqa: E402
+from support.kc_native import compile_driver, unzip_fmu  # noqa: E402
 
-from orchestrator.build import UNITS, build, ensure_fmus  # noqa: E402
+from orchestrator.kite.fmus import UNITS, build, ensure_fmus  # noqa: E402
 
 PYTEST_FILES = [
-    "tests/test_fmu_conformance.py",
-    "tests/test_kite_plant.py",
-    "tests/test_winch_motor.py",
-    "tests/test_dryden_wind.py",
-    "tests/test_fuzz_fmus.py",
-    "tests/test_fmu_regressions.py",
-    "tests/test_campaign.py",
-    "tests/test_jacobi_kernel.py",
-    "tests/test_gs_kernel.py",
-    "tests/test_fmu_unit.py",
+    "tests/fmus/test_fmu_conformance.py",
+    "tests/fmus/test_kite_plant.py",
+    "tests/fmus/test_winch_motor.py",
+    "tests/fmus/test_dryden_wind.py",
+    "tests/fmus/test_fuzz_fmus.py",
+    "tests/fmus/test_fmu_regressions.py",
+    "tests/cosim/test_campaign.py",
+    "tests/cosim/test_jacobi_kernel.py",
+    "tests/cosim/test_gs_kernel.py",
+    "tests/cosim/test_fmu_unit.py",
 ]
 
 
@@ -79,8 +79,9 @@ class Step:
 def _runtime(name: str) -> str:
     """Absolute path of a gcc sanitizer runtime (libasan.so, libubsan.so)."""
     compiler = shutil.which("gcc") or shutil.which("cc") or "gcc"
-    result = subprocess.run([compiler, f"-print-file-name={name}"], capture_output=True,
-                            text=True, check=True)
+    result = subprocess.run(
+        [compiler, f"-print-file-name={name}"], capture_output=True, text=True, check=True
+    )
     path = Path(result.stdout.strip()).resolve()
     if not path.is_file():
         raise RuntimeError(f"sanitizer runtime {name} not found (gcc says {path})")
@@ -120,8 +121,16 @@ def native_asan(out: Path, fmus: dict[str, Path], log_dir: Path) -> Step:
     driver = compile_driver(out / "bin", sanitize=True)
     dirs = {name: unzip_fmu(path, out / "unzipped") for name, path in fmus.items()}
     env = _sanitizer_env(log_dir, "native", leaks=True)
-    runs = [[str(driver), "maneuver", str(dirs["KitePlant"]), str(dirs["WinchMotor"]),
-             str(dirs["DrydenWind"]), "20"]]
+    runs = [
+        [
+            str(driver),
+            "maneuver",
+            str(dirs["KitePlant"]),
+            str(dirs["WinchMotor"]),
+            str(dirs["DrydenWind"]),
+            "20",
+        ]
+    ]
     runs += [[str(driver), "cycle", str(dirs[name]), "1000"] for name in UNITS]
     lines, ok, printed = [], True, 0
     for command in runs:
@@ -132,8 +141,12 @@ def native_asan(out: Path, fmus: dict[str, Path], log_dir: Path) -> Step:
     n_reports = len(_reports(log_dir)) + printed
     ok &= n_reports == 0
     summary = "\n    ".join(lines)
-    return Step("native driver, ASan+UBSan+LSan", ok, time.monotonic() - t0,
-                f"{n_reports} sanitizer reports\n    {summary}")
+    return Step(
+        "native driver, ASan+UBSan+LSan",
+        ok,
+        time.monotonic() - t0,
+        f"{n_reports} sanitizer reports\n    {summary}",
+    )
 
 
 def pytest_under_sanitizers(
@@ -144,15 +157,25 @@ def pytest_under_sanitizers(
     env["LD_PRELOAD"] = ":".join([_runtime("libasan.so"), _runtime("libubsan.so")])
     env["KITECOSIM_FMU_DIR"] = str(fmu_dir)
     env["KITECOSIM_FUZZ_CALLS"] = str(fuzz_calls)
-    # the master's C kernels (orchestrator/native) built with the sanitizers too, into a
+    # the master's C kernels (orchestrator/cosim/native) built with the sanitizers too, into a
     # cache of their own
     env["KITECOSIM_NATIVE_SANITIZE"] = "1"
     env["KITECOSIM_CACHE"] = str(out / "native-cache")
-    command = [sys.executable, "-m", "pytest", "-q", "-rfE", "--durations=15", "-p",
-               "no:cacheprovider",
-               *PYTEST_FILES, *(["-k", select] if select else [])]
-    result = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True,
-                            timeout=3600)
+    command = [
+        sys.executable,
+        "-m",
+        "pytest",
+        "-q",
+        "-rfE",
+        "--durations=15",
+        "-p",
+        "no:cacheprovider",
+        *PYTEST_FILES,
+        *(["-k", select] if select else []),
+    ]
+    result = subprocess.run(
+        command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=3600
+    )
     (out / "pytest.log").write_text(result.stdout + result.stderr)
     n_reports = len(_reports(log_dir)) + _printed_reports(result.stdout + result.stderr)
     tail = (result.stdout.strip().splitlines() or ["(no output)"])[-1]
@@ -162,8 +185,9 @@ def pytest_under_sanitizers(
         # the log stays in the build folder, which a CI run does not keep: name the
         # failing tests and show their assertion lines here
         summary += "\n    " + "\n    ".join(_failure_lines(result.stdout))
-    return Step("pytest, FMUs and kernels with ASan+UBSan (LD_PRELOAD)", ok, time.monotonic() - t0,
-                summary)
+    return Step(
+        "pytest, FMUs and kernels with ASan+UBSan (LD_PRELOAD)", ok, time.monotonic() - t0, summary
+    )
 
 
 def _failure_lines(pytest_output: str, limit: int = 60) -> list[str]:
@@ -182,11 +206,23 @@ def valgrind(out: Path) -> Step:
         return Step("valgrind memcheck", False, 0.0, "valgrind is not installed")
     driver = compile_driver(out / "bin", sanitize=False)
     dirs = {name: unzip_fmu(path, out / "unzipped-plain") for name, path in ensure_fmus().items()}
-    base = [tool, "--error-exitcode=99", "--leak-check=full", "--show-leak-kinds=all",
-            "--errors-for-leak-kinds=all", "--track-origins=yes"]
+    base = [
+        tool,
+        "--error-exitcode=99",
+        "--leak-check=full",
+        "--show-leak-kinds=all",
+        "--errors-for-leak-kinds=all",
+        "--track-origins=yes",
+    ]
     runs = {
-        "maneuver 20 s": [str(driver), "maneuver", str(dirs["KitePlant"]),
-                          str(dirs["WinchMotor"]), str(dirs["DrydenWind"]), "20"],
+        "maneuver 20 s": [
+            str(driver),
+            "maneuver",
+            str(dirs["KitePlant"]),
+            str(dirs["WinchMotor"]),
+            str(dirs["DrydenWind"]),
+            "20",
+        ],
         **{f"{name} x200": [str(driver), "cycle", str(dirs[name]), "200"] for name in UNITS},
     }
     ok, lines = True, []
@@ -200,17 +236,18 @@ def valgrind(out: Path) -> Step:
         lines.append(f"{label}: {n_errors} errors, {leaked} bytes in use at exit")
         if result.returncode != 0:
             (out / f"valgrind-{label.split()[0]}.log").write_text(result.stderr)
-    return Step("valgrind memcheck (plain build)", ok, time.monotonic() - t0,
-                "\n    ".join(lines))
+    return Step("valgrind memcheck (plain build)", ok, time.monotonic() - t0, "\n    ".join(lines))
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "sanitize")
-    parser.add_argument("--fuzz-calls", type=int, default=10_000,
-                        help="fuzzed FMI calls per FMU in the pytest step")
-    parser.add_argument("-k", dest="select", metavar="EXPR",
-                        help="only the pytest tests matching EXPR (pytest -k)")
+    parser.add_argument(
+        "--fuzz-calls", type=int, default=10_000, help="fuzzed FMI calls per FMU in the pytest step"
+    )
+    parser.add_argument(
+        "-k", dest="select", metavar="EXPR", help="only the pytest tests matching EXPR (pytest -k)"
+    )
     parser.add_argument("--skip-native", action="store_true")
     parser.add_argument("--skip-pytest", action="store_true")
     parser.add_argument("--skip-valgrind", action="store_true")
@@ -227,14 +264,17 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_native:
         steps.append(native_asan(out, fmus, log_dir))
     if not args.skip_pytest:
-        steps.append(pytest_under_sanitizers(out, out / "fmus", log_dir, args.fuzz_calls,
-                                             args.select))
+        steps.append(
+            pytest_under_sanitizers(out, out / "fmus", log_dir, args.fuzz_calls, args.select)
+        )
     if not args.skip_valgrind:
         steps.append(valgrind(out))
 
     for step in steps:
-        print(f"[{'ok' if step.ok else 'FAILED'}] {step.name} ({step.seconds:.0f} s)\n"
-              f"    {step.summary}")
+        print(
+            f"[{'ok' if step.ok else 'FAILED'}] {step.name} ({step.seconds:.0f} s)\n"
+            f"    {step.summary}"
+        )
     reports = _reports(log_dir)
     for report in reports:
         print(f"\n==== {report}\n{report.read_text()[-3000:]}")

@@ -9,11 +9,12 @@ the C sources in ``models/``; this package builds and drives them.
 __version__ = "0.1.0"
 
 
-def run(scenario, progress=None):  # noqa: ANN001, ANN201 - documented in orchestrator.master.run
-    """Run a scenario (a :class:`~orchestrator.scenario.Scenario` or a TOML path).
+def run(scenario, progress=None):  # noqa: ANN001, ANN201 - documented in orchestrator.cosim.master.run
+    """Run a scenario (a :class:`~orchestrator.cosim.scenario.Scenario` or a TOML path).
 
-    Returns a :class:`~orchestrator.results.RunResult`; see :func:`orchestrator.master.run`.
+    Returns a :class:`~orchestrator.cosim.results.RunResult`; see
+    :func:`orchestrator.cosim.master.run`.
     """
-    from orchestrator.master import run as _run
+    from orchestrator.cosim.master import run as _run
 
     return _run(scenario, progress=progress)

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.build import ensure_fmus
-from orchestrator.build import fmu_paths as fmu_paths_in
+from orchestrator.kite.fmus import ensure_fmus
+from orchestrator.kite.fmus import fmu_paths as fmu_paths_in
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,7 @@
  * CSV loading and piecewise-cubic Hermite interpolation with Bessel
  * (three-point parabola) slopes.  Plain C, no FMI types.  The rule is
  * documented in readme.md and implemented identically by the Python side
- * (orchestrator/aero); do not change one without the other.
+ * (orchestrator/kite/aero); do not change one without the other.
  */
 #ifndef KITE_PLANT_POLAR_H
 #define KITE_PLANT_POLAR_H

@@ -1,0 +1,482 @@
+"""``kitecosim`` verbs of the analysis: ``equilibria``, ``maps``, ``optimize``, ``table1``.
+
+Degrees appear only here, at the edge (options named ``-deg``/``-degps``);
+everything below works in SI units and radians. A bad option raises
+:class:`AnalysisOptionError` naming it (``kitecosim`` prints one line and exits
+with status 2); an unreachable σ_ref raises
+:class:`~orchestrator.dive.optimizer.InfeasibleError` with the best σ reachable
+(also status 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from orchestrator.errors import KitecosimError
+
+__all__ = ["AnalysisOptionError", "register"]
+
+DEG = math.pi / 180.0
+
+
+class AnalysisOptionError(KitecosimError, ValueError):
+    """A command-line option with an unusable value.
+
+    Parameters
+    ----------
+    option : str
+        The option as typed (e.g. ``--sigma-ref-deg``).
+    value : object
+        Its value.
+    reason : str
+        What is admissible.
+    """
+
+    def __init__(self, option: str, value: object, reason: str) -> None:
+        self.option = option
+        self.value = value
+        super().__init__(f"{option} {value!r}: {reason}")
+
+
+def _finite(option: str, value: float) -> float:
+    if not math.isfinite(value):
+        raise AnalysisOptionError(option, value, "must be a finite number")
+    return value
+
+
+def _positive(option: str, value: float) -> float:
+    if not (math.isfinite(value) and value > 0.0):
+        raise AnalysisOptionError(option, value, "must be a finite number > 0")
+    return value
+
+
+def _out_dir(option: str, path: str) -> Path:
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise AnalysisOptionError(option, path, f"cannot create folder ({exc.strerror})") from exc
+    return out
+
+
+def _polar(option: str, path: str | None) -> object:
+    from orchestrator.kite.aero.polar import DEFAULT_POLAR, PolarError, read_polar
+
+    file = DEFAULT_POLAR if path is None else Path(path)
+    try:
+        return read_polar(file)
+    except PolarError as exc:
+        raise AnalysisOptionError(option, str(file), exc.reason) from exc
+
+
+def _spec(args: argparse.Namespace) -> object:
+    from orchestrator.dive.optimizer import PassivePhaseSpec
+
+    eff = args.efficiency
+    if not (math.isfinite(eff) and 0.0 < eff <= 1.0):
+        raise AnalysisOptionError("--efficiency", eff, "must lie in (0, 1]")
+    return PassivePhaseSpec(efficiency=eff, efficiency_mode=args.eta_mode)
+
+
+def _add_polar_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--polar",
+        default=None,
+        metavar="CSV",
+        help="polar file (default: the KitePlant default naca4415.csv)",
+    )
+
+
+def _add_optimizer_options(p: argparse.ArgumentParser) -> None:
+    _add_polar_option(p)
+    p.add_argument(
+        "--eta-mode",
+        choices=("divide", "multiply"),
+        default="divide",
+        help="passive electric energy = mechanical / eta (default, eq. 8) "
+        "or x eta (eq. 11 as printed)",
+    )
+    p.add_argument("--efficiency", type=float, default=0.8, help="eta (default 0.8)")
+
+
+# -- equilibria -------------------------------------------------------------------------
+
+
+def _cmd_equilibria(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from orchestrator.kite.equilibria import find_equilibria, plot_equilibria
+    from orchestrator.kite.model import KiteModel
+
+    speeds = [_finite("--reel-speed", v) for v in args.reel_speed]
+    alpha_crit = _finite("--alpha-crit-deg", args.alpha_crit_deg) * DEG
+    r = _positive("--tether-length", args.tether_length)
+    wind = _positive("--wind-speed", args.wind_speed)
+    step = _positive("--theta-step-deg", args.theta_step_deg)
+    if step > 5.0:
+        raise AnalysisOptionError("--theta-step-deg", step, "must be <= 5")
+    out = _out_dir("--out", args.out)
+    model = KiteModel(_polar("--polar", args.polar))  # type: ignore[arg-type]
+    sets = [
+        find_equilibria(
+            model, dr, tether_length=r, wind=wind, alpha_crit=alpha_crit, theta_step=step * DEG
+        )
+        for dr in speeds
+    ]
+    table = pd.concat(
+        [es.table.assign(reel_speed_mps=es.reel_speed) for es in sets], ignore_index=True
+    )
+    table = table[["reel_speed_mps"] + [c for c in table.columns if c != "reel_speed_mps"]]
+    from orchestrator.cosim.results import write_table  # pandas only when a table is written
+
+    write_table(table, out / "equilibria.csv")
+    edges = pd.DataFrame(
+        [
+            {
+                "reel_speed_mps": es.reel_speed,
+                "theta_edge_deg": es.theta_edge / DEG,
+                "msns_theta_min_deg": es.msns["theta_deg"].min(),
+                "msns_theta_max_deg": es.msns["theta_deg"].max(),
+                "msns_sigma_min_deg": es.msns["sigma_deg"].min(),
+                "msns_sigma_max_deg": es.msns["sigma_deg"].max(),
+                "msns_tension_min_N": es.msns["tension_N"].min(),
+                "equilibria": len(es.table),
+            }
+            for es in sets
+        ]
+    )
+    write_table(edges, out / "window_edge.csv")
+    plot_equilibria(sets, out / "equilibria.png")
+    lines = [
+        "# θ-equilibria (θ̇ = 0), paper Fig. 4",
+        "",
+        f"r = {r:g} m, W_n = {wind:g} m/s, α∘ = {args.alpha_crit_deg:g}° (for σ).",
+        "",
+        "| ṙ [m/s] | θ† [deg] | MSNS θ̂ range [deg] | σ on MSNS [deg] | T̂ min on MSNS [N] |",
+        "|---|---|---|---|---|",
+    ]
+    for _, e in edges.iterrows():
+        lines.append(
+            f"| {e.reel_speed_mps:g} | {e.theta_edge_deg:.3f} | {e.msns_theta_min_deg:.2f} … "
+            f"{e.msns_theta_max_deg:.2f} | {e.msns_sigma_min_deg:.2f} … "
+            f"{e.msns_sigma_max_deg:.2f} | {e.msns_tension_min_N:.1f} |"
+        )
+    (out / "summary.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    for _, e in edges.iterrows():
+        print(
+            f"reel speed {e.reel_speed_mps:g} m/s: wind-window edge theta_dagger = "
+            f"{e.theta_edge_deg:.3f} deg; MSNS theta {e.msns_theta_min_deg:.2f} .. "
+            f"{e.msns_theta_max_deg:.2f} deg"
+        )
+    print(
+        f"wrote {out / 'equilibria.csv'}, {out / 'window_edge.csv'}, "
+        f"{out / 'equilibria.png'}, {out / 'summary.md'}"
+    )
+    return 0
+
+
+# -- maps -------------------------------------------------------------------------------
+
+
+def _cmd_maps(args: argparse.Namespace) -> int:
+    from orchestrator.kite.equilibria import plot_maps, quasi_steady_map
+    from orchestrator.kite.model import KiteModel
+
+    speeds = [_finite("--reel-speed", v) for v in args.reel_speed]
+    rates = [_finite("--dtheta-degps", v) * DEG for v in args.dtheta_degps]
+    alpha_crit = _finite("--alpha-crit-deg", args.alpha_crit_deg) * DEG
+    r = _positive("--tether-length", args.tether_length)
+    wind = _positive("--wind-speed", args.wind_speed)
+    out = _out_dir("--out", args.out)
+    model = KiteModel(_polar("--polar", args.polar))  # type: ignore[arg-type]
+    frame = quasi_steady_map(
+        model, rates, speeds, tether_length=r, wind=wind, alpha_crit=alpha_crit
+    )
+    from orchestrator.cosim.results import write_table
+
+    write_table(frame, out / "maps.csv")
+    plot_maps(frame, out / "maps.png")
+    print(
+        f"wrote {out / 'maps.csv'}, {out / 'maps.png'} "
+        f"({len(speeds)} reel speeds x {len(rates)} pitch rates)"
+    )
+    return 0
+
+
+# -- optimize ---------------------------------------------------------------------------
+
+
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from orchestrator.dive.optimizer import get_optimizer
+
+    alpha_crit = _finite("--alpha-crit-deg", args.alpha_crit_deg)
+    sigma_ref = _finite("--sigma-ref-deg", args.sigma_ref_deg)
+    if not -8.0 < alpha_crit < 10.0:
+        raise AnalysisOptionError(
+            "--alpha-crit-deg", alpha_crit, "must lie inside the attached-flow bracket (-8, 10) deg"
+        )
+    if args.starts < 1:
+        raise AnalysisOptionError("--starts", args.starts, "must be >= 1")
+    spec = _spec(args)
+    _polar("--polar", args.polar)  # a readable polar, or an error naming the option
+    opt = get_optimizer(args.polar, spec)  # type: ignore[arg-type]
+    res = opt.optimize(alpha_crit * DEG, sigma_ref * DEG, starts=args.starts)
+    values = res.to_reference_json()
+    if args.out is not None:
+        out = _out_dir("--out", args.out)
+        (out / "optimum.json").write_text(json.dumps(values, indent=2) + "\n", encoding="utf-8")
+        from orchestrator.cosim.results import write_table
+
+        write_table(_slot_frame(res), out / "slots.csv")
+    if args.json:
+        print(json.dumps(values))
+        return 0
+    v = values
+    print(
+        f"alpha_crit = {alpha_crit:g} deg, sigma_ref = {sigma_ref:g} deg "
+        f"(eta {spec.efficiency:g}, {spec.efficiency_mode})"
+    )  # type: ignore[attr-defined]
+    print(
+        f"Omega: gamma_theta = {v['gamma_theta_degps']:.4f} deg/s, mu_theta = "
+        f"{v['mu_theta_per_s']:.5f} 1/s, gamma_r = {v['gamma_r_mps']:.4f} m/s, "
+        f"mu_r = {v['mu_r_mps_per_deg']:.5f} m/(s deg)"
+    )
+    print(f"P_cyc = {v['P_cyc_kW']:.3f} kW")
+    print(
+        f"dtheta_ref (start, end) = ({v['dtheta_ref_start_degps']:.3f}, "
+        f"{v['dtheta_ref_end_degps']:.3f}) deg/s"
+    )
+    print(f"dr_ref (start, end) = ({v['dr_ref_start_mps']:.3f}, {v['dr_ref_end_mps']:.3f}) m/s")
+    print(
+        f"theta_end = {v['theta_end_deg']:.2f} deg, dt_p = {v['dt_p_s']:.2f} s, "
+        f"sigma_min = {v['sigma_min_deg']:.4f} deg ({res.n_slots} slots, "
+        f"{res.stats.get('time_s', math.nan):.2f} s)"
+    )
+    return 0
+
+
+def _slot_frame(res: object) -> object:
+    import numpy as np
+    import pandas as pd
+
+    ev = res.slots  # type: ignore[attr-defined]
+    n = res.n_slots  # type: ignore[attr-defined]
+    return pd.DataFrame(
+        {
+            "slot": np.arange(1, n + 1),
+            "theta_deg": ev.theta[0, :n] / DEG,
+            "dtheta_ref_degps": ev.dtheta[0, :n] / DEG,
+            "dr_ref_mps": ev.dr[0, :n],
+            "r_m": ev.r[0, :n],
+            "alpha_deg": ev.alpha[0, :n] / DEG,
+            "alpha0_deg": ev.alpha0[0, :n] / DEG,
+            "airspeed_mps": ev.airspeed[0, :n],
+            "tension_N": ev.tension[0, :n],
+            "sigma_deg": ev.sigma[0, :n] / DEG,
+            "dt_s": ev.dt[0, :n],
+        }
+    )
+
+
+# -- table1 -----------------------------------------------------------------------------
+
+
+def _cmd_table1(args: argparse.Namespace) -> int:
+    from orchestrator.dive.table1 import (
+        PAPER_TABLE1,
+        paper_row,
+        solve_table1,
+        write_table1,
+    )
+
+    spec = _spec(args)
+    polar = _polar("--polar", args.polar) if args.polar is not None else None
+    out = _out_dir("--out", args.out)
+    rows = PAPER_TABLE1
+    if args.rows:
+        from orchestrator.dive.table1_campaign import parse_rows
+
+        try:
+            keys = parse_rows(args.rows)
+            rows = tuple(paper_row(a, s) for a, s in keys or [])
+        except (ValueError, KitecosimError) as exc:
+            raise AnalysisOptionError("--rows", args.rows, str(exc)) from exc
+    if not args.optimizer_only:
+        if args.runs < 1:
+            raise AnalysisOptionError("--runs", args.runs, "must be >= 1")
+        if not 1 <= args.mu_max_pct <= 100:
+            raise AnalysisOptionError("--mu-max-pct", args.mu_max_pct, "must be within [1, 100]")
+        from orchestrator.kite.fmus import ensure_fmus
+
+        ensure_fmus()
+    solved = solve_table1(rows, polar=polar, spec=spec)  # type: ignore[arg-type]
+    if not args.optimizer_only:  # a row store of another job: refused before anything is written
+        from orchestrator.dive.table1_campaign import claim_row_stores
+
+        claim_row_stores(solved, out, args.runs, args.seed, args.force_new)
+    frame = write_table1(out, solved)
+    _plot_table1(frame, out / "table1.png")
+    if not args.optimizer_only:
+        from orchestrator.dive.table1_campaign import write_full_table1
+
+        write_full_table1(
+            out,
+            solved,
+            frame,
+            runs=args.runs,
+            mu_max_pct=args.mu_max_pct,
+            master_seed=args.seed,
+            workers=args.workers,
+            scheduler=args.scheduler,  # the row stores were claimed (and --force-new done) above
+        )
+    print((out / "table1.md").read_text(encoding="utf-8"))
+    print(f"wrote {out / 'table1.csv'}, {out / 'table1.md'}, {out / 'table1.png'}")
+    return 0
+
+
+def _plot_table1(frame: object, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    for a, marker in ((-3.0, "o"), (-2.0, "s")):
+        sub = frame[frame["alpha_crit_deg"] == a]  # type: ignore[index]
+        for ax, key, label in zip(
+            axes,
+            ("P_cyc_kW", "theta_end_deg", "dt_p_s"),
+            ("P_cyc [kW]", "θ̲ [deg]", "Δt_p [s]"),
+            strict=True,
+        ):
+            ax.plot(sub["sigma_ref_deg"], sub[key], marker + "-", label=f"ours α∘ = {a:g}°")
+            ax.plot(
+                sub["sigma_ref_deg"],
+                sub[f"{key}_paper"],
+                marker + "--",
+                mfc="none",
+                label=f"paper α∘ = {a:g}°",
+            )
+            ax.set_xlabel("σ_ref [deg]")
+            ax.set_ylabel(label)
+            ax.grid(True, lw=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Table 1, optimiser columns: ours vs paper")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+# -- registration -----------------------------------------------------------------------
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the verbs ``equilibria``, ``maps``, ``optimize`` and ``table1``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``kitecosim`` sub-parser collection.
+    """
+    p = sub.add_parser("equilibria", help="theta-equilibria, stability, MSNS (paper Fig. 4)")
+    p.add_argument(
+        "--reel-speed",
+        type=float,
+        nargs="+",
+        default=[0.0, -2.0, -5.0],
+        metavar="MPS",
+        help="reel speeds [m/s] (default 0 -2 -5)",
+    )
+    p.add_argument(
+        "--alpha-crit-deg",
+        type=float,
+        default=-2.0,
+        help="critical angle of attack for sigma [deg] (default -2)",
+    )
+    p.add_argument("--tether-length", type=float, default=500.0, help="r [m] (default 500)")
+    p.add_argument("--wind-speed", type=float, default=10.0, help="W_n [m/s] (default 10)")
+    p.add_argument(
+        "--theta-step-deg", type=float, default=0.25, help="theta grid step [deg] (default 0.25)"
+    )
+    _add_polar_option(p)
+    p.add_argument("--out", default="results/equilibria", help="output folder")
+    p.set_defaults(func=_cmd_equilibria)
+
+    p = sub.add_parser("maps", help="quasi-steady T and sigma vs theta (paper Fig. 5)")
+    p.add_argument(
+        "--reel-speed",
+        type=float,
+        nargs="+",
+        default=[-2.0, -4.0, -6.0],
+        metavar="MPS",
+        help="reel speeds [m/s] (default -2 -4 -6)",
+    )
+    p.add_argument(
+        "--dtheta-degps",
+        type=float,
+        nargs="+",
+        default=[0.0, -1.0, -2.0, -3.0],
+        metavar="DEGPS",
+        help="pitch rates dtheta [deg/s] (default 0 -1 -2 -3)",
+    )
+    p.add_argument(
+        "--alpha-crit-deg",
+        type=float,
+        default=-2.0,
+        help="critical angle of attack for sigma [deg] (default -2)",
+    )
+    p.add_argument("--tether-length", type=float, default=500.0, help="r [m] (default 500)")
+    p.add_argument("--wind-speed", type=float, default=10.0, help="W_n [m/s] (default 10)")
+    _add_polar_option(p)
+    p.add_argument("--out", default="results/maps", help="output folder")
+    p.set_defaults(func=_cmd_maps)
+
+    p = sub.add_parser("optimize", help="offline reference optimiser (eq. 7-11)")
+    p.add_argument(
+        "--alpha-crit-deg", type=float, required=True, help="critical angle of attack [deg]"
+    )
+    p.add_argument(
+        "--sigma-ref-deg", type=float, required=True, help="required robustness index [deg]"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--starts",
+        type=int,
+        default=1,
+        help="multi-start count: distinct slot counts started from (default 1)",
+    )
+    p.add_argument("--out", default=None, help="also write optimum.json and slots.csv here")
+    _add_optimizer_options(p)
+    p.set_defaults(func=_cmd_optimize)
+
+    p = sub.add_parser("table1", help="Table 1 beside the paper (optimiser and Monte Carlo)")
+    p.add_argument(
+        "--optimizer-only",
+        action="store_true",
+        help="only the optimiser columns (seconds; the full table takes minutes)",
+    )
+    p.add_argument("--rows", help='only these rows, e.g. "-2:6,-3:1" (alpha_crit:sigma_ref, deg)')
+    p.add_argument("--runs", type=int, default=20, help="maneuvers per turbulence level (20)")
+    p.add_argument(
+        "--mu-max-pct",
+        "--mu-max",
+        type=int,
+        default=30,
+        dest="mu_max_pct",
+        help="highest turbulence level searched [%%] (30)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="master seed of the campaigns (0)")
+    p.add_argument("--workers", type=int, default=2, help="local Dask workers (2)")
+    p.add_argument("--scheduler", help="address of an existing Dask scheduler")
+    p.add_argument("--out", default="results/table1", help="output folder")
+    p.add_argument(
+        "--force-new",
+        action="store_true",
+        help="discard the runs stored under --out/campaigns/ for these rows "
+        "(else a store of another job is refused)",
+    )
+    _add_optimizer_options(p)
+    p.set_defaults(func=_cmd_table1)

@@ -1,0 +1,192 @@
+"""C kernels of the master, compiled at first use and loaded through ctypes.
+
+The C sources live beside this file: ``jacobi_kernel.c``, the fast path of the
+Jacobi mode (:mod:`orchestrator.cosim.native.jacobi`), and ``gs_kernel.c``, the fast path of
+the default mode (:mod:`orchestrator.cosim.native.gauss_seidel`). A layer above may bring
+its own C source (the dive's native blocks, :mod:`orchestrator.dive.native_blocks`) and
+hand the kernel a :class:`NativeBlock`. :func:`load_library` compiles one with the C
+compiler (``$CC``, else ``cc`` or ``gcc``) into a cache folder, ``$KITECOSIM_CACHE`` or
+``build/native`` in the repository, under a name keyed by a hash of the source and the
+flags (a changed kernel gets a new library; concurrent builders agree through an atomic
+rename), and loads it. Without a working compiler it warns once and returns None: callers
+then take their pure-Python path, with the same results.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.paths import REPO_ROOT
+
+SOURCE_DIR = Path(__file__).resolve().parent
+CACHE_DIR = Path(os.environ.get("KITECOSIM_CACHE", REPO_ROOT / "build" / "native"))
+# warnings are on but not errors: a newer compiler's new warning must not cost the fast
+# path (tests/cosim/test_jacobi_kernel.py builds with -Werror to keep the sources clean)
+CFLAGS = ("-O2", "-std=c11", "-Wall", "-Wextra", "-Wpedantic", "-shared", "-fPIC")
+# KITECOSIM_NATIVE_SANITIZE=1 builds the kernels with ASan and UBSan (bench/sanitize.py
+# runs the kernel tests so, with the runtimes preloaded); the flags are part of the
+# cache key, so sanitized and plain libraries never mix
+if os.environ.get("KITECOSIM_NATIVE_SANITIZE") == "1":
+    CFLAGS += (
+        "-g",
+        "-fno-omit-frame-pointer",
+        "-fsanitize=address,undefined",
+        "-fno-sanitize-recover=all",
+    )
+
+_loaded: dict[str, ctypes.CDLL | None] = {}  # by source path without .c
+
+
+@dataclass
+class NativeBlock:
+    """A stateless Python unit's ``evaluate`` as a C function bound to its parameter struct.
+
+    The Gauss-Seidel kernel calls ``function(block, u, y)`` instead of the Python method;
+    a non-zero return is a failed evaluation whose reason is the struct's ``message``.
+
+    Attributes
+    ----------
+    function : int
+        Address of ``int evaluate(void *block, const double *u, double *y)``.
+    block : int
+        Address of the struct passed as ``block``.
+    struct : ctypes.Structure
+        That struct; its ``message`` field (a char array) holds the reason of a failed
+        evaluation.
+    keep : tuple
+        Objects the struct points into, kept alive with it.
+    """
+
+    function: int
+    block: int
+    struct: ctypes.Structure
+    keep: tuple = ()
+
+    @property
+    def message(self) -> str:
+        """Why the last evaluation failed."""
+        return bytes(self.struct.message).split(b"\0", 1)[0].decode(errors="replace")
+
+
+def find_compiler() -> str | None:
+    """The C compiler to use: ``$CC`` (default ``cc``) if found, else ``gcc``, else None."""
+    return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+
+
+def library_path(name: str, cache_dir: Path | None = None, source_dir: Path = SOURCE_DIR) -> Path:
+    """Where the library built from ``<source_dir>/<name>.c`` with :data:`CFLAGS` is cached."""
+    text = (source_dir / f"{name}.c").read_bytes()
+    digest = hashlib.sha256(text + b"\0" + " ".join(CFLAGS).encode()).hexdigest()[:16]
+    return (cache_dir or CACHE_DIR) / f"{name}_{digest}.so"
+
+
+def build_library(
+    name: str,
+    cache_dir: Path | None = None,
+    compiler: str | None = None,
+    source_dir: Path = SOURCE_DIR,
+) -> Path | None:
+    """Compile ``<source_dir>/<name>.c`` into the cache, if not there yet.
+
+    Parameters
+    ----------
+    name : str
+        Stem of the C source (``"jacobi_kernel"``).
+    cache_dir : Path, optional
+        Cache folder; :data:`CACHE_DIR` by default.
+    compiler : str, optional
+        Compiler executable; :func:`find_compiler` by default.
+    source_dir : Path
+        Folder of the source: this package's by default (the master's kernels); a layer
+        above passes its own (the dive's native blocks).
+
+    Returns
+    -------
+    Path or None
+        The shared library, or None (with a RuntimeWarning saying why) when
+        there is no compiler or the build fails.
+    """
+    source = source_dir / f"{name}.c"
+    if not source.exists():  # an install without the C sources
+        return _unavailable(name, f"{source} is missing")
+    library = library_path(name, cache_dir, source_dir)
+    if library.exists():
+        return library
+    compiler = compiler or find_compiler()
+    if compiler is None or shutil.which(compiler) is None:
+        return _unavailable(name, f"no C compiler found ({compiler or os.environ.get('CC', 'cc')})")
+    try:
+        library.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
+            out = Path(tmp) / library.name
+            command = [compiler, *CFLAGS, str(source), "-o", str(out)]
+            result = subprocess.run(command, capture_output=True, text=True)
+            if result.returncode != 0:
+                return _unavailable(name, f"{' '.join(command)}: {result.stderr.strip()[-500:]}")
+            out.replace(library)  # atomic: concurrent builders agree
+    except OSError as exc:  # a read-only cache folder, a full disk
+        return _unavailable(name, f"cannot build into {library.parent}: {exc}")
+    return library
+
+
+def load_library(name: str, source_dir: Path = SOURCE_DIR) -> ctypes.CDLL | None:
+    """The library of ``<source_dir>/<name>.c`` loaded (built first if needed); None without
+    a compiler.
+
+    Built and loaded once per process; a failure is warned about once.
+    """
+    key = str(source_dir / name)
+    if key not in _loaded:
+        library = build_library(name, source_dir=source_dir)
+        loaded = None
+        if library is not None:
+            try:
+                loaded = ctypes.CDLL(str(library))
+            except OSError as exc:  # a damaged cache entry: delete it to rebuild
+                _unavailable(name, f"cannot load {library}: {exc}")
+        _loaded[key] = loaded
+    return _loaded[key]
+
+
+def function_address(handle: object) -> int | None:
+    """Address of a ctypes function handle, for a kernel's function pointer (None: NULL)."""
+    return None if handle is None else ctypes.cast(handle, ctypes.c_void_p).value
+
+
+def writeable_address(array: np.ndarray, what: str) -> int:
+    """Address of a C-contiguous, writeable float64 array a kernel writes into."""
+    if array.dtype != np.float64 or not array.flags.c_contiguous or not array.flags.writeable:
+        raise ValueError(f"{what} must be a writeable C-contiguous float64 array")
+    return array.ctypes.data
+
+
+def _unavailable(name: str, why: str) -> None:
+    warnings.warn(
+        f"native kernel {name} unavailable, using the Python path ({why})",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+    return None
+
+
+__all__ = [
+    "CACHE_DIR",
+    "CFLAGS",
+    "NativeBlock",
+    "build_library",
+    "find_compiler",
+    "function_address",
+    "library_path",
+    "load_library",
+    "writeable_address",
+]

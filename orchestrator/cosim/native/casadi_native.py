@@ -1,0 +1,192 @@
+"""casadi functions compiled to native code and called through ctypes.
+
+casadi's Python call path costs 20–90 µs per call whatever the function; a
+controller evaluated at every 10 ms communication point cannot afford that.
+:func:`native` generates C for a :class:`casadi.Function` (casadi's own code
+generator), compiles it once with the C compiler into a cache folder (keyed by
+a hash of the source, so a changed function gets a new library) and calls it
+with preallocated buffers: about a microsecond per call. Without a working
+compiler the casadi function itself is used, with the same interface.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+import casadi as ca
+import numpy as np
+
+from orchestrator.paths import REPO_ROOT
+
+CACHE_DIR = Path(os.environ.get("KITECOSIM_CACHE", REPO_ROOT / "build" / "casadi"))
+
+# casadi's evaluation is thread-safe, its symbolics are not (reference counts and
+# caches of SX/MX/DM nodes; casadi/casadi#1355, #3518), and its Python calls release
+# the GIL: expressions are built by one thread at a time
+_BUILD_LOCK = threading.RLock()
+_Built = TypeVar("_Built")
+
+
+def built_once(maxsize: int) -> Callable[[Callable[..., _Built]], Callable[..., _Built]]:
+    """``functools.lru_cache(maxsize)`` whose misses are built under one process-wide
+    lock: threads asking at once (a Dask worker with several threads) get one object,
+    built once, and never build casadi expressions concurrently."""
+
+    def decorate(build: Callable[..., _Built]) -> Callable[..., _Built]:
+        cached = functools.lru_cache(maxsize=maxsize)(build)
+
+        @functools.wraps(build)
+        def get(*args: object) -> _Built:
+            with _BUILD_LOCK:
+                return cached(*args)
+
+        get.cache_clear = cached.cache_clear  # type: ignore[attr-defined]
+        return get
+
+    return decorate
+
+
+class NativeFunction:
+    """A casadi Function callable with numpy arrays at native speed.
+
+    Call ``f(a, b, ...)`` with one 1-D array (or sequence) per input; it returns
+    views of its internal output buffers (copy them to keep them past the next call).
+    The buffers belong to this object: callers in different threads each need their
+    own, from :meth:`copy` (which shares the compiled code).
+    """
+
+    def __init__(self, function: ca.Function) -> None:
+        self.function = function
+        self.name = function.name()
+        self.n_in, self.n_out = function.n_in(), function.n_out()
+        self._fn = None
+        self._allocate()
+        self._call = self._load()
+
+    def _allocate(self) -> None:
+        function = self.function
+        self._in = [np.zeros(function.nnz_in(i)) for i in range(self.n_in)]
+        self._out = [np.zeros(function.nnz_out(i)) for i in range(self.n_out)]
+
+    def copy(self) -> NativeFunction:
+        """The same compiled function with buffers of its own."""
+        twin = object.__new__(NativeFunction)
+        twin.function, twin.name = self.function, self.name
+        twin.n_in, twin.n_out = self.n_in, self.n_out
+        twin._fn = self._fn
+        twin._allocate()
+        twin._call = twin._bind() if self._fn is not None else twin._python_call()
+        return twin
+
+    def _load(self):  # noqa: ANN202 - returns a bound call
+        generator = ca.CodeGenerator(
+            f"{self.name}.c", {"with_header": False, "main": False, "casadi_int": "long long int"}
+        )
+        generator.add(self.function)
+        text = generator.dump()
+        digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+        library = CACHE_DIR / f"{self.name}_{digest}.so"
+        if not library.exists():
+            compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+            if compiler is None:
+                return self._fallback("no C compiler found")
+            CACHE_DIR.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=CACHE_DIR) as tmp:
+                c_file = Path(tmp) / f"{self.name}.c"
+                c_file.write_text(text)
+                out = Path(tmp) / library.name
+                result = subprocess.run(
+                    [compiler, "-O2", "-shared", "-fPIC", str(c_file), "-o", str(out), "-lm"],
+                    capture_output=True,
+                    text=True,
+                )
+                if result.returncode != 0:
+                    return self._fallback(result.stderr.strip()[-500:])
+                out.replace(library)  # atomic: concurrent builders agree
+        lib = ctypes.CDLL(str(library))
+        fn = getattr(lib, self.name)
+        fn.restype = ctypes.c_int
+        self._lib = lib
+        self._fn = fn
+        return self._bind()
+
+    def _bind(self):  # noqa: ANN202 - returns a bound call
+        """Work arrays and argument pointers into this object's buffers, and the call."""
+        fn = self._fn
+        sz_arg, sz_res, sz_iw, sz_w = (
+            self.function.sz_arg(),
+            self.function.sz_res(),
+            self.function.sz_iw(),
+            self.function.sz_w(),
+        )
+        dbl_p = ctypes.POINTER(ctypes.c_double)
+        self._arg = (dbl_p * max(sz_arg, 1))(*[a.ctypes.data_as(dbl_p) for a in self._in])
+        self._res = (dbl_p * max(sz_res, 1))(*[r.ctypes.data_as(dbl_p) for r in self._out])
+        self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
+        self._w = (ctypes.c_double * max(sz_w, 1))()
+        arg, res, iw, w = self._arg, self._res, self._iw, self._w
+
+        def call() -> int:
+            return fn(arg, res, iw, w, 0)
+
+        return call
+
+    def _fallback(self, why: str):  # noqa: ANN202
+        warnings.warn(
+            f"casadi function {self.name} runs without native code ({why})",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return self._python_call()
+
+    def _python_call(self):  # noqa: ANN202
+        def call() -> int:
+            outs = self.function(*[ca.DM(a) for a in self._in])
+            outs = outs if isinstance(outs, tuple | list) else [outs]
+            for buf, value in zip(self._out, outs, strict=True):
+                buf[:] = np.asarray(value).ravel(order="F")
+            return 0
+
+        return call
+
+    def c_handle(self) -> tuple[int, int, int, object, object] | None:
+        """The compiled function for calls from C, or None without native code.
+
+        ``(function, arg, res, iw, w)``: the address of the generated
+        ``int f(const double **arg, double **res, long long *iw, double *w, int mem)``
+        and of this object's argument and result pointer arrays (into the input
+        and output buffers ``__call__`` uses) and work arrays.
+        """
+        fn = self._fn
+        if fn is None:
+            return None
+        return (
+            ctypes.cast(fn, ctypes.c_void_p).value,
+            ctypes.addressof(self._arg),
+            ctypes.addressof(self._res),
+            self._iw,
+            self._w,
+        )
+
+    def __call__(self, *inputs: object) -> list[np.ndarray]:
+        for buf, value in zip(self._in, inputs, strict=True):
+            buf[:] = value
+        if self._call() != 0:
+            raise RuntimeError(f"casadi function {self.name} failed")
+        return self._out
+
+
+def native(function: ca.Function) -> NativeFunction:
+    """Compile (or load from the cache) ``function`` and return it ready to call."""
+    return NativeFunction(function)

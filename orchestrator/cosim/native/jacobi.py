@@ -1,0 +1,234 @@
+"""The native fast path of the master's Jacobi mode (``jacobi_kernel.c``).
+
+:class:`JacobiKernel` binds the C kernel to a master's FMU units and buffers:
+one :meth:`JacobiKernel.step` does, in one foreign call, what the Python path
+of :class:`orchestrator.cosim.master.Master` does in ``_transfer_jacobi``,
+``_step_all`` and ``_read_all`` (about 3 foreign calls per unit and step, plus
+their Python frames): the same FMI calls, in the same order, on the same
+buffers, so the results are bit-identical. With step retries (``save_states``)
+the kernel also saves every unit's state before stepping, as ``_step_all``
+does, and keeps those states after a failed ``fmi2DoStep`` for the master's
+rollback.
+
+It reads the private fast-path handles of :class:`orchestrator.cosim.fmu.FmuUnit`
+(component pointer, raw FMI function handles, value reference arrays) and so,
+beside that module, is the only place that names FMI functions.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+from collections.abc import Sequence
+from ctypes import POINTER, byref, c_double, c_int, c_size_t, c_void_p
+
+import numpy as np
+
+from orchestrator.cosim.fmu import FmuUnit
+from orchestrator.cosim.native import function_address, load_library, writeable_address
+from orchestrator.errors import UnitError
+
+# the kernel's phases (KC_SET ... KC_GET in jacobi_kernel.c) and their FMI functions
+PHASE_FUNCTIONS = (
+    "fmi2SetReal",
+    "fmi2GetFMUstate",
+    "fmi2DoStep",
+    "fmi2FreeFMUstate",
+    "fmi2GetReal",
+)
+_DO_STEP = PHASE_FUNCTIONS.index("fmi2DoStep")
+
+
+class KcUnit(ctypes.Structure):
+    """One unit of the kernel (the layout of ``KcUnit`` in jacobi_kernel.c)."""
+
+    _fields_ = [
+        ("component", c_void_p),
+        ("set_real", c_void_p),
+        ("get_real", c_void_p),
+        ("do_step", c_void_p),
+        ("get_state", c_void_p),
+        ("free_state", c_void_p),
+        ("in_vr", c_void_p),
+        ("n_in", c_size_t),
+        ("in_src", c_void_p),
+        ("in_buf", c_void_p),
+        ("out_vr", c_void_p),
+        ("n_out", c_size_t),
+        ("out", c_void_p),
+        ("state", c_void_p),
+    ]
+
+
+class KcJacobi(ctypes.Structure):
+    """The kernel's context (the layout of ``KcJacobi`` in jacobi_kernel.c)."""
+
+    _fields_ = [
+        ("units", POINTER(KcUnit)),
+        ("n_units", c_size_t),
+        ("y", c_void_p),
+        ("step", c_double),
+        ("save_states", c_int),
+        ("failed_unit", c_int),
+        ("phase", c_int),
+        ("status", c_int),
+    ]
+
+
+class JacobiKernel:
+    """The C Jacobi step bound to a master's FMU units and buffers.
+
+    Build it with :meth:`build` (which returns None where the kernel cannot be
+    used); the arrays given must stay allocated in place for the kernel's life
+    (the master's ``y``, input buffers and output views are).
+
+    Parameters
+    ----------
+    library : ctypes.CDLL
+        The loaded ``jacobi_kernel`` library.
+    units : sequence of FmuUnit
+        The units, in the master's evaluation order.
+    in_index : sequence of ndarray
+        Per unit, positions in ``y`` of the sources of its connected inputs.
+    in_buf : sequence of ndarray
+        Per unit, the buffer its inputs are gathered into and set from.
+    out : sequence of ndarray
+        Per unit, its slice of ``y`` (views), written by ``fmi2GetReal``.
+    y : ndarray
+        The master's output vector.
+    step : float
+        The communication step h [s].
+    save_states : bool
+        Save every unit's state at t before stepping (the master retries
+        rejected steps): the states of a failed ``fmi2DoStep`` are then
+        handed over by :meth:`take_states`.
+    """
+
+    def __init__(
+        self,
+        library: ctypes.CDLL,
+        units: Sequence[FmuUnit],
+        in_index: Sequence[np.ndarray],
+        in_buf: Sequence[np.ndarray],
+        out: Sequence[np.ndarray],
+        y: np.ndarray,
+        step: float,
+        save_states: bool,
+    ) -> None:
+        self.units = list(units)
+        self.step_size = float(step)
+        self.save_states = bool(save_states)
+        self._keep: list[object] = [y]  # everything the C side points into
+        self._units = (KcUnit * len(self.units))()
+        for slot, unit, index, buf, view in zip(
+            self._units, self.units, in_index, in_buf, out, strict=True
+        ):
+            src = np.ascontiguousarray(index, dtype=np.intp)
+            if src.size != unit._n_in or buf.size != unit._n_in or view.size != unit._n_out:
+                raise ValueError(f"unit '{unit.name}': buffer sizes do not match its interface")
+            if src.size and (src.min() < 0 or src.max() >= y.size):
+                raise ValueError(f"unit '{unit.name}': input source outside y")
+            self._keep += [src, buf, view, unit._in_vr, unit._out_vr, unit]
+            slot.component = unit._cp.value
+            slot.set_real = function_address(unit._set_real_c)
+            slot.get_real = function_address(unit._get_real_c)
+            slot.do_step = function_address(unit._do_step_c)
+            if self.save_states:
+                slot.get_state = function_address(unit._get_state_c)
+                slot.free_state = function_address(unit._free_state_c)
+            slot.in_vr = ctypes.addressof(unit._in_vr)
+            slot.n_in = unit._n_in
+            slot.in_src = src.ctypes.data
+            slot.in_buf = writeable_address(buf, "an input buffer")
+            slot.out_vr = ctypes.addressof(unit._out_vr)
+            slot.n_out = unit._n_out
+            slot.out = writeable_address(view, "an output view")
+        self._ctx = KcJacobi(
+            units=self._units,
+            n_units=len(self.units),
+            y=y.ctypes.data,
+            step=self.step_size,
+            save_states=int(self.save_states),
+        )
+        function = library.kc_jacobi_step
+        function.restype = c_int
+        function.argtypes = None  # arguments are passed as ready ctypes values
+        self._call = functools.partial(function, byref(self._ctx))
+
+    @classmethod
+    def build(
+        cls,
+        units: Sequence[object],
+        in_index: Sequence[np.ndarray],
+        in_buf: Sequence[np.ndarray],
+        out: Sequence[np.ndarray],
+        y: np.ndarray,
+        step: float,
+        save_states: bool,
+    ) -> JacobiKernel | None:
+        """The kernel for these units, or None where it does not apply.
+
+        None when a unit is not an :class:`FmuUnit` (exactly: a subclass may
+        change the calls), when states are to be saved and a unit lacks
+        ``fmi2GetFMUstate`` or ``fmi2SetFMUstate`` or ``fmi2FreeFMUstate`` (the
+        Python path then reports it), or when the library cannot be built.
+        Arguments as for the constructor.
+        """
+        if not units or not all(type(u) is FmuUnit for u in units):
+            return None
+        fmus: list[FmuUnit] = list(units)  # type: ignore[arg-type]
+        if save_states and any(
+            None in (u._get_state_c, u._set_state_c, u._free_state_c) for u in fmus
+        ):
+            return None
+        library = load_library("jacobi_kernel")
+        if library is None:
+            return None
+        return cls(library, fmus, in_index, in_buf, out, y, step, save_states)
+
+    def step(self, t: float) -> bool:
+        """One Jacobi step over [t, t + h] of every unit; False if a unit failed.
+
+        On success every unit's ``time`` is t + h (as after ``FmuUnit.do_step``);
+        after a failure, :meth:`error` tells which unit and call.
+        """
+        if self._call(c_double(t)):
+            return False
+        t_next = t + self.step_size
+        for unit in self.units:
+            unit.time = t_next
+        return True
+
+    def error(self, t: float) -> UnitError:
+        """The failure of the last :meth:`step` (at ``t``) as the Python path raises it.
+
+        Sets the units' ``time`` as the Python path leaves it (units stepped
+        before a failing ``fmi2DoStep`` are at t + h, the failing one at t) and
+        builds the error with the failing unit's log lines
+        (:meth:`FmuUnit._fail`).
+        """
+        ctx = self._ctx
+        index, phase = ctx.failed_unit, ctx.phase
+        t_next = t + self.step_size
+        for i, unit in enumerate(self.units):
+            stepped = phase > _DO_STEP or (phase == _DO_STEP and i < index)
+            unit.time = t_next if stepped else t
+        return self.units[index]._fail(PHASE_FUNCTIONS[phase], ctx.status)
+
+    def take_states(self, t: float) -> dict[str, object]:
+        """The states saved at ``t`` by a step whose ``fmi2DoStep`` failed, by unit name.
+
+        Tokens of :meth:`FmuUnit.get_state`; the caller restores and frees them
+        (the kernel forgets them). Empty unless states were saved and the
+        failure was in ``fmi2DoStep`` (the kernel frees them otherwise).
+        """
+        if not self.save_states or self._ctx.phase != _DO_STEP:
+            return {}
+        states = {}
+        for slot, unit in zip(self._units, self.units, strict=True):
+            states[unit.name] = (c_void_p(slot.state), t)
+            slot.state = None
+        return states
+
+
+__all__ = ["PHASE_FUNCTIONS", "JacobiKernel", "KcJacobi", "KcUnit"]

@@ -1,0 +1,256 @@
+"""Table 1, simulation columns: closed-loop dives and the admissible turbulence μ†, ‖W̄_t‖.
+
+For every optimised row: one dive without turbulence (the closed loop's P_cyc, Δt_p,
+θ̲, σ_min and tracking errors beside the optimiser's) and the μ† search of
+:mod:`orchestrator.dive.robustness` (20 maneuvers per level, at most 1 failure). All rows
+share one Dask cluster; every run is stored under ``out/campaigns/<row>/`` so an
+interrupted table resumes. Each row's store knows its job (the row's dive scenario,
+runs, failures allowed, seed): every row's store is checked before the first run, and
+one of another job (other ``--runs``, ``--seed``, optimiser settings...) is refused
+unless ``force_new`` discards the stores of the rows asked for.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from orchestrator.cosim.campaign import close_client, start_client
+from orchestrator.cosim.master import Master
+from orchestrator.dive.control import DEG, Reference
+from orchestrator.dive.robustness import (
+    MAX_FAILURES,
+    admissible_turbulence,
+    claim_store,
+    robustness_job,
+)
+from orchestrator.dive.scenarios import dive_metrics, dive_scenario, dive_scenario_dict
+
+#: closed-loop columns added per row (without turbulence)
+CLOSED_LOOP = (
+    "P_cyc_kW",
+    "dt_p_s",
+    "theta_end_deg",
+    "sigma_min_deg",
+    "dtheta_error_max_degps",
+    "dr_error_max_mps",
+)
+
+
+def claim_row_stores(
+    solved: Sequence[tuple[object, object, float]],
+    out: Path,
+    runs: int = 20,
+    master_seed: int = 0,
+    force_new: bool = False,
+) -> None:
+    """Check (or write) the job of every optimised row's store under ``out/campaigns/``.
+
+    Raises
+    ------
+    CampaignError
+        A row's store holds another job (other runs, seed, reference...), named in one
+        line; ``force_new`` discards the stores of these rows instead.
+    """
+    from orchestrator.dive.optimizer import OptimizerResult
+
+    for row, outcome, _seconds in solved:
+        if isinstance(outcome, OptimizerResult):
+            ac = row.alpha_crit_deg  # type: ignore[attr-defined]
+            reference = Reference.from_paper_units(outcome.to_json_dict())
+            doc = dive_scenario_dict(reference, ac * DEG)
+            job = robustness_job(doc, runs, MAX_FAILURES, master_seed)
+            claim_store(_row_folder(out, row), job, force_new)
+
+
+def campaign_columns(
+    solved: Sequence[tuple[object, object, float]],
+    out: Path,
+    runs: int = 20,
+    mu_max_pct: int = 30,
+    master_seed: int = 0,
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: bool | None = None,
+    force_new: bool = False,
+) -> pd.DataFrame:
+    """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`.
+
+    Returns one record per row: ``alpha_crit_deg, sigma_ref_deg``, ``closed_loop_<key>``
+    for the keys of :data:`CLOSED_LOOP`, ``closed_loop_status``, ``mu_dagger_pct``,
+    ``Wt_max_mps`` with ``_paper`` and ``_dev``, ``mu_capped``, ``campaign_runs`` and
+    ``campaign_time_s``. Infeasible rows get NaN and their status.
+
+    Raises
+    ------
+    CampaignError
+        Before any run, when the store of a row holds another job (``force_new``
+        discards the stores of these rows instead).
+    """
+    from orchestrator.dive.optimizer import OptimizerResult
+
+    claim_row_stores(solved, out, runs, master_seed, force_new)  # before the first run
+    client = start_client(workers, scheduler)
+    records = []
+    try:
+        for row, outcome, _seconds in solved:
+            ac, sr = row.alpha_crit_deg, row.sigma_ref_deg  # type: ignore[attr-defined]
+            rec: dict[str, object] = {"alpha_crit_deg": ac, "sigma_ref_deg": sr}
+            started = time.perf_counter()
+            if not isinstance(outcome, OptimizerResult):
+                rec.update({f"closed_loop_{k}": math.nan for k in CLOSED_LOOP})
+                rec.update(
+                    closed_loop_status="no reference",
+                    mu_dagger_pct=math.nan,
+                    Wt_max_mps=math.nan,
+                    mu_capped=False,
+                    campaign_runs=0,
+                )
+            else:
+                reference = Reference.from_paper_units(outcome.to_json_dict())
+                with Master(dive_scenario(reference, ac * DEG)) as master:
+                    result = master.run(progress=False)
+                metrics = dive_metrics(result)
+                rec.update({f"closed_loop_{k}": metrics[k] for k in CLOSED_LOOP})
+                rec["closed_loop_status"] = result.status
+                search = admissible_turbulence(
+                    dive_scenario_dict(reference, ac * DEG),
+                    _row_folder(out, row),
+                    runs=runs,
+                    max_failures=MAX_FAILURES,
+                    mu_max_pct=mu_max_pct,
+                    master_seed=master_seed,
+                    client=client,
+                    progress=progress,
+                )
+                rec.update(
+                    mu_dagger_pct=(
+                        math.nan if search.mu_dagger_pct is None else float(search.mu_dagger_pct)
+                    ),
+                    Wt_max_mps=search.wt_max_mps,
+                    mu_capped=search.capped,
+                    campaign_runs=int(sum(lv.runs for lv in search.levels)),
+                )
+            for key, paper_key in (
+                ("mu_dagger_pct", "mu_dagger_pct"),
+                ("Wt_max_mps", "wt_max_mps"),
+            ):
+                paper = float(getattr(row, paper_key))
+                rec[f"{key}_paper"] = paper
+                rec[f"{key}_dev"] = float(rec[key]) - paper  # type: ignore[arg-type]
+            rec["campaign_time_s"] = time.perf_counter() - started
+            records.append(rec)
+            print(
+                f"  row ({ac:g}, {sr:g}): closed loop {rec['closed_loop_status']}, "
+                f"mu_dagger {rec['mu_dagger_pct']} % (paper {rec['mu_dagger_pct_paper']:g}), "
+                f"|W_t|max {rec['Wt_max_mps']:.2f} m/s (paper {rec['Wt_max_mps_paper']:g}), "
+                f"{rec['campaign_time_s']:.0f} s",
+                flush=True,
+            )
+    finally:
+        close_client(client)
+    return pd.DataFrame.from_records(records)
+
+
+def _row_folder(out: Path, row: object) -> Path:
+    """The store folder of a row: ``out/campaigns/alpha-2_sigma6``."""
+    ac, sr = row.alpha_crit_deg, row.sigma_ref_deg  # type: ignore[attr-defined]
+    return out / "campaigns" / f"alpha{ac:+g}_sigma{sr:g}"
+
+
+def merge_tables(optimizer_frame: pd.DataFrame, campaign_frame: pd.DataFrame) -> pd.DataFrame:
+    """The optimiser table with the simulation columns joined on (α∘, σ_ref)."""
+    return optimizer_frame.merge(campaign_frame, on=["alpha_crit_deg", "sigma_ref_deg"], how="left")
+
+
+def campaign_markdown(frame: pd.DataFrame) -> str:
+    """Markdown of the simulation columns, ours / paper."""
+    lines = [
+        "| α∘ [deg] | σ_ref [deg] | closed-loop P_cyc [kW] | Δt_p [s] | σ_min [deg] "
+        "| μ† [%] ours / paper | ‖W̄_t‖ [m/s] ours / paper |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for _, r in frame.iterrows():
+        mu = "-" if math.isnan(r["mu_dagger_pct"]) else f"{r['mu_dagger_pct']:.0f}"
+        if r.get("mu_capped", False):
+            mu = f"≥ {mu}"
+        lines.append(
+            f"| {r['alpha_crit_deg']:g} | {r['sigma_ref_deg']:g} | "
+            f"{r['closed_loop_P_cyc_kW']:.2f} | {r['closed_loop_dt_p_s']:.1f} | "
+            f"{r['closed_loop_sigma_min_deg']:.2f} | {mu} / {r['mu_dagger_pct_paper']:g} | "
+            f"{r['Wt_max_mps']:.2f} / {r['Wt_max_mps_paper']:g} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def parse_rows(text: str | None) -> list[tuple[float, float]] | None:
+    """``--rows "-2:6,-3:1"`` -> [(-2, 6), (-3, 1)] (α∘:σ_ref in degrees); None for all."""
+    if not text:
+        return None
+    rows = []
+    for item in text.split(","):
+        a, sep, s = item.strip().partition(":")
+        try:
+            rows.append((float(a), float(s)))
+        except ValueError:
+            raise ValueError(
+                f"--rows {text!r}: {item!r} is not ALPHA_CRIT_DEG:SIGMA_REF_DEG"
+            ) from None
+        if not sep:
+            raise ValueError(f"--rows {text!r}: {item!r} is not ALPHA_CRIT_DEG:SIGMA_REF_DEG")
+    return rows
+
+
+def write_full_table1(
+    out: Path,
+    solved: Sequence[tuple[object, object, float]],
+    optimizer_frame: pd.DataFrame,
+    **campaign: object,
+) -> pd.DataFrame:
+    """All nine columns: write ``table1.csv`` (optimiser and simulation columns with the
+    paper's values and deviations), ``table1.md`` and ``table1_campaign.png``."""
+    started = time.perf_counter()
+    sim = campaign_columns(solved, out, **campaign)  # type: ignore[arg-type]
+    frame = merge_tables(optimizer_frame, sim)
+    frame.to_csv(out / "table1.csv", index=False, float_format="%.6g")
+    with open(out / "table1.md", "a", encoding="utf-8") as md:
+        md.write(
+            "\n## Simulation columns (closed loop, Monte Carlo): ours / paper\n\n"
+            f"{int(sim['campaign_runs'].sum())} maneuvers in "
+            f"{time.perf_counter() - started:.0f} s.\n\n" + campaign_markdown(sim)
+        )
+    _plot_campaign(sim, out / "table1_campaign.png")
+    return frame
+
+
+def _plot_campaign(sim: pd.DataFrame, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    for ac, group in sim.groupby("alpha_crit_deg"):
+        for ax, key, label in (
+            (axes[0], "mu_dagger_pct", "μ† [%]"),
+            (axes[1], "Wt_max_mps", "‖W̄_t‖ [m/s]"),
+        ):
+            (line,) = ax.plot(group["sigma_ref_deg"], group[key], "o-", label=f"ours, α∘ = {ac:g}°")
+            ax.plot(
+                group["sigma_ref_deg"],
+                group[f"{key}_paper"],
+                "s--",
+                color=line.get_color(),
+                alpha=0.6,
+                label=f"paper, α∘ = {ac:g}°",
+            )
+            ax.set(xlabel="σ_ref [deg]", ylabel=label)
+            ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Table 1, admissible turbulence: ours vs the paper", fontsize=10)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,156 @@
+"""Build the plant FMUs (``kitecosim build``) from ``models/`` with CMake.
+
+The FMUs land in ``fmus/``. :func:`ensure_fmus` rebuilds only when an FMU is
+missing or older than any file under ``models/``, so every command can call it
+cheaply before it needs the FMUs.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from orchestrator.errors import BuildError
+from orchestrator.paths import REPO_ROOT
+
+MODELS_DIR = REPO_ROOT / "models"
+FMU_DIR = REPO_ROOT / "fmus"
+BUILD_DIR = REPO_ROOT / "build" / "cmake"
+
+#: model identifier -> folder under ``models/``
+UNITS: dict[str, str] = {
+    "KitePlant": "kite_plant",
+    "WinchMotor": "winch_motor",
+    "DrydenWind": "dryden_wind",
+}
+
+
+def fmu_paths(fmu_dir: Path = FMU_DIR) -> dict[str, Path]:
+    """Paths of the three plant FMUs (which may not exist yet)."""
+    return {name: fmu_dir / f"{name}.fmu" for name in UNITS}
+
+
+def _newest_source_mtime() -> float:
+    newest = 0.0
+    for path in MODELS_DIR.rglob("*"):
+        if path.is_file() and "__pycache__" not in path.parts:
+            newest = max(newest, path.stat().st_mtime)
+    return newest
+
+
+def is_stale(fmu_dir: Path = FMU_DIR) -> bool:
+    """True when an FMU is missing or older than a file under ``models/``."""
+    newest = _newest_source_mtime()
+    for path in fmu_paths(fmu_dir).values():
+        if not path.exists() or path.stat().st_mtime < newest:
+            return True
+    return False
+
+
+def _run(step: str, command: list[str], verbose: bool) -> None:
+    result = subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if verbose:
+        sys.stdout.write(result.stdout)
+    if result.returncode != 0:
+        raise BuildError(step, command, result.stdout)
+
+
+def build(
+    fmu_dir: Path = FMU_DIR,
+    build_dir: Path = BUILD_DIR,
+    sanitize: bool = False,
+    clean: bool = False,
+    verbose: bool = False,
+) -> dict[str, Path]:
+    """Configure and build every FMU with CMake.
+
+    Parameters
+    ----------
+    fmu_dir : Path
+        Output folder of the ``.fmu`` files.
+    build_dir : Path
+        CMake build folder.
+    sanitize : bool
+        Compile with AddressSanitizer and UndefinedBehaviorSanitizer.
+    clean : bool
+        Remove the build folder first.
+    verbose : bool
+        Echo the compiler output.
+
+    Returns
+    -------
+    dict of str to Path
+        Model identifier to FMU path.
+    """
+    cmake = shutil.which("cmake")
+    if cmake is None:
+        raise BuildError("configure", ["cmake"], "cmake is not on PATH")
+    if clean and build_dir.exists():
+        shutil.rmtree(build_dir)
+    build_dir.mkdir(parents=True, exist_ok=True)
+    _run(
+        "configure",
+        [
+            cmake,
+            "-S",
+            str(MODELS_DIR),
+            "-B",
+            str(build_dir),
+            f"-DKC_FMU_DIR={fmu_dir}",
+            f"-DKC_SANITIZE={'ON' if sanitize else 'OFF'}",
+            f"-DPython3_EXECUTABLE={sys.executable}",
+        ],
+        verbose,
+    )
+    jobs = str(os.cpu_count() or 1)
+    _run("build", [cmake, "--build", str(build_dir), "--parallel", jobs], verbose)
+    paths = fmu_paths(fmu_dir)
+    missing = [str(p) for p in paths.values() if not p.exists()]
+    if missing:
+        raise BuildError("package", ["cmake", "--build", str(build_dir)], f"missing {missing}")
+    for path in paths.values():  # mark them newer than every source
+        path.touch()
+    return paths
+
+
+def ensure_fmus(fmu_dir: Path = FMU_DIR, verbose: bool = False) -> dict[str, Path]:
+    """Build the FMUs if missing or stale; return their paths.
+
+    Concurrent callers (several test processes, Dask workers) serialise on a
+    lock file so that only one of them builds.
+    """
+    if not is_stale(fmu_dir):
+        return fmu_paths(fmu_dir)
+    BUILD_DIR.mkdir(parents=True, exist_ok=True)
+    with open(BUILD_DIR.parent / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if is_stale(fmu_dir):
+            return build(fmu_dir=fmu_dir, verbose=verbose)
+    return fmu_paths(fmu_dir)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m orchestrator.kite.fmus [--sanitize] [--clean] [--verbose]``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="kitecosim build", description=__doc__)
+    parser.add_argument("--sanitize", action="store_true", help="ASan + UBSan build")
+    parser.add_argument("--clean", action="store_true", help="remove the build folder first")
+    parser.add_argument("--verbose", action="store_true", help="show compiler output")
+    args = parser.parse_args(argv)
+    try:
+        paths = build(sanitize=args.sanitize, clean=args.clean, verbose=args.verbose)
+    except BuildError as exc:
+        print(f"kitecosim build: {exc}", file=sys.stderr)
+        return 1
+    for name, path in paths.items():
+        print(f"{name}: {path} ({path.stat().st_size} bytes)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
