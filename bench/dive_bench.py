@@ -32,18 +32,24 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from orchestrator.cosim.campaign import RunSpec, draw_seeds, execute_run, run_campaign  # noqa: E402
+from orchestrator.constants import DEG  # noqa: E402
+from orchestrator.cosim.campaign import (  # noqa: E402
+    RunSpec,
+    close_client,
+    draw_seeds,
+    execute_run,
+    run_campaign,
+    start_client,
+)
 from orchestrator.cosim.master import Master  # noqa: E402
 from orchestrator.cosim.scenario import dump_scenario  # noqa: E402
 from orchestrator.dive.control import (  # noqa: E402
-    DEFAULT_POLAR,
-    DEG,
     Reference,
     TrackingController,
     quasi_steady_alpha0,
 )
 from orchestrator.dive.scenarios import dive_scenario, dive_scenario_dict  # noqa: E402
-from orchestrator.kite.aero.polar import read_polar  # noqa: E402
+from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar  # noqa: E402
 from orchestrator.kite.model import KiteModel  # noqa: E402
 
 # an optimiser-like reference for (alpha_crit, sigma_ref) = (-2, 2) deg
@@ -106,11 +112,10 @@ def monolithic(reference: Reference) -> tuple[float, int]:
 def campaign_level(
     reference: Reference, runs: int, workers: int, folder: Path, repeat: int = 5
 ) -> list[float]:
-    """Wall times of ``repeat`` levels on a started, warmed-up cluster (start-up
-    excluded; a fresh store each): with the native kernel a level lasts about a
-    second, short enough for the load of the machine's neighbours to show."""
-    from dask.distributed import Client, LocalCluster
-
+    """Wall times of ``repeat`` levels on a warmed-up local cluster of ``workers``
+    processes, started as the command line starts it (start-up excluded; a fresh store
+    each): with the native kernel a level lasts about a second, short enough for the
+    load of the machine's neighbours to show."""
     doc = dive_scenario_dict(reference, ALPHA_CRIT)
     doc["run"]["stop_time"] = DURATION
     scenario = folder / "scenario.toml"
@@ -119,16 +124,8 @@ def campaign_level(
         RunSpec(f"r{i:03d}", s, {LEVEL_KEY: LEVEL_MU}) for i, s in enumerate(draw_seeds(11, runs))
     ]
     warm = [RunSpec(f"warm{i}", i, {"run.stop_time": 1.0}) for i in range(2 * workers)]
-    with (
-        LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",
-            silence_logs=40,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+    client = start_client(workers, None)
+    try:
         run_campaign(
             scenario,
             warm,
@@ -150,6 +147,8 @@ def campaign_level(
             )
             times.append(time.perf_counter() - started)
         return times
+    finally:
+        close_client(client)
 
 
 def _pool_run(job: tuple[str, int]) -> dict[str, object]:

@@ -16,13 +16,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-import fmpy
 from fmpy import extract, read_model_description
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from orchestrator.kite.fmus import ensure_fmus  # noqa: E402
+from fmi_c_build import compile_bench_program  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
+from orchestrator.kite.fmus import ensure_fmus  # noqa: E402
 
 # Start values keeping each unit in its normal operating range for the run.
 START = {
@@ -30,26 +29,6 @@ START = {
     "WinchMotor": {"tension": 600.0, "u_e": 90.0},
     "DrydenWind": {"intensity_factor": 0.1},
 }
-
-
-def compile_driver(work: Path) -> Path:
-    exe = work / "native_driver"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(
-        [
-            "gcc",
-            "-O2",
-            "-std=c11",
-            "-I",
-            str(headers),
-            str(HERE / "native_driver.c"),
-            "-o",
-            str(exe),
-            "-ldl",
-        ],
-        check=True,
-    )
-    return exe
 
 
 def main() -> None:
@@ -61,7 +40,7 @@ def main() -> None:
     args = parser.parse_args()
     paths = ensure_fmus()
     with tempfile.TemporaryDirectory() as tmp:
-        exe = compile_driver(Path(tmp))
+        exe = compile_bench_program("native_driver.c", Path(tmp))
         print(f"{'unit':12s} {'us/doStep':>10s} {'x real time':>12s}")
         for name, path in paths.items():
             unzip = extract(str(path))

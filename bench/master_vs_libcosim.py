@@ -50,18 +50,19 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import fmpy
 import numpy as np
 from fmpy import extract, read_model_description
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from fmi_c_build import compile_bench_program  # noqa: E402
+
+from orchestrator.cosim.algorithms.jacobi import Jacobi  # noqa: E402
 from orchestrator.cosim.master import Master  # noqa: E402
 from orchestrator.cosim.scenario import parse_scenario  # noqa: E402
 from orchestrator.cosim.ssp import read_ssd  # noqa: E402
 from orchestrator.kite.fmus import ensure_fmus  # noqa: E402
 from orchestrator.paths import REPO_ROOT  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
 SSD = REPO_ROOT / "systems" / "kite_plant" / "SystemStructure.ssd"
 STEP = 0.01  # [s]
 STEP_NS = 10_000_000
@@ -120,12 +121,12 @@ def time_master(
 def time_fast_path(stop: float, tmp: Path) -> float:
     """Seconds per step of a bare Python loop over the FMU units' fast path (Jacobi)."""
     with Master(scenario(stop, JACOBI, tmp)) as master:
-        y = master.y
+        y, state = master.y, master.state
         plan = [
-            (master.units[n], master._in_index[n], master._in_buf[n], master._out_views[n])
+            (master.units[n], state.in_index[n], state.in_buf[n], state.out_views[n])
             for n in master.order
         ]
-        master._initialize_jacobi(0.0)  # initial values, as in the jacobi mode
+        Jacobi(state, master.scenario.run).initialize(0.0)  # initial values, as in jacobi
         n = int(round(stop / STEP))
         start = time.perf_counter()
         for k in range(n):
@@ -187,29 +188,6 @@ def time_libcosim(stop: float, tmp: Path) -> float:
 
 
 # ---------------------------------------------------------------- native C
-
-
-def compile_native(work: Path) -> Path:
-    """Build bench/native_plant_loop.c against fmpy's FMI 2 headers."""
-    exe = work / "native_plant_loop"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(
-        [
-            "gcc",
-            "-O2",
-            "-std=c11",
-            "-Wall",
-            "-Wextra",
-            "-I",
-            str(headers),
-            str(HERE / "native_plant_loop.c"),
-            "-o",
-            str(exe),
-            "-ldl",
-        ],
-        check=True,
-    )
-    return exe
 
 
 def native_config(stop: float, work: Path, unzip: dict[str, str]) -> tuple[Path, list[str]]:
@@ -311,7 +289,7 @@ def main() -> int:
         system = read_ssd(SSD)
         unzip = {name: extract(str(path)) for name, path in system.components.items()}
         try:
-            exe = compile_native(tmp)
+            exe = compile_bench_program("native_plant_loop.c", tmp, "-Wall", "-Wextra")
             config, sources = native_config(args.stop, tmp, unzip)
             native = []
             for _ in range(args.repeat):

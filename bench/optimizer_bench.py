@@ -38,15 +38,11 @@ from scipy.optimize import differential_evolution
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from orchestrator.dive.optimizer import (  # noqa: E402
-    DEFAULT_POLAR,
-    SlotOptimizer,
-    evaluate_slots,
-)
+from orchestrator.constants import DEG  # noqa: E402
+from orchestrator.dive.optimizer import SlotOptimizer, evaluate_slots  # noqa: E402
 from orchestrator.dive.table1 import PAPER_TABLE1  # noqa: E402
-from orchestrator.kite.aero.polar import read_polar  # noqa: E402
+from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar  # noqa: E402
 
-DEG = math.pi / 180.0
 QUICK_ROWS = ((-3.0, 2.0), (-3.0, 8.0), (-2.0, 3.0), (-2.0, 6.0))
 
 

@@ -50,7 +50,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from support.kc_native import compile_driver, unzip_fmu  # noqa: E402
+from support.kc_native import compile_driver, maneuver_command, unzip_fmu  # noqa: E402
 
 from orchestrator.kite.fmus import UNITS, build, ensure_fmus  # noqa: E402
 
@@ -121,16 +121,7 @@ def native_asan(out: Path, fmus: dict[str, Path], log_dir: Path) -> Step:
     driver = compile_driver(out / "bin", sanitize=True)
     dirs = {name: unzip_fmu(path, out / "unzipped") for name, path in fmus.items()}
     env = _sanitizer_env(log_dir, "native", leaks=True)
-    runs = [
-        [
-            str(driver),
-            "maneuver",
-            str(dirs["KitePlant"]),
-            str(dirs["WinchMotor"]),
-            str(dirs["DrydenWind"]),
-            "20",
-        ]
-    ]
+    runs = [maneuver_command(driver, dirs)]
     runs += [[str(driver), "cycle", str(dirs[name]), "1000"] for name in UNITS]
     lines, ok, printed = [], True, 0
     for command in runs:
@@ -215,14 +206,7 @@ def valgrind(out: Path) -> Step:
         "--track-origins=yes",
     ]
     runs = {
-        "maneuver 20 s": [
-            str(driver),
-            "maneuver",
-            str(dirs["KitePlant"]),
-            str(dirs["WinchMotor"]),
-            str(dirs["DrydenWind"]),
-            "20",
-        ],
+        "maneuver 20 s": maneuver_command(driver, dirs),
         **{f"{name} x200": [str(driver), "cycle", str(dirs[name]), "200"] for name in UNITS},
     }
     ok, lines = True, []

@@ -37,6 +37,22 @@ MOVED_MODULES: dict[str, str] = {
 }
 
 
+#: old ``module:name`` -> its name now, for objects that moved to another module than the
+#: rest of their old module (the open-loop metrics left the generic campaign module for the
+#: kite layer, as they read the kite's signals)
+MOVED_NAMES: dict[str, str] = {
+    "orchestrator.campaign:default_metrics": "orchestrator.kite.metrics:plant_metrics",
+}
+
+
+def current_name(spec: str) -> str:
+    """``module:name`` as it is called today (:data:`MOVED_NAMES`, then
+    :data:`MOVED_MODULES` for the module part); other text is returned as it is."""
+    spec = MOVED_NAMES.get(spec, spec)
+    module, sep, name = spec.partition(":")
+    return f"{MOVED_MODULES.get(module, module)}{sep}{name}" if sep else spec
+
+
 def import_named_module(name: str) -> ModuleType:
     """Import the module a scenario names, following :data:`MOVED_MODULES` for old names.
 

@@ -1,6 +1,11 @@
-"""Exception classes of kitecosim; each carries the context a user needs."""
+"""Exception classes of kitecosim, one hierarchy rooted at :class:`KitecosimError`; each
+carries the context a user needs (every layer raises them; this module imports none).
+"""
 
 from __future__ import annotations
+
+import math
+from pathlib import Path
 
 
 class KitecosimError(Exception):
@@ -131,3 +136,231 @@ class LoopError(KitecosimError, RuntimeError):
             f"algebraic loop through {', '.join(units)} did not converge at t = {time:.6g} s "
             f"after {iterations} iterations (residual {residual:.3g})"
         )
+
+
+# -- bad values: ``name``, ``value`` and ``reason`` as for InvalidValueError -----------------
+
+
+class KiteModelError(InvalidValueError):
+    """Invalid kite model parameters or polar window; ``name`` is the parameter."""
+
+    subject = "kite model"
+
+
+class EquilibriaError(InvalidValueError):
+    """A bad argument of the equilibrium or map analysis; ``reason`` says what is admissible."""
+
+
+class PolarParameterError(InvalidValueError):
+    """A :class:`~orchestrator.kite.aero.build_default_polar.PolarParameters` value the
+    polar cannot be built with."""
+
+    subject = "polar parameter"
+
+
+class AerodasError(InvalidValueError):
+    """An AERODAS input outside the model's domain; ``name`` is the input."""
+
+    subject = "AERODAS input"
+
+
+class OptimizerError(InvalidValueError):
+    """An invalid optimiser setting or argument; ``name`` is the option as the user spelled
+    it where possible, ``reason`` what is admissible."""
+
+
+# -- files and results -------------------------------------------------------------------
+
+
+class UnknownVariableError(KitecosimError, LookupError):
+    """A unit or variable that no plant modelDescription declares as asked.
+
+    Parameters
+    ----------
+    unit : str
+        Model identifier.
+    name : str
+        Variable name.
+    reason : str
+        Why it cannot be answered.
+    """
+
+    def __init__(self, unit: str, name: str, reason: str) -> None:
+        self.unit = unit
+        self.name = name
+        self.reason = reason
+        super().__init__(f"{unit}.{name}: {reason}")
+
+
+class PolarError(KitecosimError, ValueError):
+    """A polar file, table or query that breaks the polar rules.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong.
+    file : str or os.PathLike or None
+        The polar file concerned, if any.
+    line : int or None
+        1-based line number in ``file``, if the problem is on one line.
+    value : object
+        The offending text or number.
+
+    Attributes
+    ----------
+    file : str or None
+        As given, converted to ``str``.
+    line : int or None
+        As given.
+    value : object
+        As given.
+    reason : str
+        ``message`` without the location prefix.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        file: str | Path | None = None,
+        line: int | None = None,
+        value: object = None,
+    ) -> None:
+        self.file = None if file is None else str(file)
+        self.line = line
+        self.value = value
+        self.reason = message
+        where = self.file if self.file is not None else "<polar>"
+        if line is not None:
+            where = f"{where}:{line}"
+        super().__init__(f"{where}: {message} (value: {value!r})")
+
+
+class ResultWriteError(KitecosimError, OSError):
+    """A result table could not be written in the format asked for.
+
+    Parameters
+    ----------
+    path : Path
+        The file that was not written.
+    reason : str
+        Why; the message also says what was written instead.
+    """
+
+    def __init__(self, path: Path, reason: str) -> None:
+        self.path = Path(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+# -- campaigns, the dive and its optimiser (the message says what and where) ----------------
+
+
+class CampaignError(KitecosimError, RuntimeError):
+    """A campaign cannot start or go on (unreachable scheduler, bad store, bad specs)."""
+
+
+class DiveSetupError(KitecosimError, ValueError):
+    """A dive maneuver cannot be set up (no quasi-steady start, bad reference)."""
+
+
+class CalibrationError(KitecosimError, RuntimeError):
+    """The calibration could not evaluate a parameter set (e.g. a row infeasible)."""
+
+
+class Table1Error(KitecosimError, ValueError):
+    """A bad Table 1 request (unknown row, bad output folder)."""
+
+
+class InfeasibleError(KitecosimError, RuntimeError):
+    """No Ω satisfies σ ≥ σ_ref (with the other constraints of eq. 11).
+
+    Parameters
+    ----------
+    alpha_crit : float
+        α∘ [rad].
+    sigma_ref : float
+        Requested σ_ref [rad].
+    best_sigma : float
+        Largest ``min_i σ[i]`` reachable under the other constraints [rad]
+        (``-inf`` if not even a quasi-steady trajectory exists).
+    best : OptimizerResult or None
+        The trajectory (:class:`~orchestrator.dive.optimizer.OptimizerResult`) that
+        reaches ``best_sigma``.
+    """
+
+    def __init__(
+        self,
+        alpha_crit: float,
+        sigma_ref: float,
+        best_sigma: float,
+        best: object | None,
+    ) -> None:
+        self.alpha_crit = alpha_crit
+        self.sigma_ref = sigma_ref
+        self.best_sigma = best_sigma
+        self.best = best
+        super().__init__(
+            f"infeasible: no reference (gamma_theta, mu_theta, gamma_r, mu_r) reaches "
+            f"sigma_ref = {math.degrees(sigma_ref):.4g} deg at alpha_crit = "
+            f"{math.degrees(alpha_crit):.4g} deg; the best sigma reachable is "
+            f"{math.degrees(best_sigma):.4g} deg"
+        )
+
+
+class SolverError(KitecosimError, RuntimeError):
+    """Every IPOPT solve failed or none verified with the numpy slot model.
+
+    Parameters
+    ----------
+    alpha_crit, sigma_ref : float
+        The row [rad].
+    solves : int
+        NLP solves attempted.
+    grid_point : OptimizerResult
+        The best feasible point of the coarse grid (a feasible, not an optimal,
+        reference; an :class:`~orchestrator.dive.optimizer.OptimizerResult`), for diagnosis.
+    """
+
+    def __init__(
+        self, alpha_crit: float, sigma_ref: float, solves: int, grid_point: object
+    ) -> None:
+        self.alpha_crit = alpha_crit
+        self.sigma_ref = sigma_ref
+        self.solves = solves
+        self.grid_point = grid_point
+        super().__init__(
+            f"the optimiser failed at alpha_crit = {math.degrees(alpha_crit):.4g} deg, "
+            f"sigma_ref = {math.degrees(sigma_ref):.4g} deg: none of {solves} IPOPT solves "
+            f"converged to a verified optimum (best grid point: P_cyc = "
+            f"{grid_point.p_cyc / 1e3:.4g} kW)"  # type: ignore[attr-defined]
+        )
+
+
+# -- the command line ----------------------------------------------------------------------
+
+
+class UsageError(KitecosimError, ValueError):
+    """A command-line option or argument of ``kitecosim`` is invalid.
+
+    Parameters
+    ----------
+    option : str
+        The option or argument concerned, as typed (``--runs``, an FMU path, ``figure``).
+    message : str
+        The whole message: what is wrong, with the option and its value.
+    value : object
+        The value given, where one was (None otherwise).
+
+    ``kitecosim`` prints the message in one line and exits with status 2.
+    """
+
+    def __init__(self, option: str, message: str, value: object = None) -> None:
+        self.option = option
+        self.value = value
+        super().__init__(message)
+
+    @classmethod
+    def invalid(cls, option: str, value: object, reason: str) -> UsageError:
+        """The error ``"<option> <value!r>: <reason>"``: ``reason`` says what is admissible."""
+        return cls(option, f"{option} {value!r}: {reason}", value)

@@ -1,14 +1,22 @@
-"""Shared fixtures: the plant FMUs are built once per session (if stale)."""
+"""Shared fixtures: the plant FMUs are built once per session (if stale); a KitePlant
+instance; the casadi kite model; a two-worker Dask cluster."""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
+from support.dask_cluster import local_client
+from support.fmu_harness import LoadedFmu
 
 from orchestrator.kite.fmus import ensure_fmus
 from orchestrator.kite.fmus import fmu_paths as fmu_paths_in
+
+if TYPE_CHECKING:
+    from orchestrator.kite.model import KiteModel
 
 
 @pytest.fixture(scope="session")
@@ -24,15 +32,23 @@ def fmu_paths() -> dict[str, Path]:
     return ensure_fmus()
 
 
-@pytest.fixture(scope="module")
-def client_two() -> object:
-    """A local Dask cluster of 2 worker processes (one thread each), per test module."""
-    from dask.distributed import Client, LocalCluster
+@pytest.fixture
+def kite(fmu_paths: dict[str, Path]) -> Iterator[LoadedFmu]:
+    """A fresh KitePlant FMU instance named ``kite``, freed after the test."""
+    with LoadedFmu(fmu_paths["KitePlant"], instance_name="kite") as fmu:
+        yield fmu
 
-    cluster = LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
-    )
-    client = Client(cluster)
-    yield client
-    client.close()
-    cluster.close()
+
+@pytest.fixture(scope="module")
+def model() -> KiteModel:
+    """The casadi kite model on the KitePlant FMU's polar, per test module."""
+    from orchestrator.kite.equilibria import default_model
+
+    return default_model()
+
+
+@pytest.fixture(scope="module")
+def client_two() -> Iterator[object]:
+    """A local Dask cluster of 2 worker processes (one thread each), per test module."""
+    with local_client(2) as client:
+        yield client

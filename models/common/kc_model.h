@@ -1,6 +1,6 @@
 /*
  * kc_model.h -- the contract between our shared FMI 2.0 co-simulation glue
- * (kc_fmi2.c) and one unit's model code.  No FMI types appear here: a unit
+ * (kc_*.c, see kc_glue.h) and one unit's model code.  No FMI types appear here: a unit
  * describes its variables with a table of offsets into ONE plain struct that
  * holds all of its mutable data (parameters, inputs, states, outputs), and
  * provides plain C hooks.  The glue owns the instance life cycle, the FMI
@@ -10,7 +10,8 @@
  * logging.
  *
  * Call sequence the glue guarantees to a model:
- *   1. set_defaults(data)                         at instantiate and reset
+ *   1. the table's start values written into zeroed data, then
+ *      derive_from_starts(data)                   at instantiate and reset
  *   2. set of parameters/inputs via the table     (range-checked by the glue)
  *   3. prepare(data, &resources, dir, err)        at exit of initialisation
  *      (validate parameter combinations, load files, set initial states)
@@ -20,6 +21,7 @@
  *        sample_update(data, resources, err)      at each absolute sample tick
  *   5. compute_outputs(data, resources, err)      lazily, before outputs are read
  *   6. release(resources)                         at reset and free
+ * The hooks begin_step, derivatives, sample_update and release may be NULL.
  * Every hook returns 0 on success; on failure it writes a message naming the
  * offending variable and value into err and returns non-zero.  The glue then
  * answers fmi2Error and leaves the committed data unchanged.
@@ -27,6 +29,7 @@
 #ifndef KC_MODEL_H
 #define KC_MODEL_H
 
+#include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -59,13 +62,36 @@ typedef struct {
     KcType type;
     KcKind kind;
     size_t offset; /* offsetof(ModelData, field): double, int or char[KC_STRING_MAX] */
+    /* Start value of a parameter or input, as in modelDescription.xml: a Real,
+     * Integer or Boolean in `start`, a String in `start_text` (outputs: none). */
+    double start;
+    const char *start_text;
     /* Admissible range for Real/Integer values set from outside (checked by
      * the glue; NaN and infinities are always rejected for Reals).  A value
-     * must satisfy min <= v <= max, and v > min when min_exclusive. */
+     * must satisfy min <= v <= max, and v > min when min_exclusive.  The
+     * modelDescription declares the same min and max (absent = unbounded,
+     * +-HUGE_VAL here, or the fmi2Integer range) and an exclusive minimum as
+     * <Annotations><Tool name="kitecosim"><Range minExclusive="true"/>. */
     double min;
     double max;
     int min_exclusive;
 } KcVariable;
+
+/* Rows of a unit's variable table.  The adapter defines KC_DATA as its data
+ * struct (fields named as the variables) and includes its VR_<name> enum. */
+#define KC_UNBOUNDED HUGE_VAL
+#define KC_ROW(name, type, kind, start, text, lo, hi, lo_open) \
+    {VR_##name, #name, type, kind, offsetof(KC_DATA, name), start, text, lo, hi, lo_open}
+#define KC_REAL_PARAMETER(name, start, lo, hi, lo_open) \
+    KC_ROW(name, KC_REAL, KC_PARAMETER, start, NULL, lo, hi, lo_open)
+#define KC_REAL_INPUT(name, start, lo, hi, lo_open) \
+    KC_ROW(name, KC_REAL, KC_INPUT, start, NULL, lo, hi, lo_open)
+#define KC_INTEGER_PARAMETER(name, start, lo, hi) \
+    KC_ROW(name, KC_INTEGER, KC_PARAMETER, start, NULL, lo, hi, 0)
+#define KC_STRING_PARAMETER(name, text) KC_ROW(name, KC_STRING, KC_PARAMETER, 0.0, text, 0.0, 0.0, 0)
+#define KC_REAL_OUTPUT(name) \
+    KC_ROW(name, KC_REAL, KC_OUTPUT, 0.0, NULL, -KC_UNBOUNDED, KC_UNBOUNDED, 0)
+#define KC_BOOLEAN_OUTPUT(name) KC_ROW(name, KC_BOOLEAN, KC_OUTPUT, 0.0, NULL, 0.0, 1.0, 0)
 
 typedef struct {
     const char *identifier; /* modelIdentifier */
@@ -82,7 +108,8 @@ typedef struct {
      * sample time of a discrete unit); the glue reads it to sub-step. */
     size_t step_offset;
 
-    void (*set_defaults)(void *data);
+    /* What follows from the start values (initial states, caches, outputs). */
+    void (*derive_from_starts)(void *data);
     int (*prepare)(void *data, void **resources, const char *resource_dir, KcError *err);
     void (*release)(void *resources);
     int (*begin_step)(void *data, void *resources, KcError *err);

@@ -1,8 +1,9 @@
 """Pack one FMU archive reproducibly (fixed timestamps and order), called by CMake.
 
 Layout: modelDescription.xml, binaries/linux64/<id>.so, resources/..., sources/
-(every .c and .h of models/common and the unit's folder, flat, so that
-``fmpy compile`` can rebuild the binary from the archive alone).
+(every .c and .h of models/common -- the glue's kc_*.c and kc_glue.h, kc_model.h --
+and of the unit's folder, flat, so that ``fmpy compile`` can rebuild the binary from
+the archive alone; <SourceFiles> of the modelDescription lists the .c files).
 """
 
 from __future__ import annotations
@@ -33,11 +34,14 @@ def package(identifier: str, binary: Path, model_dir: Path, common_dir: Path, ou
     if len(set(names)) != len(names):
         sys.exit(f"package_fmu: duplicate source file names in {model_dir} and {common_dir}")
     resources = sorted(p for p in (model_dir / "resources").rglob("*") if p.is_file())
+    library = binary.read_bytes()
+    if not library:
+        sys.exit(f"package_fmu: {binary} is empty (still being linked by another build?)")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp, "w") as archive:
         _add(archive, "modelDescription.xml", (model_dir / "modelDescription.xml").read_bytes())
-        _add(archive, f"binaries/linux64/{identifier}.so", binary.read_bytes(), executable=True)
+        _add(archive, f"binaries/linux64/{identifier}.so", library, executable=True)
         dir_info = zipfile.ZipInfo("resources/", date_time=FIXED_DATE)
         dir_info.external_attr = (0o40755 << 16) | 0x10
         archive.writestr(dir_info, b"")

@@ -7,7 +7,6 @@
 
 #include <float.h>
 #include <math.h>
-#include <string.h>
 
 #define SQRT3 1.7320508075688772935
 
@@ -178,21 +177,14 @@ double dryden_rng_normal(DrydenRng *r) {
 
 /* ---- hooks ------------------------------------------------------------------ */
 
-void dryden_set_defaults(DrydenWindData *d) {
-    memset(d, 0, sizeof *d);
-    d->wind_nominal = 10.0;
-    d->intensity_factor = 0.1;
-    d->seed = 1;
-    d->noise_sample_time = 0.01;
-    d->airspeed_source = DRYDEN_AIRSPEED_NOMINAL;
-    d->altitude_min = 10.0;
-    d->initial_state = 0;
-    d->altitude = 171.0;
-    d->airspeed = 10.0;
+/* No coefficients cached yet. */
+static void forget_coefficients(DrydenWindData *d) {
     d->coeffs_u.t_norm = -1.0;
     d->coeffs_v.t_norm = -1.0;
     d->coeffs_w.t_norm = -1.0;
 }
+
+void dryden_derive_from_starts(DrydenWindData *d) { forget_coefficients(d); }
 
 static int check_parameters(const DrydenWindData *d, KcError *err) {
     /* the glue range-checks every set; this repeats it for data that did not
@@ -236,9 +228,7 @@ int dryden_prepare(DrydenWindData *d, KcError *err) {
     DrydenScales s;
     if (check_parameters(d, err) || check_altitude(d, err)) return 1;
     dryden_rng_seed(&d->rng, d->seed);
-    d->coeffs_u.t_norm = -1.0;
-    d->coeffs_v.t_norm = -1.0;
-    d->coeffs_w.t_norm = -1.0;
+    forget_coefficients(d);
     /* initial states from the stationary distribution: Var(u') = 1, P = I/4; at rest
      * (initial_state = 1, the filters of a simulation that starts from zero) the same
      * five normals are drawn and discarded, so both variants see the same innovations */

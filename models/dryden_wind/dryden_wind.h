@@ -17,7 +17,7 @@
 
 #define DRYDEN_FEET_PER_METRE (1.0 / 0.3048)
 
-/* Bounds on the parameters (the adapter's table uses the same numbers). */
+/* Bounds on the sample time (the adapter's table and modelDescription.xml declare them). */
 #define DRYDEN_SAMPLE_TIME_MIN 1e-4 /* [s] */
 #define DRYDEN_SAMPLE_TIME_MAX 100.0 /* [s] */
 
@@ -96,7 +96,8 @@ uint64_t dryden_rng_next(DrydenRng *r);
 double dryden_rng_normal(DrydenRng *r);
 
 /* ---- hooks ---- */
-void dryden_set_defaults(DrydenWindData *d);
+/* What follows from the start values: no cached filter coefficients. */
+void dryden_derive_from_starts(DrydenWindData *d);
 int dryden_prepare(DrydenWindData *d, KcError *err);
 int dryden_sample_update(DrydenWindData *d, KcError *err);
 void dryden_outputs(DrydenWindData *d);

@@ -8,7 +8,12 @@
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"
     canInterpolateInputs="false" providesDirectionalDerivative="false">
     <SourceFiles>
-      <File name="kc_fmi2.c"/>
+      <File name="kc_api.c"/>
+      <File name="kc_instance.c"/>
+      <File name="kc_log.c"/>
+      <File name="kc_state.c"/>
+      <File name="kc_step.c"/>
+      <File name="kc_values.c"/>
       <File name="dryden_wind.c"/>
       <File name="dryden_wind_adapter.c"/>
     </SourceFiles>
@@ -26,12 +31,12 @@
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="20" stepSize="0.01"/>
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="wind_nominal" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="nominal wind speed W_n along +x (eq. 12: sigma_w = mu*W_n)"><Real unit="m/s" start="10"/></ScalarVariable>
-    <!-- 2 --><ScalarVariable name="intensity_factor" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="turbulence intensity factor mu, sigma_w = mu*W_n (MIL-F-8785C: sigma_w = 0.1*W20)"><Real unit="1" start="0.1"/></ScalarVariable>
+    <!-- 1 --><ScalarVariable name="wind_nominal" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="nominal wind speed W_n along +x (eq. 12: sigma_w = mu*W_n)"><Real unit="m/s" min="0" start="10"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="intensity_factor" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="turbulence intensity factor mu, sigma_w = mu*W_n (MIL-F-8785C: sigma_w = 0.1*W20)"><Real unit="1" min="0" start="0.1"/></ScalarVariable>
     <!-- 3 --><ScalarVariable name="seed" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="PRNG seed: same seed gives a bit-identical sequence"><Integer start="1"/></ScalarVariable>
-    <!-- 4 --><ScalarVariable name="noise_sample_time" valueReference="3" causality="parameter" variability="fixed" initial="exact" description="sample time T_s of the discrete filters, admissible [1e-4, 100] s"><Real unit="s" start="0.01"/></ScalarVariable>
-    <!-- 5 --><ScalarVariable name="airspeed_source" valueReference="4" causality="parameter" variability="fixed" initial="exact" description="speed V advecting the frozen turbulence: 0 = wind_nominal, 1 = airspeed input"><Integer start="0"/></ScalarVariable>
-    <!-- 6 --><ScalarVariable name="altitude_min" valueReference="5" causality="parameter" variability="fixed" initial="exact" description="floor of the altitude used in the scale lengths and intensities (> 0)"><Real unit="m" start="10"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="noise_sample_time" valueReference="3" causality="parameter" variability="fixed" initial="exact" description="sample time T_s of the discrete filters, admissible [1e-4, 100] s"><Real unit="s" min="0.0001" max="100" start="0.01"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="airspeed_source" valueReference="4" causality="parameter" variability="fixed" initial="exact" description="speed V advecting the frozen turbulence: 0 = wind_nominal, 1 = airspeed input"><Integer min="0" max="1" start="0"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="altitude_min" valueReference="5" causality="parameter" variability="fixed" initial="exact" description="floor of the altitude used in the scale lengths and intensities (> 0)"><Real unit="m" min="0" start="10"/><Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations></ScalarVariable>
     <!-- 7 --><ScalarVariable name="altitude" valueReference="6" causality="input" variability="continuous" description="kite altitude above ground z_a (>= 0), read at each sample update"><Real unit="m" start="171"/></ScalarVariable>
     <!-- 8 --><ScalarVariable name="airspeed" valueReference="7" causality="input" variability="continuous" description="kite airspeed (> 0), used only with airspeed_source = 1, read at each sample update"><Real unit="m/s" start="10"/></ScalarVariable>
     <!-- 9 --><ScalarVariable name="wind_x" valueReference="8" causality="output" variability="continuous" initial="calculated" description="wind W_n + W_t, x component (downwind): W_n + u"><Real unit="m/s"/></ScalarVariable>
@@ -45,7 +50,7 @@
     <!-- 17 --><ScalarVariable name="sigma_w" valueReference="16" causality="output" variability="continuous" initial="calculated" description="RMS intensity sigma_w = mu*W_n (eq. 12a) at the last sample"><Real unit="m/s"/></ScalarVariable>
     <!-- 18 --><ScalarVariable name="scale_length_u" valueReference="17" causality="output" variability="continuous" initial="calculated" description="scale length L_u = L_v at the last sample"><Real unit="m"/></ScalarVariable>
     <!-- 19 --><ScalarVariable name="scale_length_w" valueReference="18" causality="output" variability="continuous" initial="calculated" description="scale length L_w at the last sample"><Real unit="m"/></ScalarVariable>
-    <!-- 20 --><ScalarVariable name="initial_state" valueReference="19" causality="parameter" variability="fixed" initial="exact" description="filter states at t = 0: 0 = drawn from the stationary distribution, 1 = at rest (zero, as a filter simulation started from zero; the gusts build up over L/V)"><Integer start="0"/></ScalarVariable>
+    <!-- 20 --><ScalarVariable name="initial_state" valueReference="19" causality="parameter" variability="fixed" initial="exact" description="filter states at t = 0: 0 = drawn from the stationary distribution, 1 = at rest (zero, as a filter simulation started from zero; the gusts build up over L/V)"><Integer min="0" max="1" start="0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

@@ -8,37 +8,17 @@
 #include <stdio.h>
 #include <string.h>
 
-#define KP_PI 3.14159265358979323846
-
-void kp_set_defaults(KitePlantData *d) {
-    memset(d, 0, sizeof *d);
-    d->mass = 7.0;
-    d->area = 16.0;
-    d->rho_air = 1.225;
-    d->gravity = 9.81;
-    d->tether_diameter = 0.005;
-    d->tether_density = 970.0;
-    d->tether_drag_coefficient = 1.2;
-    d->k_alpha = 0.3 * KP_PI / 180.0;
-    snprintf(d->polar_file, sizeof d->polar_file, "%s", "naca4415.csv");
-    d->solver_step = 1e-3;
-    d->theta_start = 70.0 * KP_PI / 180.0;
-    d->dtheta_start = 0.0;
-    d->alpha0_start = -65.0 * KP_PI / 180.0;
-
-    d->u_alpha = 0.0;
-    d->wind_x = 10.0;
-    d->wind_y = 0.0;
-    d->wind_z = 0.0;
-    d->tether_length = 500.0;
-    d->reel_speed = 0.0;
-    d->reel_acceleration = 0.0;
-
+/* The states from the parameters and the tether inputs. */
+static void set_states(KitePlantData *d) {
     d->state[KP_THETA] = d->theta_start;
     d->state[KP_DTHETA] = d->dtheta_start;
     d->state[KP_ALPHA0] = d->alpha0_start;
     d->state[KP_R] = d->tether_length;
     d->state[KP_DR] = d->reel_speed;
+}
+
+void kp_derive_from_starts(KitePlantData *d) {
+    set_states(d);
     d->theta = d->theta_start;
     d->dtheta = d->dtheta_start;
     d->alpha0 = d->alpha0_start;
@@ -197,11 +177,7 @@ int kp_prepare(KitePlantData *d, KpPolar **polar, const char *resource_dir, KcEr
     if (kp_polar_load(path, polar, err) != 0) {
         return 1;
     }
-    d->state[KP_THETA] = d->theta_start;
-    d->state[KP_DTHETA] = d->dtheta_start;
-    d->state[KP_ALPHA0] = d->alpha0_start;
-    d->state[KP_R] = d->tether_length;
-    d->state[KP_DR] = d->reel_speed;
+    set_states(d);
     return 0;
 }
 

@@ -74,7 +74,8 @@ typedef struct {
     double f_r;         /* (G + P + aero) . e_r [N] */
 } KpForces;
 
-void kp_set_defaults(KitePlantData *d);
+/* Initial states and state outputs from the start values in d. */
+void kp_derive_from_starts(KitePlantData *d);
 
 /* Validates the parameters and the tether length. */
 int kp_check_parameters(const KitePlantData *d, KcError *err);

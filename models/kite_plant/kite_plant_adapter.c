@@ -2,7 +2,6 @@
  * kite_plant_adapter.c -- routes the glue's hooks and value references to the
  * KitePlant model (kite_plant.c).  No physics here.
  */
-#include <math.h>
 #include <stddef.h>
 
 #include "kc_model.h"
@@ -10,54 +9,50 @@
 #include "kite_plant_vr.h"
 
 #define KP_GUID "{454c2184-ba7e-4150-9d4d-7a1cf5517cbb}"
-#define KP_PI 3.14159265358979323846
+#define KC_DATA KitePlantData
 
-#define REAL(name, kind, lo, hi, excl) \
-    {VR_##name, #name, KC_REAL, kind, offsetof(KitePlantData, name), lo, hi, excl}
-#define OUT(name) {VR_##name, #name, KC_REAL, KC_OUTPUT, offsetof(KitePlantData, name), -HUGE_VAL, HUGE_VAL, 0}
-
+/* Start values and ranges as declared in modelDescription.xml
+ * (tests/fmus/test_variable_tables.py checks that they agree). */
 static const KcVariable kp_variables[] = {
-    REAL(mass, KC_PARAMETER, 0.0, HUGE_VAL, 1),
-    REAL(area, KC_PARAMETER, 0.0, HUGE_VAL, 1),
-    REAL(rho_air, KC_PARAMETER, 0.0, HUGE_VAL, 1),
-    REAL(gravity, KC_PARAMETER, 0.0, HUGE_VAL, 0),
-    REAL(tether_diameter, KC_PARAMETER, 0.0, HUGE_VAL, 0),
-    REAL(tether_density, KC_PARAMETER, 0.0, HUGE_VAL, 0),
-    REAL(tether_drag_coefficient, KC_PARAMETER, 0.0, HUGE_VAL, 0),
-    REAL(k_alpha, KC_PARAMETER, -HUGE_VAL, HUGE_VAL, 0),
-    {VR_polar_file, "polar_file", KC_STRING, KC_PARAMETER, offsetof(KitePlantData, polar_file),
-     0.0, 0.0, 0},
-    REAL(solver_step, KC_PARAMETER, 1e-6, 10.0, 0),
-    REAL(theta_start, KC_PARAMETER, -KP_PI, KP_PI, 0),
-    REAL(dtheta_start, KC_PARAMETER, -HUGE_VAL, HUGE_VAL, 0),
-    REAL(alpha0_start, KC_PARAMETER, -KP_PI, KP_PI, 0),
-    REAL(u_alpha, KC_INPUT, -HUGE_VAL, HUGE_VAL, 0),
-    REAL(wind_x, KC_INPUT, -HUGE_VAL, HUGE_VAL, 0),
-    REAL(wind_y, KC_INPUT, -HUGE_VAL, HUGE_VAL, 0),
-    REAL(wind_z, KC_INPUT, -HUGE_VAL, HUGE_VAL, 0),
-    REAL(tether_length, KC_INPUT, 0.0, HUGE_VAL, 1),
-    REAL(reel_speed, KC_INPUT, -HUGE_VAL, HUGE_VAL, 0),
-    REAL(reel_acceleration, KC_INPUT, -HUGE_VAL, HUGE_VAL, 0),
-    OUT(theta),
-    OUT(dtheta),
-    OUT(alpha0),
-    OUT(alpha),
-    OUT(delta_alpha),
-    OUT(airspeed),
-    OUT(tension),
-    OUT(lift),
-    OUT(drag),
-    OUT(x),
-    OUT(z),
-    {VR_tether_slack, "tether_slack", KC_BOOLEAN, KC_OUTPUT, offsetof(KitePlantData, tether_slack),
-     0.0, 1.0, 0},
-    OUT(cl),
-    OUT(cd),
-    OUT(mass_cable),
-    OUT(ddtheta),
+    KC_REAL_PARAMETER(mass, 7.0, 0.0, KC_UNBOUNDED, 1),
+    KC_REAL_PARAMETER(area, 16.0, 0.0, KC_UNBOUNDED, 1),
+    KC_REAL_PARAMETER(rho_air, 1.225, 0.0, KC_UNBOUNDED, 1),
+    KC_REAL_PARAMETER(gravity, 9.81, 0.0, KC_UNBOUNDED, 0),
+    KC_REAL_PARAMETER(tether_diameter, 0.005, 0.0, KC_UNBOUNDED, 0),
+    KC_REAL_PARAMETER(tether_density, 970.0, 0.0, KC_UNBOUNDED, 0),
+    KC_REAL_PARAMETER(tether_drag_coefficient, 1.2, 0.0, KC_UNBOUNDED, 0),
+    KC_REAL_PARAMETER(k_alpha, 0.3 * KP_PI / 180.0, -KC_UNBOUNDED, KC_UNBOUNDED, 0),
+    KC_STRING_PARAMETER(polar_file, "naca4415.csv"),
+    KC_REAL_PARAMETER(solver_step, 1e-3, 1e-6, 10.0, 0),
+    KC_REAL_PARAMETER(theta_start, 70.0 * KP_PI / 180.0, -KP_PI, KP_PI, 0),
+    KC_REAL_PARAMETER(dtheta_start, 0.0, -KC_UNBOUNDED, KC_UNBOUNDED, 0),
+    KC_REAL_PARAMETER(alpha0_start, -65.0 * KP_PI / 180.0, -KP_PI, KP_PI, 0),
+    KC_REAL_INPUT(u_alpha, 0.0, -KC_UNBOUNDED, KC_UNBOUNDED, 0),
+    KC_REAL_INPUT(wind_x, 10.0, -KC_UNBOUNDED, KC_UNBOUNDED, 0),
+    KC_REAL_INPUT(wind_y, 0.0, -KC_UNBOUNDED, KC_UNBOUNDED, 0),
+    KC_REAL_INPUT(wind_z, 0.0, -KC_UNBOUNDED, KC_UNBOUNDED, 0),
+    KC_REAL_INPUT(tether_length, 500.0, 0.0, KC_UNBOUNDED, 1),
+    KC_REAL_INPUT(reel_speed, 0.0, -KC_UNBOUNDED, KC_UNBOUNDED, 0),
+    KC_REAL_INPUT(reel_acceleration, 0.0, -KC_UNBOUNDED, KC_UNBOUNDED, 0),
+    KC_REAL_OUTPUT(theta),
+    KC_REAL_OUTPUT(dtheta),
+    KC_REAL_OUTPUT(alpha0),
+    KC_REAL_OUTPUT(alpha),
+    KC_REAL_OUTPUT(delta_alpha),
+    KC_REAL_OUTPUT(airspeed),
+    KC_REAL_OUTPUT(tension),
+    KC_REAL_OUTPUT(lift),
+    KC_REAL_OUTPUT(drag),
+    KC_REAL_OUTPUT(x),
+    KC_REAL_OUTPUT(z),
+    KC_BOOLEAN_OUTPUT(tether_slack),
+    KC_REAL_OUTPUT(cl),
+    KC_REAL_OUTPUT(cd),
+    KC_REAL_OUTPUT(mass_cable),
+    KC_REAL_OUTPUT(ddtheta),
 };
 
-static void hook_set_defaults(void *data) { kp_set_defaults((KitePlantData *)data); }
+static void hook_derive_from_starts(void *data) { kp_derive_from_starts((KitePlantData *)data); }
 
 static int hook_prepare(void *data, void **resources, const char *resource_dir, KcError *err) {
     KpPolar *polar = NULL;
@@ -94,7 +89,7 @@ const KcModelSpec kc_model_spec = {
     .n_continuous = KP_N_STATES,
     .state_offset = offsetof(KitePlantData, state),
     .step_offset = offsetof(KitePlantData, solver_step),
-    .set_defaults = hook_set_defaults,
+    .derive_from_starts = hook_derive_from_starts,
     .prepare = hook_prepare,
     .release = hook_release,
     .begin_step = hook_begin_step,

@@ -17,7 +17,6 @@
 #define S_ISREG(m) (((m) & S_IFMT) == S_IFREG)
 #endif
 
-#define KP_PI 3.14159265358979323846
 #define KP_DEG (KP_PI / 180.0)
 #define KP_LINE_MAX 4096
 #define KP_HEADER "alpha_deg,cl,cd"

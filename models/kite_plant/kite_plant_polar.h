@@ -12,6 +12,7 @@
 
 #include "kc_model.h"
 
+#define KP_PI 3.14159265358979323846
 #define KP_POLAR_MIN_ROWS 4
 
 typedef struct {

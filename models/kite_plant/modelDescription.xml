@@ -7,7 +7,12 @@
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"
     canInterpolateInputs="true" maxOutputDerivativeOrder="0" providesDirectionalDerivative="false">
     <SourceFiles>
-      <File name="kc_fmi2.c"/>
+      <File name="kc_api.c"/>
+      <File name="kc_instance.c"/>
+      <File name="kc_log.c"/>
+      <File name="kc_state.c"/>
+      <File name="kc_step.c"/>
+      <File name="kc_values.c"/>
       <File name="kite_plant.c"/>
       <File name="kite_plant_polar.c"/>
       <File name="kite_plant_adapter.c"/>
@@ -39,16 +44,19 @@
     <ScalarVariable name="mass" valueReference="0" causality="parameter" variability="fixed" initial="exact"
       description="kite mass m (&gt; 0)">
       <Real unit="kg" min="0" start="7"/>
+      <Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 2 -->
     <ScalarVariable name="area" valueReference="1" causality="parameter" variability="fixed" initial="exact"
       description="kite characteristic area A (&gt; 0)">
       <Real unit="m2" min="0" start="16"/>
+      <Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 3 -->
     <ScalarVariable name="rho_air" valueReference="2" causality="parameter" variability="fixed" initial="exact"
       description="air density rho (&gt; 0)">
       <Real unit="kg/m3" min="0" start="1.225"/>
+      <Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 4 -->
     <ScalarVariable name="gravity" valueReference="3" causality="parameter" variability="fixed" initial="exact"
@@ -124,6 +132,7 @@
     <ScalarVariable name="tether_length" valueReference="17" causality="input" variability="continuous"
       description="tether length r imposed by the winch (&gt; 0)">
       <Real unit="m" min="0" start="500"/>
+      <Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 19 -->
     <ScalarVariable name="reel_speed" valueReference="18" causality="input" variability="continuous"

@@ -8,7 +8,12 @@
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"
     canInterpolateInputs="true" maxOutputDerivativeOrder="0" providesDirectionalDerivative="false">
     <SourceFiles>
-      <File name="kc_fmi2.c"/>
+      <File name="kc_api.c"/>
+      <File name="kc_instance.c"/>
+      <File name="kc_log.c"/>
+      <File name="kc_state.c"/>
+      <File name="kc_step.c"/>
+      <File name="kc_values.c"/>
       <File name="winch_motor.c"/>
       <File name="winch_motor_adapter.c"/>
     </SourceFiles>
@@ -34,13 +39,13 @@
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="20" stepSize="0.01"/>
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="drum_radius" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="drum radius r_d"><Real unit="m" start="0.3"/></ScalarVariable>
-    <!-- 2 --><ScalarVariable name="inertia" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="moment of inertia J of drum and machine"><Real unit="kg.m2" start="2.25"/></ScalarVariable>
-    <!-- 3 --><ScalarVariable name="torque_constant" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="torque constant k_m (tau_e = -k_m*u_e)"><Real unit="N.m/V" start="2"/></ScalarVariable>
-    <!-- 4 --><ScalarVariable name="efficiency" valueReference="3" causality="parameter" variability="fixed" initial="exact" description="conversion efficiency eta between electric and mechanical power"><Real unit="1" start="0.8"/></ScalarVariable>
-    <!-- 5 --><ScalarVariable name="length_start" valueReference="4" causality="parameter" variability="fixed" initial="exact" description="tether length at the start"><Real unit="m" start="500"/></ScalarVariable>
-    <!-- 6 --><ScalarVariable name="speed_start" valueReference="5" causality="parameter" variability="fixed" initial="exact" description="reel speed at the start, reel-out positive"><Real unit="m/s" start="0"/></ScalarVariable>
-    <!-- 7 --><ScalarVariable name="solver_step" valueReference="6" causality="parameter" variability="fixed" initial="exact" description="internal fixed RK4 step"><Real unit="s" start="0.001"/></ScalarVariable>
+    <!-- 1 --><ScalarVariable name="drum_radius" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="drum radius r_d"><Real unit="m" min="0" max="100" start="0.3"/><Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="inertia" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="moment of inertia J of drum and machine"><Real unit="kg.m2" min="0" max="1e6" start="2.25"/><Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="torque_constant" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="torque constant k_m (tau_e = -k_m*u_e)"><Real unit="N.m/V" min="0" max="1e6" start="2"/><Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="efficiency" valueReference="3" causality="parameter" variability="fixed" initial="exact" description="conversion efficiency eta between electric and mechanical power"><Real unit="1" min="0" max="1" start="0.8"/><Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="length_start" valueReference="4" causality="parameter" variability="fixed" initial="exact" description="tether length at the start"><Real unit="m" min="0" max="1e6" start="500"/><Annotations><Tool name="kitecosim"><Range minExclusive="true"/></Tool></Annotations></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="speed_start" valueReference="5" causality="parameter" variability="fixed" initial="exact" description="reel speed at the start, reel-out positive"><Real unit="m/s" min="-1000" max="1000" start="0"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="solver_step" valueReference="6" causality="parameter" variability="fixed" initial="exact" description="internal fixed RK4 step"><Real unit="s" min="1e-06" max="10" start="0.001"/></ScalarVariable>
     <!-- 8 --><ScalarVariable name="tension" valueReference="7" causality="input" variability="continuous" description="tether tension T at the drum"><Real unit="N" start="0"/></ScalarVariable>
     <!-- 9 --><ScalarVariable name="u_e" valueReference="8" causality="input" variability="continuous" description="motor voltage u_e (positive reels in)"><Real unit="V" start="0"/></ScalarVariable>
     <!-- 10 --><ScalarVariable name="tether_length" valueReference="9" causality="output" variability="continuous" initial="calculated" description="tether length r"><Real unit="m"/></ScalarVariable>

@@ -11,39 +11,36 @@ double winch_electric_power(double shaft_power, double efficiency) {
     return shaft_power >= 0.0 ? efficiency * shaft_power : shaft_power / efficiency;
 }
 
-void winch_set_defaults(WinchMotorData *d) {
-    d->drum_radius = 0.3;
-    d->inertia = 2.25;
-    d->torque_constant = 2.0;
-    d->efficiency = 0.8;
-    d->length_start = 500.0;
-    d->speed_start = 0.0;
-    d->solver_step = 1e-3;
-    d->tension = 0.0;
-    d->u_e = 0.0;
+/* The states (tether length, drum speed) from the start parameters. */
+static void set_states(WinchMotorData *d) {
     d->state[WINCH_STATE_LENGTH] = d->length_start;
     d->state[WINCH_STATE_OMEGA] = d->speed_start / d->drum_radius;
+}
+
+void winch_derive_from_starts(WinchMotorData *d) {
+    set_states(d);
     winch_outputs(d);
 }
 
 int winch_prepare(WinchMotorData *d, KcError *err) {
     (void)err; /* ranges of single parameters are checked when they are set */
-    d->state[WINCH_STATE_LENGTH] = d->length_start;
-    d->state[WINCH_STATE_OMEGA] = d->speed_start / d->drum_radius;
+    set_states(d);
+    return 0;
+}
+
+static int check_drum_not_empty(double tether_length, KcError *err) {
+    if (!(tether_length > 0.0))
+        return kc_fail(err, "tether_length = %g m: the drum is empty (length must stay > 0)",
+                       tether_length);
     return 0;
 }
 
 int winch_begin_step(const WinchMotorData *d, KcError *err) {
-    if (!(d->state[WINCH_STATE_LENGTH] > 0.0))
-        return kc_fail(err, "tether_length = %g m: the drum is empty (length must stay > 0)",
-                       d->state[WINCH_STATE_LENGTH]);
-    return 0;
+    return check_drum_not_empty(d->state[WINCH_STATE_LENGTH], err);
 }
 
 int winch_derivatives(const WinchMotorData *d, const double *x, double *dx, KcError *err) {
-    if (!(x[WINCH_STATE_LENGTH] > 0.0))
-        return kc_fail(err, "tether_length = %g m: the drum is empty (length must stay > 0)",
-                       x[WINCH_STATE_LENGTH]);
+    if (check_drum_not_empty(x[WINCH_STATE_LENGTH], err)) return 1;
     dx[WINCH_STATE_LENGTH] = d->drum_radius * x[WINCH_STATE_OMEGA];
     dx[WINCH_STATE_OMEGA] = winch_angular_acceleration(d, d->tension, d->u_e);
     return 0;

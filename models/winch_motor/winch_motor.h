@@ -35,7 +35,8 @@ double winch_angular_acceleration(const WinchMotorData *d, double tension, doubl
 /* Electric power to the grid [W] for the shaft power the machine absorbs. */
 double winch_electric_power(double shaft_power, double efficiency);
 
-void winch_set_defaults(WinchMotorData *d);
+/* Initial states and outputs from the start values in d. */
+void winch_derive_from_starts(WinchMotorData *d);
 int winch_prepare(WinchMotorData *d, KcError *err);
 int winch_begin_step(const WinchMotorData *d, KcError *err);
 int winch_derivatives(const WinchMotorData *d, const double *x, double *dx, KcError *err);

@@ -1,5 +1,5 @@
 """The ``kitecosim`` command line, on top of every other layer: one module per verb group
-and one module of figures. ``python -m orchestrator.cli`` runs it too."""
+and every figure in :mod:`orchestrator.cli.plots`. ``python -m orchestrator.cli`` runs it too."""
 
 from orchestrator.cli.main import main
 

@@ -2,7 +2,7 @@
 
 Degrees appear only here, at the edge (options named ``-deg``/``-degps``);
 everything below works in SI units and radians. A bad option raises
-:class:`AnalysisOptionError` naming it (``kitecosim`` prints one line and exits
+:class:`~orchestrator.errors.UsageError` naming it (``kitecosim`` prints one line and exits
 with status 2); an unreachable σ_ref raises
 :class:`~orchestrator.dive.optimizer.InfeasibleError` with the best σ reachable
 (also status 2).
@@ -15,41 +15,22 @@ import json
 import math
 from pathlib import Path
 
-from orchestrator.errors import KitecosimError
+from orchestrator.cli.campaign import add_store_options
+from orchestrator.constants import DEG
+from orchestrator.errors import KitecosimError, UsageError
 
-__all__ = ["AnalysisOptionError", "register"]
-
-DEG = math.pi / 180.0
-
-
-class AnalysisOptionError(KitecosimError, ValueError):
-    """A command-line option with an unusable value.
-
-    Parameters
-    ----------
-    option : str
-        The option as typed (e.g. ``--sigma-ref-deg``).
-    value : object
-        Its value.
-    reason : str
-        What is admissible.
-    """
-
-    def __init__(self, option: str, value: object, reason: str) -> None:
-        self.option = option
-        self.value = value
-        super().__init__(f"{option} {value!r}: {reason}")
+__all__ = ["register"]
 
 
 def _finite(option: str, value: float) -> float:
     if not math.isfinite(value):
-        raise AnalysisOptionError(option, value, "must be a finite number")
+        raise UsageError.invalid(option, value, "must be a finite number")
     return value
 
 
 def _positive(option: str, value: float) -> float:
     if not (math.isfinite(value) and value > 0.0):
-        raise AnalysisOptionError(option, value, "must be a finite number > 0")
+        raise UsageError.invalid(option, value, "must be a finite number > 0")
     return value
 
 
@@ -58,7 +39,7 @@ def _out_dir(option: str, path: str) -> Path:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise AnalysisOptionError(option, path, f"cannot create folder ({exc.strerror})") from exc
+        raise UsageError.invalid(option, path, f"cannot create folder ({exc.strerror})") from exc
     return out
 
 
@@ -69,7 +50,7 @@ def _polar(option: str, path: str | None) -> object:
     try:
         return read_polar(file)
     except PolarError as exc:
-        raise AnalysisOptionError(option, str(file), exc.reason) from exc
+        raise UsageError.invalid(option, str(file), exc.reason) from exc
 
 
 def _spec(args: argparse.Namespace) -> object:
@@ -77,7 +58,7 @@ def _spec(args: argparse.Namespace) -> object:
 
     eff = args.efficiency
     if not (math.isfinite(eff) and 0.0 < eff <= 1.0):
-        raise AnalysisOptionError("--efficiency", eff, "must lie in (0, 1]")
+        raise UsageError.invalid("--efficiency", eff, "must lie in (0, 1]")
     return PassivePhaseSpec(efficiency=eff, efficiency_mode=args.eta_mode)
 
 
@@ -108,7 +89,8 @@ def _add_optimizer_options(p: argparse.ArgumentParser) -> None:
 def _cmd_equilibria(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from orchestrator.kite.equilibria import find_equilibria, plot_equilibria
+    from orchestrator.cli.plots.analysis import plot_equilibria
+    from orchestrator.kite.equilibria import find_equilibria
     from orchestrator.kite.model import KiteModel
 
     speeds = [_finite("--reel-speed", v) for v in args.reel_speed]
@@ -117,7 +99,7 @@ def _cmd_equilibria(args: argparse.Namespace) -> int:
     wind = _positive("--wind-speed", args.wind_speed)
     step = _positive("--theta-step-deg", args.theta_step_deg)
     if step > 5.0:
-        raise AnalysisOptionError("--theta-step-deg", step, "must be <= 5")
+        raise UsageError.invalid("--theta-step-deg", step, "must be <= 5")
     out = _out_dir("--out", args.out)
     model = KiteModel(_polar("--polar", args.polar))  # type: ignore[arg-type]
     sets = [
@@ -182,7 +164,8 @@ def _cmd_equilibria(args: argparse.Namespace) -> int:
 
 
 def _cmd_maps(args: argparse.Namespace) -> int:
-    from orchestrator.kite.equilibria import plot_maps, quasi_steady_map
+    from orchestrator.cli.plots.analysis import plot_maps
+    from orchestrator.kite.equilibria import quasi_steady_map
     from orchestrator.kite.model import KiteModel
 
     speeds = [_finite("--reel-speed", v) for v in args.reel_speed]
@@ -215,11 +198,11 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     alpha_crit = _finite("--alpha-crit-deg", args.alpha_crit_deg)
     sigma_ref = _finite("--sigma-ref-deg", args.sigma_ref_deg)
     if not -8.0 < alpha_crit < 10.0:
-        raise AnalysisOptionError(
+        raise UsageError.invalid(
             "--alpha-crit-deg", alpha_crit, "must lie inside the attached-flow bracket (-8, 10) deg"
         )
     if args.starts < 1:
-        raise AnalysisOptionError("--starts", args.starts, "must be >= 1")
+        raise UsageError.invalid("--starts", args.starts, "must be >= 1")
     spec = _spec(args)
     _polar("--polar", args.polar)  # a readable polar, or an error naming the option
     opt = get_optimizer(args.polar, spec)  # type: ignore[arg-type]
@@ -285,6 +268,7 @@ def _slot_frame(res: object) -> object:
 
 
 def _cmd_table1(args: argparse.Namespace) -> int:
+    from orchestrator.cli.plots.table1 import plot_table1, plot_table1_campaign
     from orchestrator.dive.table1 import (
         PAPER_TABLE1,
         paper_row,
@@ -303,12 +287,12 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             keys = parse_rows(args.rows)
             rows = tuple(paper_row(a, s) for a, s in keys or [])
         except (ValueError, KitecosimError) as exc:
-            raise AnalysisOptionError("--rows", args.rows, str(exc)) from exc
+            raise UsageError.invalid("--rows", args.rows, str(exc)) from exc
     if not args.optimizer_only:
         if args.runs < 1:
-            raise AnalysisOptionError("--runs", args.runs, "must be >= 1")
+            raise UsageError.invalid("--runs", args.runs, "must be >= 1")
         if not 1 <= args.mu_max_pct <= 100:
-            raise AnalysisOptionError("--mu-max-pct", args.mu_max_pct, "must be within [1, 100]")
+            raise UsageError.invalid("--mu-max-pct", args.mu_max_pct, "must be within [1, 100]")
         from orchestrator.kite.fmus import ensure_fmus
 
         ensure_fmus()
@@ -318,11 +302,11 @@ def _cmd_table1(args: argparse.Namespace) -> int:
 
         claim_row_stores(solved, out, args.runs, args.seed, args.force_new)
     frame = write_table1(out, solved)
-    _plot_table1(frame, out / "table1.png")
+    plot_table1(frame, out / "table1.png")
     if not args.optimizer_only:
         from orchestrator.dive.table1_campaign import write_full_table1
 
-        write_full_table1(
+        full = write_full_table1(
             out,
             solved,
             frame,
@@ -332,64 +316,39 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             workers=args.workers,
             scheduler=args.scheduler,  # the row stores were claimed (and --force-new done) above
         )
+        plot_table1_campaign(full, out / "table1_campaign.png")
     print((out / "table1.md").read_text(encoding="utf-8"))
     print(f"wrote {out / 'table1.csv'}, {out / 'table1.md'}, {out / 'table1.png'}")
     return 0
 
 
-def _plot_table1(frame: object, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    for a, marker in ((-3.0, "o"), (-2.0, "s")):
-        sub = frame[frame["alpha_crit_deg"] == a]  # type: ignore[index]
-        for ax, key, label in zip(
-            axes,
-            ("P_cyc_kW", "theta_end_deg", "dt_p_s"),
-            ("P_cyc [kW]", "θ̲ [deg]", "Δt_p [s]"),
-            strict=True,
-        ):
-            ax.plot(sub["sigma_ref_deg"], sub[key], marker + "-", label=f"ours α∘ = {a:g}°")
-            ax.plot(
-                sub["sigma_ref_deg"],
-                sub[f"{key}_paper"],
-                marker + "--",
-                mfc="none",
-                label=f"paper α∘ = {a:g}°",
-            )
-            ax.set_xlabel("σ_ref [deg]")
-            ax.set_ylabel(label)
-            ax.grid(True, lw=0.3)
-    axes[0].legend(fontsize=7)
-    fig.suptitle("Table 1, optimiser columns: ours vs paper")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+# -- registration -----------------------------------------------------------------------
 
 
 # -- registration -----------------------------------------------------------------------
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add the verbs ``equilibria``, ``maps``, ``optimize`` and ``table1``.
+    """Add the verbs ``equilibria``, ``maps``, ``optimize`` and ``table1`` to ``sub``."""
+    _register_equilibria(sub)
+    _register_maps(sub)
+    _register_optimize(sub)
+    _register_table1(sub)
 
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        The ``kitecosim`` sub-parser collection.
-    """
-    p = sub.add_parser("equilibria", help="theta-equilibria, stability, MSNS (paper Fig. 4)")
+
+def _add_reel_speeds(p: argparse.ArgumentParser, default: list[float]) -> None:
     p.add_argument(
         "--reel-speed",
         type=float,
         nargs="+",
-        default=[0.0, -2.0, -5.0],
+        default=default,
         metavar="MPS",
-        help="reel speeds [m/s] (default 0 -2 -5)",
+        help=f"reel speeds [m/s] (default {' '.join(f'{v:g}' for v in default)})",
     )
+
+
+def _add_operating_point(p: argparse.ArgumentParser) -> None:
+    """α∘ (for σ), the tether length and the wind of the equilibrium analysis."""
     p.add_argument(
         "--alpha-crit-deg",
         type=float,
@@ -398,6 +357,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--tether-length", type=float, default=500.0, help="r [m] (default 500)")
     p.add_argument("--wind-speed", type=float, default=10.0, help="W_n [m/s] (default 10)")
+
+
+def _register_equilibria(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("equilibria", help="theta-equilibria, stability, MSNS (paper Fig. 4)")
+    _add_reel_speeds(p, [0.0, -2.0, -5.0])
+    _add_operating_point(p)
     p.add_argument(
         "--theta-step-deg", type=float, default=0.25, help="theta grid step [deg] (default 0.25)"
     )
@@ -405,15 +370,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="results/equilibria", help="output folder")
     p.set_defaults(func=_cmd_equilibria)
 
+
+def _register_maps(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("maps", help="quasi-steady T and sigma vs theta (paper Fig. 5)")
-    p.add_argument(
-        "--reel-speed",
-        type=float,
-        nargs="+",
-        default=[-2.0, -4.0, -6.0],
-        metavar="MPS",
-        help="reel speeds [m/s] (default -2 -4 -6)",
-    )
+    _add_reel_speeds(p, [-2.0, -4.0, -6.0])
     p.add_argument(
         "--dtheta-degps",
         type=float,
@@ -422,18 +382,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="DEGPS",
         help="pitch rates dtheta [deg/s] (default 0 -1 -2 -3)",
     )
-    p.add_argument(
-        "--alpha-crit-deg",
-        type=float,
-        default=-2.0,
-        help="critical angle of attack for sigma [deg] (default -2)",
-    )
-    p.add_argument("--tether-length", type=float, default=500.0, help="r [m] (default 500)")
-    p.add_argument("--wind-speed", type=float, default=10.0, help="W_n [m/s] (default 10)")
+    _add_operating_point(p)
     _add_polar_option(p)
     p.add_argument("--out", default="results/maps", help="output folder")
     p.set_defaults(func=_cmd_maps)
 
+
+def _register_optimize(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("optimize", help="offline reference optimiser (eq. 7-11)")
     p.add_argument(
         "--alpha-crit-deg", type=float, required=True, help="critical angle of attack [deg]"
@@ -452,6 +407,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     _add_optimizer_options(p)
     p.set_defaults(func=_cmd_optimize)
 
+
+def _register_table1(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("table1", help="Table 1 beside the paper (optimiser and Monte Carlo)")
     p.add_argument(
         "--optimizer-only",
@@ -469,14 +426,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="highest turbulence level searched [%%] (30)",
     )
     p.add_argument("--seed", type=int, default=0, help="master seed of the campaigns (0)")
-    p.add_argument("--workers", type=int, default=2, help="local Dask workers (2)")
-    p.add_argument("--scheduler", help="address of an existing Dask scheduler")
-    p.add_argument("--out", default="results/table1", help="output folder")
-    p.add_argument(
-        "--force-new",
-        action="store_true",
-        help="discard the runs stored under --out/campaigns/ for these rows "
+    add_store_options(
+        p,
+        {"default": "results/table1", "help": "output folder"},
+        force_new_help="discard the runs stored under --out/campaigns/ for these rows "
         "(else a store of another job is refused)",
+        workers_help="local Dask workers (2)",
     )
     _add_optimizer_options(p)
     p.set_defaults(func=_cmd_table1)

@@ -1,4 +1,7 @@
-"""Verbs of the closed-loop dive: ``dive``, ``robustness``, ``figure 6`` and ``figure 7``."""
+"""Verbs of the closed-loop dive: ``dive``, ``robustness``, ``figure 6`` and ``figure 7``.
+
+A bad option raises :class:`~orchestrator.errors.UsageError` naming it.
+"""
 
 from __future__ import annotations
 
@@ -8,12 +11,8 @@ import math
 import sys
 from pathlib import Path
 
-from orchestrator.errors import KitecosimError
-
-
-class DiveOptionError(KitecosimError, ValueError):
-    """A dive option is invalid (the message names it)."""
-
+from orchestrator.cli.campaign import add_store_options, check_runs
+from orchestrator.errors import KitecosimError, UsageError
 
 #: the row of the main job and of every dive verb without options [deg]
 DEFAULT_ROW_DEG = (-2.0, 6.0)
@@ -50,18 +49,24 @@ def reference_for(
     from orchestrator.dive.control import Reference
 
     if reel_speed_scale <= 0:
-        raise DiveOptionError(f"--reel-speed-scale {reel_speed_scale} must be positive")
+        raise UsageError(
+            "--reel-speed-scale",
+            f"--reel-speed-scale {reel_speed_scale} must be positive",
+            reel_speed_scale,
+        )
     if reference_json:
         path = Path(reference_json)
         try:
             values = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError) as exc:
-            raise DiveOptionError(f"--reference {path}: cannot read a JSON object ({exc})") from exc
+            problem = f"cannot read a JSON object ({exc})"
+            raise UsageError("--reference", f"--reference {path}: {problem}", path) from exc
         if not isinstance(values, dict):
-            raise DiveOptionError(f"--reference {path}: not a JSON object")
+            raise UsageError("--reference", f"--reference {path}: not a JSON object", path)
         missing = [k for k in OMEGA_KEYS if k not in values]
         if missing:
-            raise DiveOptionError(f"--reference {path}: missing keys {', '.join(missing)}")
+            problem = f"missing keys {', '.join(missing)}"
+            raise UsageError("--reference", f"--reference {path}: {problem}", path)
         values = dict(values)
         for key, given, default in (
             ("alpha_crit_deg", alpha_crit_deg, DEFAULT_ROW_DEG[0]),
@@ -70,8 +75,10 @@ def reference_for(
             stored = values.get(key)
             option = "--" + key.replace("_", "-")
             if stored is not None and given is not None and float(stored) != given:
-                raise DiveOptionError(
-                    f"{option} {given:g} contradicts {key} = {stored:g} in --reference {path}"
+                raise UsageError(
+                    option,
+                    f"{option} {given:g} contradicts {key} = {stored:g} in --reference {path}",
+                    given,
                 )
             values[key] = float(stored) if stored is not None else given
             if values[key] is None:
@@ -87,7 +94,7 @@ def reference_for(
 
 def _check_mu(mu_pct: float) -> None:
     if not 0.0 <= mu_pct <= 100.0:
-        raise DiveOptionError(f"--mu-pct {mu_pct} must be within [0, 100]")
+        raise UsageError("--mu-pct", f"--mu-pct {mu_pct} must be within [0, 100]", mu_pct)
 
 
 def dive_definition(
@@ -162,7 +169,7 @@ def run_dive(
     result.metadata["files"] = bundle_scenario(doc, None, out).files
     written = result.write(out)
     if plot:
-        from orchestrator.cli.plots import plot_dive
+        from orchestrator.cli.plots.dive import plot_dive
 
         written += plot_dive(result, out, definition, describe_dive(definition))
     reason = "" if result.status == "error" else f" ({result.reason})"  # errors: stderr, once
@@ -214,10 +221,10 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     from orchestrator.dive.scenarios import dive_scenario_dict
     from orchestrator.kite.fmus import ensure_fmus
 
-    if args.runs < 1:
-        raise DiveOptionError(f"--runs {args.runs} must be >= 1")
+    check_runs(args.runs)
     if not 1 <= args.mu_max_pct <= 100:
-        raise DiveOptionError(f"--mu-max-pct {args.mu_max_pct} must be within [1, 100]")
+        problem = f"--mu-max-pct {args.mu_max_pct} must be within [1, 100]"
+        raise UsageError("--mu-max-pct", problem, args.mu_max_pct)
     ensure_fmus()
     reference, optimised = reference_for(
         args.alpha_crit_deg, args.sigma_ref_deg, args.reference, args.reel_speed_scale
@@ -265,7 +272,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
         )
         return 0
     if args.number == 7:
-        from orchestrator.cli.plots import plot_paths
+        from orchestrator.cli.plots.dive import plot_paths
 
         results = {}
         for sigma in args.sigma_ref_deg:
@@ -274,13 +281,16 @@ def _cmd_figure(args: argparse.Namespace) -> int:
             except KitecosimError as exc:
                 print(f"  sigma_ref = {sigma:g} deg: {exc}", file=sys.stderr)
         if not results:
-            raise DiveOptionError("no sigma_ref of --sigma-ref-deg gave a maneuver")
+            problem = "no sigma_ref of --sigma-ref-deg gave a maneuver"
+            raise UsageError("--sigma-ref-deg", problem, args.sigma_ref_deg)
         path = plot_paths(results, out)
         print(f"wrote {path}")
         return 0
-    raise DiveOptionError(
+    raise UsageError(
+        "number",
         f"figure {args.number}: only 6 and 7 are dive figures "
-        "(4 and 5: kitecosim equilibria / maps)"
+        "(4 and 5: kitecosim equilibria / maps)",
+        args.number,
     )
 
 
@@ -310,17 +320,23 @@ def _add_row(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_turbulence(
+    p: argparse.ArgumentParser, mu_pct: tuple[float, str], seed: tuple[int, str]
+) -> None:
+    """``--mu-pct`` and ``--seed`` of a turbulent dive, each as (default, help)."""
+    p.add_argument("--mu-pct", type=float, default=mu_pct[0], help=mu_pct[1])
+    p.add_argument("--seed", type=int, default=seed[0], help=seed[1])
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add the verbs ``dive``, ``robustness`` and ``figure``."""
+    """Add the verbs ``dive``, ``robustness`` and ``figure`` to ``sub``."""
     p = sub.add_parser("dive", help="one closed-loop dive maneuver (summary, CSV, plots)")
     _add_row(p)
-    p.add_argument(
-        "--mu-pct",
-        type=float,
-        default=0.0,
-        help="turbulence intensity factor μ of eq. (12) [%%] (default 0)",
+    _add_turbulence(
+        p,
+        (0.0, "turbulence intensity factor μ of eq. (12) [%%] (default 0)"),
+        (0, "master seed (default 0)"),
     )
-    p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     p.add_argument("--out", default="results/dive", help="output folder")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plots")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -333,25 +349,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-failures", type=int, help="allowed failures (default 1)")
     p.add_argument("--mu-max-pct", type=int, default=30, help="highest level [%%] (default 30)")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
-    p.add_argument("--workers", type=int, default=2, help="local Dask workers (default 2)")
-    p.add_argument("--scheduler", help="address of an existing Dask scheduler")
-    p.add_argument("--out", default="results/robustness", help="store and output folder")
-    p.add_argument(
-        "--force-new",
-        action="store_true",
-        help="discard the store in --out (else a store of another job is refused)",
-    )
+    add_store_options(p, {"default": "results/robustness", "help": "store and output folder"})
     p.set_defaults(func=_cmd_robustness)
 
     p = sub.add_parser("figure", help="paper figures 6 (one turbulent dive) and 7 (paths)")
     p.add_argument("number", type=int, help="6 or 7")
-    p.add_argument(
-        "--mu-pct",
-        type=float,
-        default=11.0,
-        help="figure 6: turbulence μ [%%] (default 11, Table 1's μ† of the row)",
+    _add_turbulence(
+        p,
+        (11.0, "figure 6: turbulence μ [%%] (default 11, Table 1's μ† of the row)"),
+        (1, "figure 6: master seed (default 1)"),
     )
-    p.add_argument("--seed", type=int, default=1, help="figure 6: master seed (default 1)")
     p.add_argument(
         "--sigma-ref-deg",
         type=float,
@@ -361,115 +368,3 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="results/figures", help="output folder")
     p.set_defaults(func=_cmd_figure)
-
-
-def _parse_assignment(text: str) -> tuple[str, object]:
-    import tomllib
-
-    key, sep, value = text.partition("=")
-    if not sep or not key.strip():
-        raise DiveOptionError(f"--set {text!r}: expected KEY=VALUE (a TOML value)")
-    try:
-        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        parsed = value.strip()  # a bare word is a string
-    return key.strip(), parsed
-
-
-def _cmd_campaign(args: argparse.Namespace) -> int:
-    from orchestrator.cosim.bundle import bundle_scenario, describe_bundle
-    from orchestrator.cosim.campaign import (
-        RunSpec,
-        RunStore,
-        apply_overrides,
-        campaign_job,
-        check_scenario,
-        draw_seeds,
-        resolve_metrics,
-        run_campaign,
-    )
-    from orchestrator.cosim.results import write_table
-    from orchestrator.cosim.scenario import parse_scenario, read_scenario_document
-    from orchestrator.kite.fmus import ensure_fmus
-
-    if args.runs < 1:
-        raise DiveOptionError(f"--runs {args.runs} must be >= 1")
-    base, scenario_file = read_scenario_document(args.scenario)
-    parse_scenario(base, scenario_file)  # checked once, here, with file-and-key messages
-    overrides = dict(_parse_assignment(a) for a in args.set or [])
-    resolve_metrics(args.metrics)  # a bad --metrics: one line before any cluster starts
-    ensure_fmus()
-    ran = apply_overrides(base, overrides, str(scenario_file))  # what every run starts from
-    check_scenario(ran, scenario_file)  # a --set typo: one line here, not on workers
-    out = Path(args.out)
-    job = campaign_job(
-        describe_bundle(base, scenario_file).document,
-        overrides,
-        args.seed,
-        args.metrics,
-        files=describe_bundle(ran, scenario_file).files,
-    )
-    store = out / "runs.sqlite"
-    RunStore(store, job=job, force_new=args.force_new).close()  # another job: refused here
-    # the store holds its scenario (overrides applied) and every file the runs read, once
-    bundle = bundle_scenario(ran, scenario_file, out)
-    seeds = draw_seeds(args.seed, args.runs)
-    specs = [RunSpec(f"run{i:05d}", seed) for i, seed in enumerate(seeds)]
-    records = run_campaign(
-        bundle.scenario_file,
-        specs,
-        store,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        metrics=args.metrics,
-        job=job,
-    )
-    write_table(records, out / "records.csv")
-    counts = records["status"].value_counts().to_dict()
-    print(
-        f"{len(records)} runs in {out / 'runs.sqlite'}: "
-        + ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
-    )
-    print(f"  wrote {out / 'records.csv'}")
-    errors = records[records["status"] == "error"]
-    if len(errors):  # a unit or the metrics failed (slack, ground... are outcomes, not errors)
-        first = errors.iloc[0]
-        print(
-            f"kitecosim campaign: {len(errors)} of {len(records)} runs ended in error; "
-            f"first, {first['run_id']}: {' '.join(str(first['reason']).split())}",
-            file=sys.stderr,
-        )
-        return 1
-    return 0
-
-
-def register_campaign(sub: argparse._SubParsersAction) -> None:
-    """Add the verb ``campaign``."""
-    p = sub.add_parser(
-        "campaign", help="many seeded runs of a scenario on Dask (durable, resumable)"
-    )
-    p.add_argument("scenario", help="scenario TOML")
-    p.add_argument("--runs", type=int, required=True, help="number of runs")
-    p.add_argument("--seed", type=int, default=0, help="master seed of the run seeds (default 0)")
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a scenario key for every run, e.g. "
-        "units.wind.parameters.intensity_factor=0.1 (repeatable)",
-    )
-    p.add_argument(
-        "--metrics",
-        default="orchestrator.cosim.campaign:default_metrics",
-        help="module:function giving per-run metrics from a RunResult "
-        "(orchestrator.dive.scenarios:dive_metrics for dives)",
-    )
-    p.add_argument("--workers", type=int, default=2, help="local Dask workers (default 2)")
-    p.add_argument("--scheduler", help="address of an existing Dask scheduler")
-    p.add_argument("--out", required=True, help="store folder (reused to resume)")
-    p.add_argument(
-        "--force-new",
-        action="store_true",
-        help="discard the store in --out (else a store of another job is refused)",
-    )
-    p.set_defaults(func=_cmd_campaign)

@@ -18,7 +18,8 @@ import shutil
 import threading
 from collections import deque
 from collections.abc import Callable
-from ctypes import POINTER, byref, c_double, c_int, c_size_t, c_uint, c_void_p, cast
+from ctypes import POINTER, addressof, byref, c_double, c_int, c_size_t, c_uint, c_void_p, cast
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -128,6 +129,56 @@ def read_interface(model_description: object) -> UnitInterface:
     return UnitInterface(variables, inputs, outputs, feedthrough)
 
 
+@dataclass(frozen=True)
+class FmuHandles:
+    """What a native kernel needs to call one FMU instance directly.
+
+    Addresses of the instance's FMI functions (``int`` or None for an FMU that does
+    not export one) and of its value-reference arrays. Valid while the unit lives and
+    its connected inputs stay as selected (:meth:`FmuUnit.native_handles` after
+    ``select_inputs``); ``keep`` holds what the addresses point into.
+
+    Attributes
+    ----------
+    component : int
+        The ``fmi2Component``.
+    set_real, get_real, do_step : int
+        ``fmi2SetReal``, ``fmi2GetReal``, ``fmi2DoStep``.
+    get_state, set_state, free_state : int or None
+        ``fmi2GetFMUstate``, ``fmi2SetFMUstate``, ``fmi2FreeFMUstate``.
+    set_input_derivatives : int or None
+        ``fmi2SetRealInputDerivatives``; None also when the FMU cannot interpolate inputs.
+    in_vr, out_vr : int
+        ``unsigned int[n_in]`` of the connected inputs, ``[n_out]`` of every Real output.
+    in_order : int
+        ``int[n_in]`` of derivative orders (all 1).
+    n_in, n_out : int
+        Connected inputs, Real outputs.
+    keep : tuple
+        The ctypes arrays behind ``in_vr``, ``out_vr``, ``in_order``.
+    """
+
+    component: int
+    set_real: int
+    get_real: int
+    do_step: int
+    get_state: int | None
+    set_state: int | None
+    free_state: int | None
+    set_input_derivatives: int | None
+    in_vr: int
+    out_vr: int
+    in_order: int
+    n_in: int
+    n_out: int
+    keep: tuple
+
+
+def _address(handle: object) -> int | None:
+    """Address of a ctypes function handle (None: absent)."""
+    return None if handle is None else cast(handle, c_void_p).value
+
+
 class FmuUnit(Unit):
     """One instance of an FMI 2.0 co-simulation FMU.
 
@@ -217,10 +268,12 @@ class FmuUnit(Unit):
         """The UnitError of an fmpy call that raised: an FMI status from fmpy is reported
         once, as the status, with the FMU's log; any other exception by its text."""
         if isinstance(exc, FMICallException):
-            return self._fail(function, exc.status, what)
-        return self._fail(function, 3, f"{what}: {exc}" if what else str(exc))
+            return self.call_error(function, exc.status, what)
+        return self.call_error(function, 3, f"{what}: {exc}" if what else str(exc))
 
-    def _fail(self, function: str, status: int | str, detail: str = "") -> UnitError:
+    def call_error(self, function: str, status: int | str, detail: str = "") -> UnitError:
+        """The UnitError of a failed call of ``function`` with FMI ``status`` at the unit's
+        time: ``detail`` and the FMU's log lines (also for calls a native kernel made)."""
         log = " | ".join(self.messages)
         text = "; ".join(t for t in (detail, log) if t)
         return UnitError(self.name, function, _STATUS.get(status, str(status)), self.time, text)
@@ -283,7 +336,7 @@ class FmuUnit(Unit):
 
     def _check(self, function: str, status: int) -> None:
         if status > 1:
-            raise self._fail(function, status)
+            raise self.call_error(function, status)
 
     def variable(self, name: str) -> Variable:
         """The variable ``name``; UnitError if the FMU has none of that name."""
@@ -293,6 +346,27 @@ class FmuUnit(Unit):
             raise UnitError(
                 self.name, "lookup", "error", self.time, f"no variable '{name}'"
             ) from None
+
+    def native_handles(self) -> FmuHandles:
+        """The instance's FMI functions and value-reference arrays for a native kernel."""
+        return FmuHandles(
+            component=self._cp.value,  # type: ignore[arg-type]
+            set_real=_address(self._set_real_c),  # type: ignore[arg-type]
+            get_real=_address(self._get_real_c),  # type: ignore[arg-type]
+            do_step=_address(self._do_step_c),  # type: ignore[arg-type]
+            get_state=_address(self._get_state_c),
+            set_state=_address(self._set_state_c),
+            free_state=_address(self._free_state_c),
+            set_input_derivatives=(
+                _address(self._set_input_derivatives_c) if self.can_interpolate_inputs else None
+            ),
+            in_vr=addressof(self._in_vr),
+            out_vr=addressof(self._out_vr),
+            in_order=addressof(self._in_order),
+            n_in=self._n_in,
+            n_out=self._n_out,
+            keep=(self._in_vr, self._out_vr, self._in_order),
+        )
 
     # -- Unit contract ----------------------------------------------------------
 
@@ -363,7 +437,7 @@ class FmuUnit(Unit):
             ptr, values = self._pointer(self._in_ptrs, values, self._n_in, "fmi2SetReal", False)
         status = self._set_real_c(self._cp, self._in_vr, self._n_in_c, ptr)
         if status > 1:
-            raise self._fail("fmi2SetReal", status)
+            raise self.call_error("fmi2SetReal", status)
 
     def get_outputs(self, out: np.ndarray) -> None:
         ptr = self._out_ptrs.get(id(out))
@@ -372,7 +446,7 @@ class FmuUnit(Unit):
             ptr, target = self._pointer(self._out_ptrs, out, self._n_out, "fmi2GetReal", True)
         status = self._get_real_c(self._cp, self._out_vr, self._n_out_c, ptr)
         if status > 1:
-            raise self._fail("fmi2GetReal", status)
+            raise self.call_error("fmi2GetReal", status)
         if target is not out:  # out could not be written directly: copy back
             out[...] = target.reshape(np.shape(out))
 
@@ -388,7 +462,7 @@ class FmuUnit(Unit):
             self._cp, self._in_vr, self._n_in_c, self._in_order, ptr
         )
         if status > 1:
-            raise self._fail("fmi2SetRealInputDerivatives", status)
+            raise self.call_error("fmi2SetRealInputDerivatives", status)
 
     def do_step(self, time: float, step: float) -> None:
         self.time = time
@@ -396,7 +470,7 @@ class FmuUnit(Unit):
         # past the current point (rollback restores the state saved at it)
         status = self._do_step_c(self._cp, c_double(time), c_double(step), 1)
         if status > 1:
-            raise self._fail("fmi2DoStep", status)
+            raise self.call_error("fmi2DoStep", status)
         self.time = time + step
 
     def get_value(self, name: str) -> object:
@@ -415,20 +489,20 @@ class FmuUnit(Unit):
 
     def get_state(self) -> object:
         if self._get_state_c is None:
-            raise self._fail("fmi2GetFMUstate", 3, "the FMU does not export fmi2GetFMUstate")
+            raise self.call_error("fmi2GetFMUstate", 3, "the FMU does not export fmi2GetFMUstate")
         state = c_void_p()  # NULL: the FMU allocates (no buffer reuse: not every FMU frees)
         status = self._get_state_c(self._cp, byref(state))
         if status > 1:
-            raise self._fail("fmi2GetFMUstate", status)
+            raise self.call_error("fmi2GetFMUstate", status)
         return (state, self.time)
 
     def set_state(self, token: object) -> None:
         state, time = token  # type: ignore[misc]
         if self._set_state_c is None:
-            raise self._fail("fmi2SetFMUstate", 3, "the FMU does not export fmi2SetFMUstate")
+            raise self.call_error("fmi2SetFMUstate", 3, "the FMU does not export fmi2SetFMUstate")
         status = self._set_state_c(self._cp, state)
         if status > 1:
-            raise self._fail("fmi2SetFMUstate", status)
+            raise self.call_error("fmi2SetFMUstate", status)
         self.time = time
         # what the FMU logged after that state belongs to a step now undone: a retried step
         # that fails again reports its own log, not every attempt's
@@ -437,10 +511,10 @@ class FmuUnit(Unit):
     def free_state(self, token: object) -> None:
         state, _ = token  # type: ignore[misc]
         if self._free_state_c is None:
-            raise self._fail("fmi2FreeFMUstate", 3, "the FMU does not export fmi2FreeFMUstate")
+            raise self.call_error("fmi2FreeFMUstate", 3, "the FMU does not export fmi2FreeFMUstate")
         status = self._free_state_c(self._cp, byref(state))
         if status > 1:
-            raise self._fail("fmi2FreeFMUstate", status)
+            raise self.call_error("fmi2FreeFMUstate", status)
 
     def reset(self) -> None:
         """Back to the instantiated state with default values (reuse between runs)."""

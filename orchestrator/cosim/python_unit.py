@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from orchestrator.compat import import_named_module
+from orchestrator.compat import current_name, import_named_module
 from orchestrator.cosim.units import Unit, UnitInterface, Variable
 from orchestrator.errors import UnitError
 
@@ -85,6 +85,11 @@ class PythonUnit(Unit):
         whole steps in C. Return None from a subclass that changes ``evaluate``.
         """
         return None
+
+    def invalidate_outputs(self) -> None:
+        """Evaluate afresh at the next :meth:`get_outputs`: ``u`` or the time changed
+        outside the calls below (a native kernel stepped the unit)."""
+        self._stale = True
 
     # Unit contract ----------------------------------------------------------
 
@@ -247,7 +252,7 @@ def python_unit_class(spec: str) -> type[PythonUnit]:
     """Resolve a builtin name or a ``module:Class`` path to a PythonUnit subclass."""
     if spec in BUILTIN_UNITS:
         return BUILTIN_UNITS[spec]
-    module_name, _, class_name = spec.partition(":")
+    module_name, _, class_name = current_name(spec).partition(":")
     if not class_name:
         raise ValueError(
             f"'{spec}' is neither a builtin ({', '.join(BUILTIN_UNITS)}) nor module:Class"

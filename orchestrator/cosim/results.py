@@ -18,28 +18,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from orchestrator.errors import KitecosimError
+from orchestrator.errors import ResultWriteError
 
 SUMMARY_FILE = "summary.json"
 CSV_FILE = "results.csv"
 PARQUET_FILE = "results.parquet"
-
-
-class ResultWriteError(KitecosimError, OSError):
-    """A result table could not be written in the format asked for.
-
-    Parameters
-    ----------
-    path : Path
-        The file that was not written.
-    reason : str
-        Why; the message also says what was written instead.
-    """
-
-    def __init__(self, path: Path, reason: str) -> None:
-        self.path = Path(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")
 
 
 def parquet_engine_problem() -> str | None:
@@ -94,7 +77,8 @@ class RunResult:
         Column ``time`` [s] and one column per recorded signal ``unit.variable``;
         ``data.attrs["units"]`` maps each column to its SI unit.
     status : str
-        ``completed``, ``collapsed``, ``slack``, ``ground`` or ``error``.
+        ``completed`` (the stop time reached), ``error`` (a unit failed) or the status label
+        of the stop condition that ended the run (see :mod:`orchestrator.cosim.scenario`).
     reason : str
         The stop condition (or error) that ended the run.
     end_time : float

@@ -30,11 +30,16 @@ Example (``scenarios/open_loop_reel_in.toml``)::
     [[stop]]                               # eq. (13) and the end of the maneuver
     signal = "kite.alpha"
     below_deg = -2.0
-    status = "collapsed"
+    status = "collapsed"                   # a label the scenario chooses
 
     [record]
     signals = "all"                        # or a list of "unit.variable"
     every = 1                              # record every n-th communication point
+
+A stop condition's ``status`` is a label of the scenario's own, a short word of letters,
+digits and ``_``; the core has two of its own: ``completed``, a run that reached its stop
+time (a stop condition may give it too), and ``error``, a failed run (no stop condition
+gives it).
 
 Every path is relative to the scenario file: ``system``, ``units.<u>.fmu``, Python
 unit options whose name ends in ``_file``, and String parameters written as
@@ -48,15 +53,41 @@ file and the key.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
+from collections.abc import Collection, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestrator.cosim.bundle import FILE_OPTION_SUFFIX, is_file_parameter, verify_bundle
 from orchestrator.errors import ScenarioError
 
-STATUSES = ("completed", "collapsed", "slack", "ground", "error")
+#: the status of a run that reached its stop time; a stop condition may give it too (the end
+#: of a maneuver). Any other status is a label the scenario's stop conditions give.
+COMPLETED = "completed"
+#: the status of a run that failed (a unit, or a campaign's metrics); no stop condition gives it
+ERROR = "error"
+#: the most characters of a stop condition's status
+STATUS_MAX_LENGTH = 32
+#: a stop condition's status: a word of letters, digits and ``_`` (``collapsed``)
+STATUS_LABEL = re.compile(rf"[A-Za-z_][A-Za-z0-9_]{{0,{STATUS_MAX_LENGTH - 1}}}")
 ALGORITHMS = ("gauss-seidel", "jacobi")
+#: the top-level keys of a scenario file
+TOP_KEYS = frozenset(
+    {
+        "name",
+        "description",
+        "system",
+        "run",
+        "units",
+        "python_units",
+        "connections",
+        "stop",
+        "record",
+    }
+)
+#: the bounds of a ``[[stop]]`` table (SI, or degrees converted to rad)
+STOP_BOUNDS = ("below", "above", "below_deg", "above_deg")
 
 
 @dataclass
@@ -142,7 +173,7 @@ class _Checker:
             raise self.fail(key, f"must be a table, got {_type_name(value)}")
         return value
 
-    def only(self, table: dict, allowed: set[str], key: str) -> None:
+    def only(self, table: dict, allowed: Collection[str], key: str) -> None:
         for k in table:
             if k not in allowed:
                 where = f"{key}.{k}" if key else k
@@ -177,6 +208,40 @@ class _Checker:
             raise self.fail(key, f"'{text}' is not of the form unit.variable")
         return text
 
+    def status(self, value: object, key: str) -> str:
+        label = self.string(value, key)
+        if not STATUS_LABEL.fullmatch(label):
+            raise self.fail(
+                key,
+                f"'{label}' is not a status label (letters, digits and _, at most"
+                f" {STATUS_MAX_LENGTH}, not starting with a digit)",
+            )
+        if label == ERROR:
+            raise self.fail(key, f"'{ERROR}' is the status of a failed run, not of a stop")
+        return label
+
+    def named_tables(
+        self, value: object, key: str, allowed: Collection[str]
+    ) -> Iterator[tuple[str, str, dict]]:
+        """(name, dotted key, table) of each table in table ``key`` (``[units.<name>]``)."""
+        for name, table in self.table(value, key).items():
+            where = f"{key}.{name}"
+            table = self.table(table, where)
+            self.only(table, allowed, where)
+            yield name, where, table
+
+    def array_of_tables(
+        self, value: object, key: str, allowed: Collection[str]
+    ) -> Iterator[tuple[str, dict]]:
+        """(indexed key, table) of each table of the array ``key`` (``[[stop]]``)."""
+        if not isinstance(value, list):
+            raise self.fail(key, f"must be an array of tables ([[{key}]]), got {_type_name(value)}")
+        for i, table in enumerate(value):
+            where = f"{key}[{i}]"
+            table = self.table(table, where)
+            self.only(table, allowed, where)
+            yield where, table
+
     def path(self, value: object, key: str, base: Path, must_exist: bool = True) -> Path:
         text = self.string(value, key)
         path = (base / text).resolve()
@@ -195,35 +260,38 @@ def parse_scenario(data: dict, path: Path | None = None) -> Scenario:
     path : Path, optional
         The scenario file; relative paths resolve against its folder.
     """
-    file = str(path) if path else "<scenario>"
     base = path.parent if path else Path.cwd()
-    c = _Checker(file)
-    c.only(
-        data,
-        {
-            "name",
-            "description",
-            "system",
-            "run",
-            "units",
-            "python_units",
-            "connections",
-            "stop",
-            "record",
-        },
-        "",
-    )
+    c = _Checker(str(path) if path else "<scenario>")
+    c.only(data, TOP_KEYS, "")
     if "system" not in data:
         raise c.fail("system", "missing: the system (.ssd) to run")
     system = c.path(data["system"], "system", base)
-    scenario = Scenario(
-        name=c.string(data.get("name", path.stem if path else "scenario"), "name"),
+    name = c.string(data.get("name", path.stem if path else "scenario"), "name")
+    # the tables in the order of the file format: the first bad key found is the one told
+    run = _run_settings(c, data.get("run", {}))
+    units = _unit_overrides(c, data.get("units", {}), base)
+    python_units = _python_units(c, data.get("python_units", {}), base)
+    connections = _connections(c, data.get("connections", []))
+    stop = _stop_conditions(c, data.get("stop", []))
+    record, record_every = _record(c, data.get("record", {}))
+    return Scenario(
+        name=name,
         path=path,
         system=system,
+        run=run,
+        units=units,
+        python_units=python_units,
+        connections=connections,
+        stop=stop,
+        record=record,
+        record_every=record_every,
         description=str(data.get("description", "")),
     )
 
-    run = c.table(data.get("run", {}), "run")
+
+def _run_settings(c: _Checker, value: object) -> RunSettings:
+    """The ``[run]`` table."""
+    run = c.table(value, "run")
     c.only(run, set(RunSettings.__dataclass_fields__), "run")
     settings = RunSettings()
     for key in ("start_time", "stop_time", "step", "loop_tolerance"):
@@ -256,100 +324,99 @@ def parse_scenario(data: dict, path: Path | None = None) -> Scenario:
         raise c.fail("run.max_step_retries", f"must be >= 0, got {settings.max_step_retries}")
     if (settings.stop_time - settings.start_time) / settings.step > 1e8:
         raise c.fail("run.step", f"{settings.step!r} s gives more than 1e8 communication steps")
-    scenario.run = settings
+    return settings
 
-    for unit, table in c.table(data.get("units", {}), "units").items():
-        key = f"units.{unit}"
-        table = c.table(table, key)
-        c.only(table, {"fmu", "parameters"}, key)
+
+def _unit_overrides(c: _Checker, value: object, base: Path) -> dict[str, UnitOverride]:
+    """The ``[units.<unit>]`` tables."""
+    overrides = {}
+    for unit, key, table in c.named_tables(value, "units", {"fmu", "parameters"}):
         override = UnitOverride()
         if "fmu" in table:
             override.fmu = c.path(table["fmu"], f"{key}.fmu", base)
             if override.fmu.suffix != ".fmu":
                 raise c.fail(f"{key}.fmu", f"{override.fmu} is not an .fmu file")
         params = c.table(table.get("parameters", {}), f"{key}.parameters")
-        for name, value in params.items():
+        for name, param in params.items():
             where = f"{key}.parameters.{name}"
-            if isinstance(value, dict | list):
-                raise c.fail(where, f"must be a scalar, got {_type_name(value)}")
+            if isinstance(param, dict | list):
+                raise c.fail(where, f"must be a scalar, got {_type_name(param)}")
             # "./x.csv": a file beside the scenario, given to the FMU as an absolute path
             override.parameters[name] = (
-                str(c.path(value, where, base)) if is_file_parameter(value) else value
+                str(c.path(param, where, base)) if is_file_parameter(param) else param
             )
-        scenario.units[unit] = override
+        overrides[unit] = override
+    return overrides
 
-    for unit, table in c.table(data.get("python_units", {}), "python_units").items():
-        key = f"python_units.{unit}"
-        table = c.table(table, key)
-        c.only(table, {"class", "options"}, key)
+
+def _python_units(c: _Checker, value: object, base: Path) -> dict[str, PythonUnitSpec]:
+    """The ``[python_units.<unit>]`` tables."""
+    specs = {}
+    for unit, key, table in c.named_tables(value, "python_units", {"class", "options"}):
         if "class" not in table:
             raise c.fail(f"{key}.class", "missing: a builtin name or module:Class")
         options = dict(c.table(table.get("options", {}), f"{key}.options"))
-        for name, value in options.items():
-            if name.endswith(FILE_OPTION_SUFFIX) and isinstance(value, str):
-                options[name] = str(c.path(value, f"{key}.options.{name}", base))
-        scenario.python_units[unit] = PythonUnitSpec(
-            c.string(table["class"], f"{key}.class"), options
-        )
+        for name, option in options.items():
+            if name.endswith(FILE_OPTION_SUFFIX) and isinstance(option, str):
+                options[name] = str(c.path(option, f"{key}.options.{name}", base))
+        specs[unit] = PythonUnitSpec(c.string(table["class"], f"{key}.class"), options)
+    return specs
 
-    connections = data.get("connections", [])
-    if not isinstance(connections, list):
-        raise c.fail("connections", f"must be an array of tables, got {_type_name(connections)}")
-    for i, conn in enumerate(connections):
-        key = f"connections[{i}]"
-        conn = c.table(conn, key)
-        c.only(conn, {"from", "to"}, key)
+
+def _connections(c: _Checker, value: object) -> list[tuple[str, str]]:
+    """The ``[[connections]]`` tables: (from, to) signal pairs."""
+    connections = []
+    for key, conn in c.array_of_tables(value, "connections", {"from", "to"}):
         for end in ("from", "to"):
             if end not in conn:
                 raise c.fail(f"{key}.{end}", "missing")
-        scenario.connections.append(
+        connections.append(
             (c.signal(conn["from"], f"{key}.from"), c.signal(conn["to"], f"{key}.to"))
         )
+    return connections
 
-    stops = data.get("stop", [])
-    if not isinstance(stops, list):
-        raise c.fail("stop", f"must be an array of tables ([[stop]]), got {_type_name(stops)}")
-    for i, stop in enumerate(stops):
-        key = f"stop[{i}]"
-        stop = c.table(stop, key)
-        c.only(stop, {"signal", "status", "below", "above", "below_deg", "above_deg"}, key)
+
+def _stop_conditions(c: _Checker, value: object) -> list[StopCondition]:
+    """The ``[[stop]]`` tables."""
+    stops = []
+    for key, stop in c.array_of_tables(value, "stop", {"signal", "status", *STOP_BOUNDS}):
         if "signal" not in stop or "status" not in stop:
             raise c.fail(key, "needs 'signal' and 'status'")
-        status = c.string(stop["status"], f"{key}.status")
-        if status not in STATUSES[:-1]:
-            raise c.fail(f"{key}.status", f"'{status}' is not one of {', '.join(STATUSES[:-1])}")
-        bounds = [k for k in ("below", "above", "below_deg", "above_deg") if k in stop]
+        status = c.status(stop["status"], f"{key}.status")
+        bounds = [k for k in STOP_BOUNDS if k in stop]
         if len(bounds) != 1:
-            raise c.fail(
-                key, f"needs exactly one of below, above, below_deg, above_deg (got {bounds})"
-            )
+            raise c.fail(key, f"needs exactly one of {', '.join(STOP_BOUNDS)} (got {bounds})")
         bound = bounds[0]
-        value = c.number(stop[bound], f"{key}.{bound}")
+        limit = c.number(stop[bound], f"{key}.{bound}")
         if bound.endswith("_deg"):
-            value = math.radians(value)
+            limit = math.radians(limit)
         side = bound.removesuffix("_deg")
-        scenario.stop.append(
+        stops.append(
             StopCondition(
                 c.signal(stop["signal"], f"{key}.signal"),
                 status,
-                below=value if side == "below" else None,
-                above=value if side == "above" else None,
+                below=limit if side == "below" else None,
+                above=limit if side == "above" else None,
             )
         )
+    return stops
 
-    record = c.table(data.get("record", {}), "record")
+
+def _record(c: _Checker, value: object) -> tuple[list[str] | str, int]:
+    """The ``[record]`` table: the recorded signals (or ``"all"``) and every how many points."""
+    record = c.table(value, "record")
     c.only(record, {"signals", "every"}, "record")
     signals = record.get("signals", "all")
     if signals != "all":
         if not isinstance(signals, list) or not signals:
             raise c.fail("record.signals", 'must be "all" or a non-empty list of unit.variable')
         signals = [c.signal(s, f"record.signals[{i}]") for i, s in enumerate(signals)]
-    scenario.record = signals
+    every = 1
     if "every" in record:
-        scenario.record_every = c.integer(record["every"], "record.every")
-        if scenario.record_every < 1:
-            raise c.fail("record.every", f"must be >= 1, got {scenario.record_every}")
-    return scenario
+        every = c.integer(record["every"], "record.every")
+        if every < 1:
+            raise c.fail("record.every", f"must be >= 1, got {every}")
+    return signals, every
 
 
 def read_scenario_document(path: Path | str) -> tuple[dict, Path]:

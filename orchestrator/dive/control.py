@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from bisect import bisect_right
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,6 +52,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import brentq
 
+from orchestrator.constants import DEG
 from orchestrator.cosim.native.casadi_native import NativeFunction, built_once, native
 from orchestrator.cosim.python_unit import PythonUnit
 from orchestrator.dive.native_blocks import (
@@ -61,15 +61,15 @@ from orchestrator.dive.native_blocks import (
     reference_block,
     tracking_block,
 )
-from orchestrator.errors import KitecosimError, UnitError
-from orchestrator.kite.aero.polar import DEFAULT_POLAR, hermite_coefficients, read_polar
-from orchestrator.kite.model import CASADI_MATH, KiteModel, KiteParameters, force_balance
-
-DEG = math.pi / 180.0
-
-
-class DiveSetupError(KitecosimError, ValueError):
-    """A dive maneuver cannot be set up (no quasi-steady start, bad reference)."""
+from orchestrator.errors import DiveSetupError, UnitError
+from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar
+from orchestrator.kite.model import (
+    CASADI_MATH,
+    KiteModel,
+    KiteParameters,
+    force_balance,
+    robustness_index,
+)
 
 
 @dataclass(frozen=True)
@@ -186,14 +186,13 @@ class PolarRangeError(ValueError):
 
 
 class _LocalPolar:
-    """Scalar C_l, C_d and their slopes at one α (the project's Bessel–Hermite rule)."""
+    """Scalar C_l, C_d and their slopes at one α, range-checked (:meth:`SegmentPolar.at
+    <orchestrator.kite.aero.polar.SegmentPolar.at>`, the project's Bessel–Hermite rule)."""
 
     def __init__(self, polar_file: str) -> None:
-        coefficients = hermite_coefficients(read_polar(polar_file))
-        self.coefficients = coefficients
-        self.knots = [float(k) for k in coefficients.knots]
-        self.cl = coefficients.cl.tolist()
-        self.cd = coefficients.cd.tolist()
+        self.segments = read_polar(polar_file).segments
+        self.coefficients = self.segments.coefficients
+        self.knots = [float(k) for k in self.coefficients.knots]
         self.file = polar_file
 
     def __call__(self, alpha: float) -> tuple[float, float, float, float]:
@@ -203,16 +202,7 @@ class _LocalPolar:
                 f"alpha = {alpha / DEG:.3f} deg is outside the polar "
                 f"[{knots[0] / DEG:.1f}, {knots[-1] / DEG:.1f}] deg of {self.file}"
             )
-        k = min(bisect_right(knots, alpha) - 1, len(knots) - 2)
-        s = alpha - knots[k]
-        a0, a1, a2, a3 = self.cl[k]
-        b0, b1, b2, b3 = self.cd[k]
-        return (
-            a0 + s * (a1 + s * (a2 + s * a3)),
-            a1 + s * (2 * a2 + 3 * a3 * s),
-            b0 + s * (b1 + s * (b2 + s * b3)),
-            b1 + s * (2 * b2 + 3 * b3 * s),
-        )
+        return self.segments.at(alpha)
 
 
 def _file_version(path: str) -> tuple[str, int, int]:
@@ -449,7 +439,7 @@ class RobustnessMonitor(PythonUnit):
             raise UnitError(self.name, "configure", "error", 0.0, "wind_nominal must be positive")
 
     def evaluate(self, time: float) -> None:
-        self.y[0] = self.u[1] / self.wind_nominal * (self.u[0] - self.alpha_crit)
+        self.y[0] = robustness_index(self.u[1], self.u[0], self.alpha_crit, self.wind_nominal)
 
     def native_block(self) -> NativeBlock | None:
         if type(self).evaluate is not RobustnessMonitor.evaluate:

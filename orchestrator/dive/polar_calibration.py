@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import sys
 import time
 from collections.abc import Sequence
@@ -37,7 +36,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from orchestrator.errors import KitecosimError
+from orchestrator.constants import DEG
+from orchestrator.dive.table1 import PAPER_COLUMN
+from orchestrator.errors import CalibrationError
 from orchestrator.kite.aero.build_default_polar import PolarParameters, build_polar
 from orchestrator.kite.aero.polar import Polar
 
@@ -55,7 +56,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-DEG = math.pi / 180.0
 
 #: Search boxes of the parameters that may be calibrated (paper-edge units).
 CALIBRATABLE_BOUNDS: dict[str, tuple[float, float]] = {
@@ -92,20 +92,8 @@ SENSITIVITY_STEPS: dict[str, float] = {
     "cd_curvature_per_deg2": 2e-5,
 }
 
-#: Optimiser columns compared with the paper (JSON keys).
-_COLUMNS = (
-    "P_cyc_kW",
-    "dtheta_ref_start_degps",
-    "dtheta_ref_end_degps",
-    "dr_ref_start_mps",
-    "dr_ref_end_mps",
-    "theta_end_deg",
-    "dt_p_s",
-)
-
-
-class CalibrationError(KitecosimError, RuntimeError):
-    """The calibration could not evaluate a parameter set (e.g. a row infeasible)."""
+#: Optimiser columns compared with the paper (JSON keys), in Table 1's order.
+_COLUMNS = tuple(PAPER_COLUMN)
 
 
 def polar_from_parameters(params: PolarParameters) -> Polar:

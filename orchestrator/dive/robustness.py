@@ -34,7 +34,6 @@ import pandas as pd
 
 from orchestrator.cosim.bundle import bundle_scenario, describe_bundle
 from orchestrator.cosim.campaign import (
-    CampaignError,
     RunSpec,
     RunStore,
     close_client,
@@ -42,6 +41,7 @@ from orchestrator.cosim.campaign import (
     run_campaign,
     start_client,
 )
+from orchestrator.errors import CampaignError
 
 METRICS = "orchestrator.dive.scenarios:dive_metrics"
 #: failures a turbulence level may have in its runs (the paper's 1 in 20)

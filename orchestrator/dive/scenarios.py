@@ -13,8 +13,10 @@ import math
 
 import numpy as np
 
+from orchestrator.constants import DEG
 from orchestrator.cosim.scenario import Scenario, parse_scenario
-from orchestrator.dive.control import DEFAULT_POLAR, DEG, Reference, quasi_steady_alpha0
+from orchestrator.dive.control import Reference, quasi_steady_alpha0
+from orchestrator.kite.aero.polar import DEFAULT_POLAR
 from orchestrator.paths import REPO_ROOT
 
 SYSTEM = REPO_ROOT / "systems" / "kite_plant"

@@ -24,6 +24,7 @@ from typing import Any
 
 import pandas as pd
 
+from orchestrator.constants import DEG
 from orchestrator.cosim.results import write_table
 from orchestrator.dive.optimizer import (
     JSON_KEYS,
@@ -33,7 +34,7 @@ from orchestrator.dive.optimizer import (
     SolverError,
     get_optimizer,
 )
-from orchestrator.errors import KitecosimError
+from orchestrator.errors import Table1Error
 from orchestrator.kite.aero.polar import Polar
 from orchestrator.kite.model import KiteParameters
 
@@ -43,6 +44,7 @@ RowOutcome = OptimizerResult | InfeasibleError | SolverError
 __all__ = [
     "CALIBRATION_ROWS",
     "FIDELITY_GOALS",
+    "PAPER_COLUMN",
     "PAPER_TABLE1",
     "PaperRow",
     "RowOutcome",
@@ -54,12 +56,6 @@ __all__ = [
     "table1_frame",
     "write_table1",
 ]
-
-DEG = math.pi / 180.0
-
-
-class Table1Error(KitecosimError, ValueError):
-    """A bad Table 1 request (unknown row, bad output folder)."""
 
 
 @dataclass(frozen=True)
@@ -152,7 +148,7 @@ FIDELITY_GOALS: tuple[tuple[str, str, float], ...] = (
 )
 
 #: Our JSON key -> the paper column it is compared with.
-_PAPER_COLUMN = {
+PAPER_COLUMN = {
     "P_cyc_kW": "p_cyc_kw",
     "dtheta_ref_start_degps": "dtheta_start_degps",
     "dtheta_ref_end_degps": "dtheta_end_degps",
@@ -242,7 +238,7 @@ def table1_frame(
             rec.update({k: math.nan for k in JSON_KEYS})
             status = "solver failed"
             n_slots, t_min = 0, math.nan
-        for key, col in _PAPER_COLUMN.items():
+        for key, col in PAPER_COLUMN.items():
             paper = float(getattr(row, col))
             rec[f"{key}_paper"] = paper
             rec[f"{key}_dev"] = rec[key] - paper

@@ -19,9 +19,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from orchestrator.constants import DEG
 from orchestrator.cosim.campaign import close_client, start_client
 from orchestrator.cosim.master import Master
-from orchestrator.dive.control import DEG, Reference
+from orchestrator.dive.control import Reference
 from orchestrator.dive.robustness import (
     MAX_FAILURES,
     admissible_turbulence,
@@ -212,7 +213,8 @@ def write_full_table1(
     **campaign: object,
 ) -> pd.DataFrame:
     """All nine columns: write ``table1.csv`` (optimiser and simulation columns with the
-    paper's values and deviations), ``table1.md`` and ``table1_campaign.png``."""
+    paper's values and deviations) and ``table1.md``; return the table (its figure is
+    :func:`orchestrator.cli.plots.table1.plot_table1_campaign`)."""
     started = time.perf_counter()
     sim = campaign_columns(solved, out, **campaign)  # type: ignore[arg-type]
     frame = merge_tables(optimizer_frame, sim)
@@ -223,34 +225,4 @@ def write_full_table1(
             f"{int(sim['campaign_runs'].sum())} maneuvers in "
             f"{time.perf_counter() - started:.0f} s.\n\n" + campaign_markdown(sim)
         )
-    _plot_campaign(sim, out / "table1_campaign.png")
     return frame
-
-
-def _plot_campaign(sim: pd.DataFrame, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
-    for ac, group in sim.groupby("alpha_crit_deg"):
-        for ax, key, label in (
-            (axes[0], "mu_dagger_pct", "μ† [%]"),
-            (axes[1], "Wt_max_mps", "‖W̄_t‖ [m/s]"),
-        ):
-            (line,) = ax.plot(group["sigma_ref_deg"], group[key], "o-", label=f"ours, α∘ = {ac:g}°")
-            ax.plot(
-                group["sigma_ref_deg"],
-                group[f"{key}_paper"],
-                "s--",
-                color=line.get_color(),
-                alpha=0.6,
-                label=f"paper, α∘ = {ac:g}°",
-            )
-            ax.set(xlabel="σ_ref [deg]", ylabel=label)
-            ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.suptitle("Table 1, admissible turbulence: ours vs the paper", fontsize=10)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)

@@ -44,41 +44,26 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from orchestrator.errors import InvalidValueError
-from orchestrator.kite.aero.polar import Polar
-from orchestrator.kite.model import KiteModel, KiteParameters
+from orchestrator.constants import DEG
+from orchestrator.errors import EquilibriaError
+from orchestrator.kite.aero.polar import DEFAULT_POLAR, Polar, read_polar
+from orchestrator.kite.model import KiteModel, KiteParameters, robustness_index
+from orchestrator.kite.quasi_steady import solve_quasi_steady_alpha
 
 __all__ = [
     "EquilibriaError",
     "EquilibriumSet",
     "default_model",
     "find_equilibria",
-    "plot_equilibria",
-    "plot_maps",
     "quasi_steady_map",
 ]
 
 FloatArray = NDArray[np.float64]
-DEG = math.pi / 180.0
 
 STABLE_NODE = "stable node"
 STABLE_FOCUS = "stable focus"
 SADDLE = "saddle"
 UNSTABLE = "unstable"
-
-
-class EquilibriaError(InvalidValueError):
-    """A bad argument of the equilibrium or map analysis.
-
-    Parameters
-    ----------
-    name : str
-        Option or argument name.
-    value : object
-        Its value.
-    reason : str
-        What is admissible.
-    """
 
 
 def _f_theta_grid(
@@ -286,10 +271,46 @@ def find_equilibria(
         raise EquilibriaError("theta_step", theta_step, "must be > 0")
     n = int(round(180.0 * DEG / theta_step))
     grid = np.linspace(-90.0 * DEG, 90.0 * DEG, n + 1)[1:-1]
+    stab = _stability_function(model)
+    table = _equilibrium_table(model, stab, grid, tether_length, reel_speed, wind, alpha_crit)
+    main = _main_branch(table)
+    table["main_branch"] = main
+    nodes = main & (table["stability"].to_numpy() == STABLE_NODE)
+    # the MSNS: the stable nodes of the main branch, contiguous from the top
+    order = np.flatnonzero(main)[np.argsort(-table["theta_deg"].to_numpy()[main])]
+    msns = np.zeros(len(table), dtype=bool)
+    for k in order:
+        if not nodes[k]:
+            break
+        msns[k] = True
+    table["msns"] = msns
+    edge = math.nan
+    if order.size:
+        last = order[-1]
+        t_last = float(table["theta_deg"].iloc[last]) * DEG
+        beyond = t_last - (grid[1] - grid[0])
+        a_last = float(table["alpha_deg"].iloc[last]) * DEG
+        edge = (
+            t_last
+            if beyond <= grid[0]
+            else _refine_edge(model, stab, t_last, a_last, beyond, tether_length, reel_speed, wind)
+        )
+    return EquilibriumSet(reel_speed, tether_length, table, edge, alpha_crit)
+
+
+def _equilibrium_table(
+    model: KiteModel,
+    stab: ca.Function,
+    grid: FloatArray,
+    tether_length: float,
+    reel_speed: float,
+    wind: float,
+    alpha_crit: float,
+) -> pd.DataFrame:
+    """Every equilibrium on the θ grid with its α, forces, σ and linear stability."""
     th, alpha = _roots_at(model, grid, tether_length, reel_speed, wind)
     fb = model.numeric_balance(th, 0.0, tether_length, reel_speed, (wind, 0.0, 0.0), alpha=alpha)
     alpha0 = np.asarray(fb.alpha0)
-    stab = _stability_function(model)
     if th.size:
         a, b, f_r = stab.map(th.size)(
             th.reshape(1, -1),
@@ -307,12 +328,9 @@ def find_equilibria(
     disc = b * b + 4.0 * a
     sq = np.sqrt(np.abs(disc))
     real = disc >= 0.0
-    eig1_re = np.where(real, 0.5 * (b + sq), 0.5 * b)
-    eig2_re = np.where(real, 0.5 * (b - sq), 0.5 * b)
     eig_im = np.where(real, 0.0, 0.5 * sq)
-    stability = _classify(a, b)
     airspeed = np.asarray(fb.airspeed)
-    table = pd.DataFrame(
+    return pd.DataFrame(
         {
             "theta_deg": th / DEG,
             "alpha0_deg": alpha0 / DEG,
@@ -320,47 +338,16 @@ def find_equilibria(
             "delta_alpha_deg": np.asarray(fb.delta_alpha) / DEG,
             "airspeed_mps": airspeed,
             "tension_N": f_r,
-            "sigma_deg": airspeed / wind * (alpha - alpha_crit) / DEG,
+            "sigma_deg": robustness_index(airspeed, alpha, alpha_crit, wind) / DEG,
             "a_per_s2": a,
             "b_per_s": b,
-            "eig1_re": eig1_re,
+            "eig1_re": np.where(real, 0.5 * (b + sq), 0.5 * b),
             "eig1_im": eig_im,
-            "eig2_re": eig2_re,
+            "eig2_re": np.where(real, 0.5 * (b - sq), 0.5 * b),
             "eig2_im": -eig_im,
-            "stability": stability,
+            "stability": _classify(a, b),
         }
     )
-    main = _main_branch(table)
-    table["main_branch"] = main
-    nodes = main & (table["stability"].to_numpy() == STABLE_NODE)
-    # the MSNS: the stable nodes of the main branch, contiguous from the top
-    order = np.flatnonzero(main)[np.argsort(-table["theta_deg"].to_numpy()[main])]
-    msns = np.zeros(len(table), dtype=bool)
-    for k in order:
-        if not nodes[k]:
-            break
-        msns[k] = True
-    table["msns"] = msns
-    edge = math.nan
-    if order.size:
-        last = order[-1]
-        t_last = float(table["theta_deg"].iloc[last]) * DEG
-        beyond = t_last - (grid[1] - grid[0])
-        edge = (
-            t_last
-            if beyond <= grid[0]
-            else _refine_edge(
-                model,
-                stab,
-                t_last,
-                float(table["alpha_deg"].iloc[last]) * DEG,
-                beyond,
-                tether_length,
-                reel_speed,
-                wind,
-            )
-        )
-    return EquilibriumSet(reel_speed, tether_length, table, edge, alpha_crit)
 
 
 def _main_branch(table: pd.DataFrame) -> NDArray[np.bool_]:
@@ -436,8 +423,6 @@ def quasi_steady_map(
         airspeed_mps, tension_N, sigma_deg`` (NaN where no quasi-steady α
         exists in the bracket).
     """
-    from orchestrator.dive.optimizer import _FastPolar, _solve_alpha
-
     if not (math.isfinite(tether_length) and tether_length > 0.0):
         raise EquilibriaError("tether_length", tether_length, "must be finite and > 0")
     theta = (
@@ -445,7 +430,6 @@ def quasi_steady_map(
         if theta_values is None
         else np.asarray(theta_values, dtype=float)
     )
-    fast = _FastPolar(model.polar)
     frames = []
     for dr in reel_speeds:
         for dth in dtheta_values:
@@ -453,9 +437,9 @@ def quasi_steady_map(
             d = np.full_like(th, dth)
             rr = np.full_like(th, tether_length)
             drr = np.full_like(th, dr)
-            a, ok = _solve_alpha(model, fast, th, d, rr, drr, (wind, 0.0, 0.0), alpha_bracket)
+            a, ok = solve_quasi_steady_alpha(model, th, d, rr, drr, (wind, 0.0, 0.0), alpha_bracket)
             fb = model.numeric_balance(th, d, rr, drr, (wind, 0.0, 0.0), alpha=a)
-            sigma = np.asarray(fb.airspeed) / wind * (a - alpha_crit)
+            sigma = robustness_index(np.asarray(fb.airspeed), a, alpha_crit, wind)
             frames.append(
                 pd.DataFrame(
                     {
@@ -473,110 +457,6 @@ def quasi_steady_map(
     return pd.concat(frames, ignore_index=True)
 
 
-_COLOURS = {
-    STABLE_NODE: "tab:blue",
-    STABLE_FOCUS: "tab:green",
-    SADDLE: "tab:red",
-    UNSTABLE: "tab:orange",
-}
-
-
-def plot_equilibria(sets: Sequence[EquilibriumSet], path: Path) -> None:
-    """Fig. 4-like figure: θ̂ vs α0 by stability (top), α̂, σ, T̂ on the MSNS (bottom).
-
-    Parameters
-    ----------
-    sets : sequence of EquilibriumSet
-        One column of panels per reel speed.
-    path : pathlib.Path
-        PNG file.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, len(sets), figsize=(4.6 * len(sets), 7.5), squeeze=False)
-    for col, es in enumerate(sets):
-        ax = axes[0, col]
-        for kind, colour in _COLOURS.items():
-            part = es.table[es.table["stability"] == kind]
-            ax.plot(part["alpha0_deg"], part["theta_deg"], ".", ms=1.5, color=colour, label=kind)
-        m = es.msns
-        ax.plot(m["alpha0_deg"], m["theta_deg"], "-", color="k", lw=1.2, label="MSNS")
-        if math.isfinite(es.theta_edge):
-            ax.axhline(
-                es.theta_edge / DEG,
-                color="grey",
-                ls="--",
-                lw=0.8,
-                label=f"θ† = {es.theta_edge / DEG:.2f}°",
-            )
-        ax.set_title(f"ṙ = {es.reel_speed:g} m/s")
-        ax.set_xlabel("α0 [deg]")
-        ax.set_ylabel("θ̂ [deg]")
-        lo = (es.theta_edge / DEG if math.isfinite(es.theta_edge) else -30.0) - 10.0
-        ax.set_ylim(lo, 90)
-        shown = es.table[es.table["theta_deg"] >= lo]
-        if not shown.empty:
-            ax.set_xlim(shown["alpha0_deg"].min() - 5.0, shown["alpha0_deg"].max() + 5.0)
-        ax.grid(True, lw=0.3)
-        if col == 0:
-            ax.legend(fontsize=7, markerscale=6, loc="lower left")
-        ax2 = axes[1, col]
-        ax2.plot(m["theta_deg"], m["alpha_deg"], label="α̂ [deg]")
-        ax2.plot(m["theta_deg"], m["sigma_deg"], label=f"σ [deg] (α∘ = {es.alpha_crit / DEG:g}°)")
-        ax2.set_xlabel("θ̂ on the MSNS [deg]")
-        ax2.set_ylabel("angle [deg]")
-        ax2.grid(True, lw=0.3)
-        ax3 = ax2.twinx()
-        ax3.plot(m["theta_deg"], m["tension_N"], color="tab:red", label="T̂ [N]")
-        ax3.set_ylabel("T̂ [N]", color="tab:red")
-        lines = ax2.get_lines() + ax3.get_lines()
-        ax2.legend(lines, [ln.get_label() for ln in lines], fontsize=7)
-    fig.suptitle("θ-equilibria (θ̇ = 0) as a function of α0 and ṙ (paper Fig. 4)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-
-
-def plot_maps(frame: pd.DataFrame, path: Path) -> None:
-    """Fig. 5-like figure: T (solid) and σ (dashed) vs θ, one panel per ṙ.
-
-    Parameters
-    ----------
-    frame : pandas.DataFrame
-        From :func:`quasi_steady_map`.
-    path : pathlib.Path
-        PNG file.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    speeds = list(dict.fromkeys(frame["reel_speed_mps"]))
-    fig, axes = plt.subplots(1, len(speeds), figsize=(5.0 * len(speeds), 4.2), squeeze=False)
-    for col, dr in enumerate(speeds):
-        ax = axes[0, col]
-        ax_s = ax.twinx()
-        sub = frame[frame["reel_speed_mps"] == dr]
-        for k, (dth, g) in enumerate(sub.groupby("dtheta_degps", sort=False)):
-            c = f"C{k}"
-            ax.plot(g["theta_deg"], g["tension_N"], "-", color=c, label=f"θ̇ = {dth:g}°/s")
-            ax_s.plot(g["theta_deg"], g["sigma_deg"], "--", color=c)
-        ax.set_title(f"ṙ = {dr:g} m/s  (T solid, σ dashed)")
-        ax.set_xlabel("θ [deg]")
-        ax.set_ylabel("T [N]")
-        ax_s.set_ylabel("σ [deg]")
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle("Quasi-steady tension and robustness index (paper Fig. 5)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-
-
 def default_model(
     polar: Polar | str | Path | None = None, params: KiteParameters | None = None
 ) -> KiteModel:
@@ -587,8 +467,6 @@ def default_model(
     orchestrator.kite.aero.polar.PolarError
         If the file cannot be read.
     """
-    from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar
-
     if isinstance(polar, Polar):
         return KiteModel(polar, params)
     return KiteModel(read_polar(DEFAULT_POLAR if polar is None else polar), params)

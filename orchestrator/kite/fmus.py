@@ -7,11 +7,13 @@ cheaply before it needs the FMUs.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import os
 import shutil
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 from orchestrator.errors import BuildError
@@ -59,6 +61,15 @@ def _run(step: str, command: list[str], verbose: bool) -> None:
         raise BuildError(step, command, result.stdout)
 
 
+@contextlib.contextmanager
+def _build_lock(build_dir: Path) -> Iterator[None]:
+    """Hold the lock of one CMake build folder (other processes building it wait)."""
+    build_dir.parent.mkdir(parents=True, exist_ok=True)
+    with open(build_dir.parent / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
 def build(
     fmu_dir: Path = FMU_DIR,
     build_dir: Path = BUILD_DIR,
@@ -67,6 +78,10 @@ def build(
     verbose: bool = False,
 ) -> dict[str, Path]:
     """Configure and build every FMU with CMake.
+
+    Concurrent builds of one build folder (``kitecosim build``, :func:`ensure_fmus` in
+    test processes or Dask workers) run one after the other: two at once would pack an
+    FMU while the other links its binary.
 
     Parameters
     ----------
@@ -86,6 +101,13 @@ def build(
     dict of str to Path
         Model identifier to FMU path.
     """
+    with _build_lock(build_dir):
+        return _build_locked(fmu_dir, build_dir, sanitize, clean, verbose)
+
+
+def _build_locked(
+    fmu_dir: Path, build_dir: Path, sanitize: bool, clean: bool, verbose: bool
+) -> dict[str, Path]:
     cmake = shutil.which("cmake")
     if cmake is None:
         raise BuildError("configure", ["cmake"], "cmake is not on PATH")
@@ -125,11 +147,9 @@ def ensure_fmus(fmu_dir: Path = FMU_DIR, verbose: bool = False) -> dict[str, Pat
     """
     if not is_stale(fmu_dir):
         return fmu_paths(fmu_dir)
-    BUILD_DIR.mkdir(parents=True, exist_ok=True)
-    with open(BUILD_DIR.parent / ".build.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if is_stale(fmu_dir):
-            return build(fmu_dir=fmu_dir, verbose=verbose)
+    with _build_lock(BUILD_DIR):
+        if is_stale(fmu_dir):  # unless another process built them meanwhile
+            return _build_locked(fmu_dir, BUILD_DIR, False, False, verbose)
     return fmu_paths(fmu_dir)
 
 

@@ -42,8 +42,9 @@ from typing import Any, NamedTuple
 import casadi as ca
 import numpy as np
 
-from orchestrator.errors import InvalidValueError
-from orchestrator.kite.aero.polar import Polar, hermite_coefficients
+from orchestrator.errors import KiteModelError
+from orchestrator.kite.aero.polar import Polar, cubic, hermite_coefficients, segment_index
+from orchestrator.kite.parameters import real_start
 
 __all__ = [
     "CASADI_MATH",
@@ -57,22 +58,6 @@ __all__ = [
     "force_balance",
     "robustness_index",
 ]
-
-
-class KiteModelError(InvalidValueError):
-    """Invalid kite model parameters or polar window.
-
-    Parameters
-    ----------
-    name : str
-        The offending parameter.
-    value : object
-        Its value.
-    reason : str
-        Why it is rejected.
-    """
-
-    subject = "kite model"
 
 
 @dataclass(frozen=True)
@@ -105,17 +90,17 @@ class KiteParameters:
         k_m [N·m/V].
     """
 
-    mass: float = 7.0
-    area: float = 16.0
-    rho_air: float = 1.225
-    gravity: float = 9.81
-    tether_diameter: float = 0.005
-    tether_density: float = 970.0
-    tether_drag_coefficient: float = 1.2
-    k_alpha: float = 0.3 * math.pi / 180.0
-    drum_radius: float = 0.3
-    drum_inertia: float = 2.25
-    torque_constant: float = 2.0
+    mass: float = real_start("KitePlant", "mass")
+    area: float = real_start("KitePlant", "area")
+    rho_air: float = real_start("KitePlant", "rho_air")
+    gravity: float = real_start("KitePlant", "gravity")
+    tether_diameter: float = real_start("KitePlant", "tether_diameter")
+    tether_density: float = real_start("KitePlant", "tether_density")
+    tether_drag_coefficient: float = real_start("KitePlant", "tether_drag_coefficient")
+    k_alpha: float = real_start("KitePlant", "k_alpha")
+    drum_radius: float = real_start("WinchMotor", "drum_radius")
+    drum_inertia: float = real_start("WinchMotor", "inertia")
+    torque_constant: float = real_start("WinchMotor", "torque_constant")
 
     def __post_init__(self) -> None:
         for name in ("mass", "area", "rho_air", "drum_radius"):
@@ -331,8 +316,8 @@ class CasadiPolar:
 
     Notes
     -----
-    On segment ``k`` the value is ``c0 + s(c1 + s(c2 + s c3))`` with
-    ``s = α − α_k``; the coefficients are selected by indicators
+    On segment ``k`` the value is ``c0 + s(c1 + s(c2 + s c3))`` with ``s = α − α_k``
+    (:func:`~orchestrator.kite.aero.polar.cubic`); the coefficients are selected by indicators
     ``[α >= α_k] − [α >= α_{k+1}]`` (0 or 1 exactly), so the selected
     coefficients are bit-exact copies; the derivative of an indicator is zero,
     so ``jacobian`` gives the interpolant's slope.
@@ -354,8 +339,7 @@ class CasadiPolar:
                     f"must satisfy {math.degrees(knots[0]):.6g} <= lo < hi <= "
                     f"{math.degrees(knots[-1]):.6g} deg (the polar range)",
                 )
-            k_lo = int(np.clip(np.searchsorted(knots, lo, side="right") - 1, 0, n_seg - 1))
-            k_hi = int(np.clip(np.searchsorted(knots, hi, side="right") - 1, 0, n_seg - 1))
+            k_lo, k_hi = (int(segment_index(knots, b)) for b in (lo, hi))
             self.window = (lo, hi)
         self.polar = polar
         self._knots = knots[k_lo : k_hi + 2]
@@ -401,8 +385,7 @@ class CasadiPolar:
         s = alpha - origin
         values = []
         for table in (self._cl, self._cd):
-            c0, c1, c2, c3 = (pick(table[:, j]) for j in range(4))
-            values.append(c0 + s * (c1 + s * (c2 + s * c3)))
+            values.append(cubic(*(pick(table[:, j]) for j in range(4)), s))
         return values[0], values[1]
 
 

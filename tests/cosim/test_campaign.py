@@ -3,12 +3,16 @@ resumed campaigns, failed runs recorded with their reason, unreachable scheduler
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 from pathlib import Path
 
 import pandas as pd
 import pytest
+from support.dask_cluster import local_client
+from support.dive_reference import OMEGA
+from support.run_records import comparable
 
 from orchestrator.cosim.campaign import (
     CampaignError,
@@ -17,6 +21,7 @@ from orchestrator.cosim.campaign import (
     draw_seeds,
     run_campaign,
 )
+from orchestrator.kite.metrics import PLANT_METRICS
 from orchestrator.paths import REPO_ROOT
 
 TURBULENT = REPO_ROOT / "scenarios" / "open_loop_turbulence.toml"
@@ -38,17 +43,14 @@ def specs(n: int = 6) -> list[RunSpec]:
     ]
 
 
-def comparable(frame: pd.DataFrame) -> pd.DataFrame:
-    # everything but the wall time is a function of the run's spec alone
-    return frame.drop(columns=["wall_time_s"]).sort_values("run_id").reset_index(drop=True)
-
-
 @pytest.fixture(scope="module")
 def straight(
     fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory, client_two: object
 ) -> pd.DataFrame:
     store = tmp_path_factory.mktemp("straight") / "runs.sqlite"
-    return run_campaign(TURBULENT, specs(), store, client=client_two, progress=False)
+    return run_campaign(
+        TURBULENT, specs(), store, client=client_two, progress=False, metrics=PLANT_METRICS
+    )
 
 
 def test_seeds_are_reproducible_and_distinct() -> None:
@@ -69,7 +71,14 @@ def test_campaign_records_every_run(straight: pd.DataFrame) -> None:
 def test_one_and_two_workers_give_bit_identical_records(
     straight: pd.DataFrame, tmp_path: Path
 ) -> None:
-    one = run_campaign(TURBULENT, specs(), tmp_path / "one.sqlite", workers=1, progress=False)
+    one = run_campaign(
+        TURBULENT,
+        specs(),
+        tmp_path / "one.sqlite",
+        workers=1,
+        progress=False,
+        metrics=PLANT_METRICS,
+    )
     pd.testing.assert_frame_equal(comparable(one), comparable(straight), check_exact=True)
 
 
@@ -84,13 +93,18 @@ def test_interrupted_campaign_resumes_without_loss_or_duplicates(
         client=client_two,
         progress=False,
         stop_when=lambda finished: len(finished) >= 2,
+        metrics=PLANT_METRICS,
     )
     assert 2 <= len(partial) < 6
-    resumed = run_campaign(TURBULENT, specs(), store, client=client_two, progress=False)
+    resumed = run_campaign(
+        TURBULENT, specs(), store, client=client_two, progress=False, metrics=PLANT_METRICS
+    )
     assert len(resumed) == 6
     pd.testing.assert_frame_equal(comparable(resumed), comparable(straight), check_exact=True)
     # a third call finds nothing to do and changes nothing
-    again = run_campaign(TURBULENT, specs(), store, client=client_two, progress=False)
+    again = run_campaign(
+        TURBULENT, specs(), store, client=client_two, progress=False, metrics=PLANT_METRICS
+    )
     pd.testing.assert_frame_equal(comparable(again), comparable(straight), check_exact=True)
 
 
@@ -110,7 +124,12 @@ def test_failing_run_becomes_a_record_and_the_campaign_goes_on(
         },
     )
     records = run_campaign(
-        TURBULENT, [*runs, bad], tmp_path / "f.sqlite", client=client_two, progress=False
+        TURBULENT,
+        [*runs, bad],
+        tmp_path / "f.sqlite",
+        client=client_two,
+        progress=False,
+        metrics=PLANT_METRICS,
     )
     by_id = records.set_index("run_id")
     assert by_id.loc["r99", "status"] == "error"
@@ -126,10 +145,12 @@ def test_a_run_with_bad_input_stops_the_campaign_naming_run_and_key(
     run and the key, and the runs already stored stay stored."""
     store = tmp_path / "bad.sqlite"
     good = specs(2)
-    run_campaign(TURBULENT, good, store, client=client_two, progress=False)
+    run_campaign(TURBULENT, good, store, client=client_two, progress=False, metrics=PLANT_METRICS)
     bad = RunSpec("r77", 7, {"units.wind.parameters.intensity_factr": 0.1})
     with pytest.raises(CampaignError) as caught:
-        run_campaign(TURBULENT, [*good, bad], store, client=client_two, progress=False)
+        run_campaign(
+            TURBULENT, [*good, bad], store, client=client_two, progress=False, metrics=PLANT_METRICS
+        )
     message = str(caught.value)
     assert message.startswith("run r77: ") and "open_loop_turbulence.toml" in message
     assert "units.wind.parameters.intensity_factr" in message
@@ -147,6 +168,7 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path: Path) -> None:
             tmp_path / "x.sqlite",
             scheduler="tcp://127.0.0.1:9",
             progress=False,
+            metrics=PLANT_METRICS,
         )
 
 
@@ -162,23 +184,11 @@ def test_store_refuses_duplicates(tmp_path: Path) -> None:
 def test_a_worker_that_dies_becomes_a_failed_record_and_the_rest_completes(
     fmu_paths: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from dask.distributed import Client, LocalCluster
-
     helpers = Path(__file__).resolve().parent.parent / "support"
     monkeypatch.syspath_prepend(str(helpers))  # the driver checks the metrics path too
     env = {"PYTHONPATH": os.pathsep.join([str(helpers), os.environ.get("PYTHONPATH", "")])}
     runs = [*specs(3), RunSpec("r66", 666, {"run.stop_time": 2.0})]
-    with (
-        LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",
-            silence_logs=50,
-            env=env,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+    with local_client(2, silence_logs=logging.CRITICAL, env=env) as client:
         records = run_campaign(
             TURBULENT,
             runs,
@@ -200,19 +210,11 @@ def test_a_worker_with_two_threads_gives_the_same_dive_records(
     """Dives (native kernel, compiled controller) on one worker running two maneuvers at
     once in two threads: each thread has its own FMU instances and controller buffers,
     so the records are those of single-threaded workers, to the last bit."""
-    from dask.distributed import Client, LocalCluster
-
     from orchestrator.cosim.scenario import dump_scenario
     from orchestrator.dive.control import Reference
     from orchestrator.dive.scenarios import dive_scenario_dict
 
-    omega = {
-        "gamma_theta_degps": -5.8,
-        "mu_theta_per_s": 0.067,
-        "gamma_r_mps": -0.1,
-        "mu_r_mps_per_deg": -0.035,
-    }
-    doc = dive_scenario_dict(Reference.from_paper_units(omega), math.radians(-2.0), stop_time=6.0)
+    doc = dive_scenario_dict(Reference.from_paper_units(OMEGA), math.radians(-2.0), stop_time=6.0)
     scenario = tmp_path / "dive.toml"
     scenario.write_text(dump_scenario(doc))
     runs = [
@@ -228,16 +230,7 @@ def test_a_worker_with_two_threads_gives_the_same_dive_records(
         progress=False,
         metrics=metrics,
     )
-    with (
-        LocalCluster(
-            n_workers=1,
-            threads_per_worker=2,
-            processes=True,
-            dashboard_address=":0",
-            silence_logs=40,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+    with local_client(1, threads_per_worker=2) as client:
         threaded = run_campaign(
             scenario,
             runs,

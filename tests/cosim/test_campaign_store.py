@@ -88,7 +88,7 @@ def no_dask(monkeypatch: pytest.MonkeyPatch) -> None:
     def refuse(*args: object, **kwargs: object) -> object:
         raise AssertionError("a Dask client was started")
 
-    monkeypatch.setattr("orchestrator.cosim.campaign.start_client", refuse)
+    monkeypatch.setattr("orchestrator.cosim.campaign.driver.start_client", refuse)
 
 
 def test_the_same_job_resumes_and_says_so_without_running_again(
@@ -379,8 +379,8 @@ def test_the_store_holds_what_its_runs_read_and_a_run_repeats_from_it(
 
     from orchestrator.cli import main
     from orchestrator.cosim.bundle import read_manifest
-    from orchestrator.cosim.campaign import default_metrics
     from orchestrator.cosim.results import read_results
+    from orchestrator.kite.metrics import plant_metrics
 
     document = tomllib.loads((camp / "scenario.toml").read_text())
     assert document["system"] == "SystemStructure.ssd"
@@ -409,7 +409,7 @@ def test_the_store_holds_what_its_runs_read_and_a_run_repeats_from_it(
         )
         == 0
     )
-    again = default_metrics(SimpleNamespace(data=read_results(out)))
+    again = plant_metrics(SimpleNamespace(data=read_results(out)))
     for key, value in again.items():
         assert value == record[key], key  # bit for bit: same files, same seed
 

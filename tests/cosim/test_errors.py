@@ -17,6 +17,7 @@ from orchestrator.errors import (
     LoopError,
     ScenarioError,
     UnitError,
+    UsageError,
 )
 
 EXAMPLES = [
@@ -25,6 +26,8 @@ EXAMPLES = [
     LoopError(["kite", "winch"], 3.5, 20, 1.5e-3),
     InvalidValueError("sigma_ref_deg", -1.0, "must be positive"),
     BuildError("build", ["cmake", "--build", "x"], "error: no such file"),
+    UsageError("--runs", "--runs 0 must be >= 1", 0),
+    UsageError.invalid("--efficiency", 1.5, "must lie in (0, 1]"),
 ]
 
 
@@ -45,12 +48,15 @@ def _subclasses(cls: type) -> set[type]:
 
 def test_every_error_class_of_the_package_pickles() -> None:
     """Every KitecosimError subclass of every orchestrator module, whatever its
-    ``__init__`` takes (built here without calling it)."""
+    ``__init__`` takes (built here without calling it); all of them live in
+    :mod:`orchestrator.errors`."""
     for module in pkgutil.walk_packages(orchestrator.__path__, "orchestrator."):
         if not module.name.endswith(".__main__"):  # importing it would run the CLI
             importlib.import_module(module.name)
     classes = _subclasses(KitecosimError)
-    assert len(classes) >= 20  # the modules were imported: their errors are all here
+    assert len(classes) >= 19  # the modules were imported: their errors are all here
+    # one hierarchy in one module: no module defines an error class of its own
+    assert {cls.__module__ for cls in classes} == {"orchestrator.errors"}
     for cls in classes:
         error = cls.__new__(cls)
         Exception.__init__(error, f"{cls.__name__} message")

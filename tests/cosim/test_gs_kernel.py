@@ -21,12 +21,11 @@ import pytest
 from support.master_paths import run_on_both_paths, snapshot_and_restore
 
 import orchestrator.cosim.native as native
+from orchestrator.constants import DEG
 from orchestrator.cosim.loops import invert_small, newton_step
 from orchestrator.cosim.master import Master
 from orchestrator.cosim.scenario import parse_scenario
 from orchestrator.dive.control import (
-    DEFAULT_POLAR,
-    DEG,
     DiveReference,
     Reference,
     RobustnessMonitor,
@@ -34,6 +33,7 @@ from orchestrator.dive.control import (
 )
 from orchestrator.dive.scenarios import dive_scenario, dive_scenario_dict
 from orchestrator.errors import UnitError
+from orchestrator.kite.aero.polar import DEFAULT_POLAR
 from orchestrator.paths import REPO_ROOT
 
 needs_compiler = pytest.mark.skipif(native.find_compiler() is None, reason="no C compiler")
@@ -403,7 +403,7 @@ def test_without_the_kernel_library_the_python_path_runs(
     fmu_paths: dict[str, Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """No kernel library (no compiler, a failed build): the dive runs on the Python path."""
-    monkeypatch.setitem(native._loaded, "gs_kernel", None)  # as after a failed build
+    monkeypatch.setitem(native._loaded, str(native.SOURCE_DIR / "gs_kernel"), None)  # failed
     scenario = dive_scenario(REFERENCE, -2 * DEG, stop_time=1.0)
     with Master(scenario) as master:
         result = master.run(progress=False)

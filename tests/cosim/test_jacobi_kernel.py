@@ -55,17 +55,20 @@ def run_both(scenario: object) -> tuple[object, object]:
 
 
 @needs_compiler
-@pytest.mark.parametrize("name", ["jacobi_kernel", "gs_kernel", "blocks"])
+@pytest.mark.parametrize("name", ["jacobi_kernel", "gs_kernel", "native_blocks"])
 def test_kernel_sources_are_warning_free_c11(tmp_path: Path, name: str) -> None:
-    """Every C source of orchestrator/cosim/native compiles as C11 with -Wall -Wextra
-    -Wpedantic -Werror (the runtime build drops only -Werror, so that a newer
-    compiler's new warning cannot cost the fast path)."""
-    assert {p.stem for p in native.SOURCE_DIR.glob("*.c")} == {
+    """Every C source of the master's kernels (orchestrator/cosim/native) and of the dive's
+    native blocks (orchestrator/dive) compiles as C11 with -Wall -Wextra -Wpedantic -Werror
+    (the runtime build drops only -Werror, so that a newer compiler's new warning cannot
+    cost the fast path)."""
+    sources = {p.stem: p for p in native.SOURCE_DIR.glob("*.c")}
+    sources |= {p.stem: p for p in (REPO_ROOT / "orchestrator" / "dive").glob("*.c")}
+    assert set(sources) == {
         "jacobi_kernel",
         "gs_kernel",
-        "blocks",
+        "native_blocks",
     }  # a new kernel joins the list above
-    source = native.SOURCE_DIR / f"{name}.c"
+    source = sources[name]
     command = [native.find_compiler(), *native.CFLAGS, "-Werror", str(source)]
     proc = subprocess.run(
         [*command, "-o", str(tmp_path / "k.so")], capture_output=True, text=True, check=False
@@ -119,7 +122,7 @@ def test_fmu_error_inside_the_kernel_is_the_python_paths_unit_error(
     assert fast.status == slow.status == "error"
     assert fast.error == slow.error
     assert fast.error.startswith("unit 'kite': fmi2DoStep returned error at t = ")
-    # the FMU's log line, fetched as FmuUnit._fail does
+    # the FMU's log line, fetched as FmuUnit.call_error does
     assert "outside the polar range" in fast.error and "<kite>" in fast.error
     assert fast.end_time == slow.end_time > 0.0
     assert len(fast.data) > 2  # the points before the failure are kept
@@ -153,7 +156,7 @@ def test_without_a_compiler_the_python_path_runs(
         built = native.build_library("jacobi_kernel", tmp_path / "cache", "no-such-cc-kc")
     assert built is None
     assert not (tmp_path / "cache").exists()  # nothing half-built is left behind
-    monkeypatch.setitem(native._loaded, "jacobi_kernel", None)  # as after that failure
+    monkeypatch.setitem(native._loaded, str(native.SOURCE_DIR / "jacobi_kernel"), None)  # failed
     with Master(plant(tmp_path, stop_time=0.2)) as master:
         result = master.run(progress=False)
     assert result.status == "completed"

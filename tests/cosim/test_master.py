@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from support.master_paths import snapshot_and_restore
+from support.scenario_text import constant_inputs
 
 from orchestrator.cosim.master import Master, derive_seed, strongly_connected_components
 from orchestrator.cosim.python_unit import PythonUnit
@@ -266,16 +267,7 @@ algorithm = "{algorithm}"
 solve_loops = {str(solve_loops).lower()}
 [units.wind.parameters]
 intensity_factor = 0.0
-[python_units.inputs]
-class = "constant"
-options = {{ values = {{ u_alpha = 0.5, u_e = 20.0 }} }}
-[[connections]]
-from = "inputs.u_alpha"
-to = "kite.u_alpha"
-[[connections]]
-from = "inputs.u_e"
-to = "winch.u_e"
-[record]
+{constant_inputs(0.5, 20.0)}[record]
 signals = ["kite.theta", "kite.alpha0", "winch.tether_length"]
 """
     path = tmp_path / f"accuracy_{algorithm}_{solve_loops}.toml"

@@ -13,27 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from support.dive_reference import OMEGA
 
+from orchestrator.constants import DEG
 from orchestrator.cosim.master import Master
-from orchestrator.dive.control import (
-    DEFAULT_POLAR,
-    DEG,
-    Reference,
-    TrackingController,
-    quasi_steady_alpha0,
-)
+from orchestrator.dive.control import Reference, TrackingController, quasi_steady_alpha0
 from orchestrator.dive.scenarios import dive_metrics, dive_scenario
 from orchestrator.errors import UnitError
-from orchestrator.kite.aero.polar import read_polar
+from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar
 from orchestrator.kite.model import KiteModel
-
-# A reference in the style of the optimiser's output for (alpha_crit, sigma_ref) = (-2, 2) deg
-OMEGA = {
-    "gamma_theta_degps": -5.8,
-    "mu_theta_per_s": 0.067,
-    "gamma_r_mps": -0.1,
-    "mu_r_mps_per_deg": -0.035,
-}
 
 
 def test_reference_is_eq10_with_its_bounds() -> None:

@@ -1,4 +1,4 @@
-"""The offline reference optimiser (orchestrator/dive/optimizer.py, eq. 7-11).
+"""The offline reference optimiser (orchestrator/dive/optimizer/, eq. 7-11).
 
 The optimum is checked against things it does not use itself: the numpy slot
 model with its own root finder (re-evaluation), a grid over Ω (nothing feasible
@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from support.cli_process import run_cli
 
+from orchestrator.constants import DEG
 from orchestrator.dive.optimizer import (
     JSON_KEYS,
     ROW_KEYS,
@@ -29,10 +29,6 @@ from orchestrator.dive.optimizer import (
     get_optimizer,
     optimize,
 )
-from orchestrator.paths import REPO_ROOT
-
-DEG = math.pi / 180.0
-REPO = REPO_ROOT
 
 
 @pytest.fixture(scope="module")
@@ -213,16 +209,6 @@ def test_bad_arguments_are_named(opt: SlotOptimizer) -> None:
         opt.optimize(-2 * DEG, 1 * DEG, starts=0)
     with pytest.raises(OptimizerError, match="^n = "):
         opt.solve_fixed_n(-2 * DEG, 1 * DEG, 0, opt.spec.lower_bounds)
-
-
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "orchestrator.cli", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
 
 
 def test_cli_optimize_json() -> None:

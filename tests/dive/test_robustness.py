@@ -7,20 +7,16 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from support.dive_reference import OMEGA
+from support.run_records import stored_runs
 
+from orchestrator.constants import DEG
 from orchestrator.cosim.bundle import describe_bundle
 from orchestrator.cosim.campaign import CampaignError, RunStore
 from orchestrator.cosim.scenario import dump_scenario
-from orchestrator.dive.control import DEG, Reference
+from orchestrator.dive.control import Reference
 from orchestrator.dive.robustness import admissible_turbulence
 from orchestrator.dive.scenarios import dive_scenario_dict
-
-OMEGA = {
-    "gamma_theta_degps": -5.8,
-    "mu_theta_per_s": 0.067,
-    "gamma_r_mps": -0.1,
-    "mu_r_mps_per_deg": -0.035,
-}
 
 
 def test_scenario_document_round_trips_through_toml() -> None:
@@ -49,13 +45,9 @@ def test_search_runs_the_deciding_levels_and_resumes(
     for lv in result.levels:  # a failing level stops as soon as it is decided
         if not lv.passed:
             assert lv.failures == 2
-    store = RunStore(tmp_path / "runs.sqlite")
-    before = len(store.records())
-    store.close()
+    before = stored_runs(tmp_path)
     again = admissible_turbulence(doc, tmp_path, **kwargs)
-    store = RunStore(tmp_path / "runs.sqlite")
-    after = len(store.records())
-    store.close()
+    after = stored_runs(tmp_path)
     assert (again.mu_dagger_pct, again.wt_max_mps) == (mu, result.wt_max_mps)
     assert after == before  # nothing was run again
 
@@ -70,14 +62,6 @@ def short_dive(omega: dict[str, float]) -> dict:
     doc = dive_scenario_dict(Reference.from_paper_units(omega), -2 * DEG)
     doc["run"]["stop_time"] = 12.0  # a shortened dive keeps the test fast
     return doc
-
-
-def stored_runs(folder: Path) -> int:
-    store = RunStore(folder / "runs.sqlite")
-    try:
-        return len(store.records())
-    finally:
-        store.close()
 
 
 @pytest.fixture(scope="module")

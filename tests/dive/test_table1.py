@@ -7,7 +7,6 @@ the columns that miss the issue's goals are explained there, not tested.
 
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -28,7 +27,6 @@ from orchestrator.dive.table1 import (
 )
 from orchestrator.paths import REPO_ROOT
 
-DEG = math.pi / 180.0
 REPO = REPO_ROOT
 
 

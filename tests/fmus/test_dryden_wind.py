@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from support.fmu_harness import LoadedFmu
 from scipy.signal import welch
+from support.fmu_harness import LoadedFmu
 
 FT = 0.3048  # [m] per foot
 TURBULENCE = ("turbulence_x", "turbulence_y", "turbulence_z")

@@ -7,6 +7,8 @@ import re
 import shutil
 import subprocess
 import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -98,34 +100,40 @@ def _read_outputs(fmu: LoadedFmu) -> np.ndarray:
     return np.array([float(x) for x in fmu.get(*[v.name for v in _outputs(fmu.model_description)])])
 
 
-def _start(fmu: LoadedFmu, name: str) -> None:
-    point = OPERATING_POINT[name]
-    parameters = {k: v for k, v in point.items() if fmu.variables[k].causality == "parameter"}
-    fmu.initialize(**parameters)
-    fmu.set(**{k: v for k, v in point.items() if fmu.variables[k].causality == "input"})
+def _outputs_after_each_step(fmu: LoadedFmu, steps: int = 50) -> list[np.ndarray]:
+    """The outputs after each of ``steps`` further steps of 10 ms."""
+    rows = []
+    for _ in range(steps):
+        fmu.step(0.01)
+        rows.append(_read_outputs(fmu))
+    return rows
+
+
+@contextmanager
+def _started(fmu_paths: dict[str, Path], name: str) -> Iterator[LoadedFmu]:
+    """The unit ``name`` loaded and initialised at its operating point, freed on exit."""
+    with LoadedFmu(fmu_paths[name]) as fmu:
+        point = OPERATING_POINT[name]
+        parameters = {k: v for k, v in point.items() if fmu.variables[k].causality == "parameter"}
+        fmu.initialize(**parameters)
+        fmu.set(**{k: v for k, v in point.items() if fmu.variables[k].causality == "input"})
+        yield fmu
 
 
 @pytest.mark.parametrize("name", UNIT_NAMES)
 def test_state_save_restore_and_serialisation_reproduce_outputs(
     fmu_paths: dict[str, Path], name: str
 ) -> None:
-    with LoadedFmu(fmu_paths[name]) as fmu:
-        _start(fmu, name)
+    with _started(fmu_paths, name) as fmu:
         for _ in range(50):
             fmu.step(0.01)
         t1 = fmu.time
         state = fmu.slave.getFMUstate()
         serialized = fmu.slave.serializeFMUstate(state)
-        first = []
-        for _ in range(50):
-            fmu.step(0.01)
-            first.append(_read_outputs(fmu))
+        first = _outputs_after_each_step(fmu)
         fmu.slave.setFMUstate(state)
         fmu.time = t1
-        second = []
-        for _ in range(50):
-            fmu.step(0.01)
-            second.append(_read_outputs(fmu))
+        second = _outputs_after_each_step(fmu)
         fmu.slave.freeFMUstate(state)
         # bit-identical: the same arithmetic on the same restored bytes
         assert np.array_equal(np.array(first), np.array(second))
@@ -135,19 +143,15 @@ def test_state_save_restore_and_serialisation_reproduce_outputs(
         restored = other.slave.deSerializeFMUstate(serialized)
         other.slave.setFMUstate(restored)
         other.time = t1
-        third = []
-        for _ in range(50):
-            other.step(0.01)
-            third.append(_read_outputs(other))
+        third = _outputs_after_each_step(other)
         other.slave.freeFMUstate(restored)
         assert np.array_equal(np.array(first), np.array(third))
 
 
 @pytest.mark.parametrize("name", UNIT_NAMES)
 def test_declared_output_dependencies_are_exact(fmu_paths: dict[str, Path], name: str) -> None:
-    with LoadedFmu(fmu_paths[name]) as fmu:
+    with _started(fmu_paths, name) as fmu:
         md = fmu.model_description
-        _start(fmu, name)
         fmu.step(0.01)
         inputs = [v for v in md.modelVariables if v.causality == "input"]
         outputs = _outputs(md)
@@ -227,8 +231,7 @@ def test_variable_communication_steps_land_on_the_master_time(
     fmu_paths: dict[str, Path], name: str
 ) -> None:
     """Steps that are not multiples of the solver step end exactly where asked."""
-    with LoadedFmu(fmu_paths[name]) as fmu:
-        _start(fmu, name)
+    with _started(fmu_paths, name) as fmu:
         for h in (0.0037, 0.01, 1.0 / 3.0, 0.0005, 0.25):
             fmu.step(h)
         last = fmu.slave.getRealStatus(2)  # fmi2LastSuccessfulTime

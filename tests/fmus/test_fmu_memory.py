@@ -13,10 +13,10 @@ import sys
 from pathlib import Path
 
 import pytest
-from orchestrator.paths import REPO_ROOT
-from support.kc_native import compile_driver, links_sanitizer, parse_fields, unzip_fmu
+from support.kc_native import compile_driver, maneuver_command, links_sanitizer, parse_fields, unzip_fmu
 
 from orchestrator.kite.fmus import UNITS
+from orchestrator.paths import REPO_ROOT
 
 ROOT = REPO_ROOT
 CYCLES = 10_000
@@ -75,14 +75,7 @@ def test_plain_c_reel_in_maneuver_runs_and_rolls_back_exactly(
     """The maneuver that valgrind and ASan check (bench/sanitize.py) really runs:
     20 s of open-loop reel-in, every call fmi2OK, the mid-run rollback bit-identical."""
     result = subprocess.run(
-        [
-            str(driver),
-            "maneuver",
-            str(unzipped["KitePlant"]),
-            str(unzipped["WinchMotor"]),
-            str(unzipped["DrydenWind"]),
-            "20",
-        ],
+        maneuver_command(driver, unzipped),
         capture_output=True,
         text=True,
         timeout=300,

@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from support.fmu_fuzz import FuzzStats, FuzzWorker, ModelInfo, cases, check_case
 from hypothesis import HealthCheck, given, settings
 from hypothesis import seed as hypothesis_seed
+from support.fmu_fuzz import FuzzStats, FuzzWorker, ModelInfo, cases, check_case
 
 from orchestrator.kite.fmus import UNITS
 

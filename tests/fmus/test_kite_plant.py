@@ -16,17 +16,19 @@ import re
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from orchestrator.paths import REPO_ROOT
-from support.fmu_harness import LoadedFmu
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
+from support.fmu_harness import LoadedFmu
+from support.kite_outputs import FORCE_BALANCE_OUTPUTS
+
+from orchestrator.paths import REPO_ROOT
 
 MODEL_DIR = REPO_ROOT / "models" / "kite_plant"
 DEG = math.pi / 180.0  # the rule converts knots as alpha_deg * (pi / 180)
@@ -261,34 +263,27 @@ def reference_step(
     alpha0: float,
     u: Inputs,
     h: float,
+    rk4_substeps: int | None = None,
 ) -> np.ndarray:
-    """[theta, dtheta, alpha0] after ``h`` seconds with the inputs held and the
-    tether following r(t) = r + dr t + ddr t^2 / 2 exactly (DOP853, tight tolerances)."""
+    """[theta, dtheta, alpha0] after ``h`` seconds with the inputs held.
 
-    def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        ut = Inputs(
-            u.u_alpha, u.wind, u.r + u.dr * t + 0.5 * u.ddr * t * t, u.dr + u.ddr * t, u.ddr
-        )
-        ref = reference_model(p, polar, y[0], y[1], y[2], ut)
-        return np.array([y[1], ref.ddtheta, p.k_alpha * u.u_alpha])
+    Exact by default: the tether follows r(t) = r + dr t + ddr t^2 / 2 (DOP853, tight
+    tolerances). With ``rk4_substeps``, the FMU's method instead: classical RK4 with that
+    many equal sub-steps on the 5-state system x = [theta, dtheta, alpha0, r, dr] with
+    dr' = ddr held."""
+    if rk4_substeps is None:
 
-    sol = solve_ivp(rhs, (0.0, h), [theta, dtheta, alpha0], method="DOP853", rtol=1e-13, atol=1e-14)
-    assert sol.success, sol.message
-    return sol.y[:, -1]
+        def rhs(t: float, y: np.ndarray) -> np.ndarray:
+            ut = Inputs(
+                u.u_alpha, u.wind, u.r + u.dr * t + 0.5 * u.ddr * t * t, u.dr + u.ddr * t, u.ddr
+            )
+            ref = reference_model(p, polar, y[0], y[1], y[2], ut)
+            return np.array([y[1], ref.ddtheta, p.k_alpha * u.u_alpha])
 
-
-def reference_rk4(
-    p: Params,
-    polar: ReferencePolar,
-    theta: float,
-    dtheta: float,
-    alpha0: float,
-    u: Inputs,
-    h: float,
-    n_sub: int,
-) -> np.ndarray:
-    """Classical RK4 with ``n_sub`` equal sub-steps on the 5-state system the
-    FMU integrates, x = [theta, dtheta, alpha0, r, dr] with dr' = ddr held."""
+        start = [theta, dtheta, alpha0]
+        sol = solve_ivp(rhs, (0.0, h), start, method="DOP853", rtol=1e-13, atol=1e-14)
+        assert sol.success, sol.message
+        return sol.y[:, -1]
 
     def f(x: np.ndarray) -> np.ndarray:
         ref = reference_model(
@@ -297,8 +292,8 @@ def reference_rk4(
         return np.array([x[1], ref.ddtheta, p.k_alpha * u.u_alpha, x[4], u.ddr])
 
     x = np.array([theta, dtheta, alpha0, u.r, u.dr])
-    dt = h / n_sub
-    for _ in range(n_sub):
+    dt = h / rk4_substeps
+    for _ in range(rk4_substeps):
         k1 = f(x)
         k2 = f(x + 0.5 * dt * k1)
         k3 = f(x + 0.5 * dt * k2)
@@ -334,26 +329,7 @@ def eq4_scalar(
 # FMU helpers
 # ---------------------------------------------------------------------------
 
-OUTPUTS = (
-    "alpha",
-    "delta_alpha",
-    "airspeed",
-    "lift",
-    "drag",
-    "tension",
-    "ddtheta",
-    "x",
-    "z",
-    "cl",
-    "cd",
-    "mass_cable",
-)
-
-
-@pytest.fixture
-def kite(fmu_paths: dict[str, Path]) -> Iterator[LoadedFmu]:
-    with LoadedFmu(fmu_paths["KitePlant"], instance_name="kite") as fmu:
-        yield fmu
+OUTPUTS = (*FORCE_BALANCE_OUTPUTS, "x", "z")  # and the kite's position
 
 
 def inputs_dict(u: Inputs) -> dict[str, float]:
@@ -468,7 +444,7 @@ def test_outputs_and_one_step_match_reference(kite: LoadedFmu, polar_csv: Path) 
         # (a) the same RK4 on the same 5-state ODE, implemented independently:
         # only rounding differs (~1e-15 per sub-step, amplified by at most
         # e^{|lambda| h} per step): 1e-12 absolute is a safe bound.
-        same_rk4 = reference_rk4(p, REF_POLAR, theta, dtheta, alpha0, u, STEP, 50)
+        same_rk4 = reference_step(p, REF_POLAR, theta, dtheta, alpha0, u, STEP, rk4_substeps=50)
         assert got == pytest.approx(same_rk4, abs=1e-12), context
         # (b) the exact solution (DOP853, rtol 1e-13): RK4's global error over
         # the step is about T |lambda|^5 h^4 / 120 times the amplitude of the

@@ -32,7 +32,7 @@ ALLOWED = {
     "neutral": set(),
     "package": {"cosim"},  # orchestrator/__init__.py: ``orchestrator.run``
 }
-NEUTRAL = {"errors", "paths", "compat"}
+NEUTRAL = {"errors", "paths", "compat", "constants"}
 MAX_MODULE_LINES = 700
 MAX_CLASS_LINES = 400
 MAX_FUNCTION_LINES = 100
@@ -204,3 +204,17 @@ def test_a_reasoned_size_mark_and_allowed_imports_pass() -> None:
         made_up("orchestrator.cosim.made_up", "from orchestrator.cosim.fmu import FmuUnit\n"),
     ]
     assert not layer_violations(fine) + underscore_violations(fine) + size_violations(fine)
+
+
+def test_the_map_names_every_module_of_every_layer() -> None:
+    # docs/architecture.md is the map a newcomer reads: a module missing there is lost
+    text = (REPO_ROOT / "docs" / "architecture.md").read_text()
+    missing = []
+    for layer in LAYERS:
+        for entry in sorted((PACKAGE / layer).iterdir()):
+            if entry.name.startswith("__") or entry.suffix not in {".py", ".c", ""}:
+                continue
+            shown = f"`{entry.name}/`" if entry.is_dir() else entry.name
+            if shown not in text:
+                missing.append(f"{layer}/{entry.name}")
+    assert not missing, f"docs/architecture.md does not name {missing}"

@@ -7,6 +7,8 @@ import json
 from pathlib import Path
 
 import pytest
+from support.dive_reference import OMEGA
+from support.scenario_text import constant_inputs
 
 from orchestrator.cli import main
 from orchestrator.paths import REPO_ROOT
@@ -21,16 +23,7 @@ system = "{SYSTEM}"
 [run]
 stop_time = 0.5
 step = 0.01
-[python_units.inputs]
-class = "constant"
-options = {{ values = {{ u_alpha = 0.0, u_e = 20.0 }} }}
-[[connections]]
-from = "inputs.u_alpha"
-to = "kite.u_alpha"
-[[connections]]
-from = "inputs.u_e"
-to = "winch.u_e"
-'''
+{constant_inputs(0.0, 20.0)}'''
 
 
 def test_run_writes_csv_summary_and_plots(
@@ -92,6 +85,16 @@ def test_same_seed_same_csv(fmu_paths: dict[str, Path], tmp_path: Path) -> None:
     ).read_bytes()
 
 
+def with_u_e_connected_to(target: str) -> str:
+    """The good scenario with ``connections[1]`` (inputs.u_e) sent to ``target``."""
+    return GOOD.replace('to = "winch.u_e"', f'to = "{target}"')
+
+
+def with_stop(signal: str, bounds: str, status: str) -> str:
+    """The good scenario with one stop condition (``bounds``: its TOML lines)."""
+    return GOOD + f'\n[[stop]]\nsignal = "{signal}"\n{bounds}\nstatus = "{status}"\n'
+
+
 # (TOML text or edit of the good scenario, the key that must be named)
 BAD = {
     "syntax": ('name = "t"\nsystem = [', ""),
@@ -124,19 +127,13 @@ BAD = {
         GOOD + "\n[units.kite.parameters]\nmass_deg = 7.0\n",
         "units.kite.parameters.mass_deg",
     ),
-    "unknown_unit_in_connection": (
-        GOOD.replace('to = "winch.u_e"', 'to = "winc.u_e"'),
-        "connections[1]",
-    ),
+    "unknown_unit_in_connection": (with_u_e_connected_to("winc.u_e"), "connections[1]"),
     "unknown_variable_in_connection": (
-        GOOD.replace('to = "winch.u_e"', 'to = "winch.voltage"'),
+        with_u_e_connected_to("winch.voltage"),
         "connections[1]",
     ),
-    "connection_to_output": (
-        GOOD.replace('to = "winch.u_e"', 'to = "winch.omega"'),
-        "connections[1]",
-    ),
-    "bad_signal_form": (GOOD.replace('to = "winch.u_e"', 'to = "winch"'), "connections[1].to"),
+    "connection_to_output": (with_u_e_connected_to("winch.omega"), "connections[1]"),
+    "bad_signal_form": (with_u_e_connected_to("winch"), "connections[1].to"),
     "double_feed": (
         GOOD + '\n[[connections]]\nfrom = "inputs.u_e"\nto = "kite.u_alpha"\n',
         "connections[2]",
@@ -146,18 +143,9 @@ BAD = {
         "python_units.inputs.class",
     ),
     "bad_python_options": (GOOD.replace("values = {", "valuez = {"), "python_units.inputs.options"),
-    "stop_two_bounds": (
-        GOOD + '\n[[stop]]\nsignal = "kite.theta"\nbelow = 0\nabove = 1\nstatus = "ground"\n',
-        "stop[0]",
-    ),
-    "stop_bad_status": (
-        GOOD + '\n[[stop]]\nsignal = "kite.theta"\nbelow = 0\nstatus = "crash"\n',
-        "stop[0].status",
-    ),
-    "stop_unknown_signal": (
-        GOOD + '\n[[stop]]\nsignal = "kite.thet"\nbelow = 0\nstatus = "ground"\n',
-        "stop[0].signal",
-    ),
+    "stop_two_bounds": (with_stop("kite.theta", "below = 0\nabove = 1", "ground"), "stop[0]"),
+    "stop_bad_status": (with_stop("kite.theta", "below = 0", "crash landing"), "stop[0].status"),
+    "stop_unknown_signal": (with_stop("kite.thet", "below = 0", "ground"), "stop[0].signal"),
     "record_unknown_signal": (GOOD + '\n[record]\nsignals = ["kite.thet"]\n', "record.signals[0]"),
     "record_every_zero": (GOOD + "\n[record]\nevery = 0\n", "record.every"),
     # an FMU with another contract swapped in: the kite FMU in the winch's place
@@ -309,16 +297,7 @@ def test_ctrl_c_ends_with_one_line_and_exit_130(
         ]
     else:
         reference = tmp_path / "omega.json"
-        reference.write_text(
-            json.dumps(
-                {
-                    "gamma_theta_degps": -5.8,
-                    "mu_theta_per_s": 0.067,
-                    "gamma_r_mps": -0.1,
-                    "mu_r_mps_per_deg": -0.035,
-                }
-            )
-        )
+        reference.write_text(json.dumps(OMEGA))
         argv = ["robustness", "--reference", str(reference), "--runs", "8", "--workers", "2"]
     code, err = _interrupt_once_runs_are_stored(argv, tmp_path / "out", tmp_path)
     assert code == 130, err

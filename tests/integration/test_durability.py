@@ -3,17 +3,16 @@ run, and its final table equals an uninterrupted one (issue 6, durable campaigns
 
 from __future__ import annotations
 
-import contextlib
 import os
 import random
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pandas as pd
+from support.run_records import comparable, stored_runs
 
 from orchestrator.cosim.campaign import RunStore
 from orchestrator.paths import REPO_ROOT
@@ -50,20 +49,7 @@ def table(out: Path) -> pd.DataFrame:
         frame = store.records()
     finally:
         store.close()
-    # everything but the wall time is a function of the run's seed alone
-    return frame.drop(columns=["wall_time_s"]).sort_values("run_id").reset_index(drop=True)
-
-
-def stored_runs(out: Path) -> int:
-    """Runs recorded in the store so far (0 before it exists)."""
-    path = out / "runs.sqlite"
-    if not path.exists():
-        return 0
-    with contextlib.closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as db:
-        try:
-            return db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
-        except sqlite3.OperationalError:  # the driver has not made the table yet
-            return 0
+    return comparable(frame)
 
 
 def test_sigkill_at_random_points_loses_and_duplicates_nothing(

@@ -264,7 +264,7 @@ def test_the_turbulent_example_starts_in_a_state_the_plant_holds(
 
 def test_a_file_named_twice_is_bundled_once(fmu_paths: dict[str, Path], tmp_path: Path) -> None:
     from orchestrator.cosim.bundle import bundle_scenario
-    from orchestrator.dive.control import DEFAULT_POLAR
+    from orchestrator.kite.aero.polar import DEFAULT_POLAR
 
     data = tomllib.loads(TURBULENT.read_text())
     for block in ("first", "second"):  # two blocks reading one polar

@@ -8,34 +8,24 @@ paper describes in Section 3.
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from support.cli_process import run_cli
 
+from orchestrator.constants import DEG
 from orchestrator.kite.equilibria import (
     SADDLE,
     STABLE_FOCUS,
     STABLE_NODE,
     EquilibriaError,
     EquilibriumSet,
-    default_model,
     find_equilibria,
     quasi_steady_map,
 )
 from orchestrator.kite.model import KiteModel
-from orchestrator.paths import REPO_ROOT
-
-DEG = math.pi / 180.0
-REPO = REPO_ROOT
-
-
-@pytest.fixture(scope="module")
-def model() -> KiteModel:
-    return default_model()
 
 
 @pytest.fixture(scope="module")
@@ -168,16 +158,6 @@ def test_bad_arguments_are_named(model: KiteModel) -> None:
         find_equilibria(model, 0.0, tether_length=-1.0)
     with pytest.raises(EquilibriaError, match="reel_speed"):
         find_equilibria(model, math.nan)
-
-
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "orchestrator.cli", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
 
 
 def test_cli_equilibria_and_maps_write_their_files(tmp_path: Path) -> None:

@@ -13,16 +13,15 @@ steps (1e-12 relative; 1e-10 allowed).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 from support.fmu_harness import LoadedFmu
+from support.kite_outputs import FORCE_BALANCE_OUTPUTS
 
-from orchestrator.dive.optimizer import DEFAULT_POLAR
-from orchestrator.kite.aero.polar import read_polar
+from orchestrator.constants import DEG
+from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar
 from orchestrator.kite.model import (
     CasadiPolar,
     KiteModel,
@@ -32,7 +31,6 @@ from orchestrator.kite.model import (
     robustness_index,
 )
 
-DEG = math.pi / 180.0
 N_CASES = 60
 STEP = 0.05  # communication step [s]
 SUB_STEP = 1e-3  # the FMU's solver_step [s]
@@ -41,17 +39,6 @@ SUB_STEP = 1e-3  # the FMU's solver_step [s]
 @pytest.fixture(scope="module")
 def polar():
     return read_polar(DEFAULT_POLAR)
-
-
-@pytest.fixture(scope="module")
-def model(polar) -> KiteModel:
-    return KiteModel(polar)
-
-
-@pytest.fixture
-def kite(fmu_paths: dict[str, Path]) -> Iterator[LoadedFmu]:
-    with LoadedFmu(fmu_paths["KitePlant"], instance_name="kite") as fmu:
-        yield fmu
 
 
 def random_case(rng: np.random.Generator, lateral: bool) -> dict[str, float]:
@@ -126,19 +113,7 @@ def test_parity_with_fmu(kite: LoadedFmu, model: KiteModel, lateral: bool) -> No
     for k in range(N_CASES):
         c = random_case(rng, lateral)
         init_fmu(kite, c)
-        names = (
-            "alpha",
-            "delta_alpha",
-            "airspeed",
-            "lift",
-            "drag",
-            "tension",
-            "ddtheta",
-            "cl",
-            "cd",
-            "mass_cable",
-        )
-        got = dict(zip(names, kite.get(*names), strict=True))
+        got = dict(zip(FORCE_BALANCE_OUTPUTS, kite.get(*FORCE_BALANCE_OUTPUTS), strict=True))
         wind = np.array([c["wind_x"], c["wind_y"], c["wind_z"]])
         out = [
             float(v)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from orchestrator.constants import DEG
 from orchestrator.kite.aero.aerodas import (
     AerodasError,
     AerodasSection,
@@ -44,7 +45,6 @@ from orchestrator.kite.aero.polar import (
 from orchestrator.paths import REPO_ROOT
 
 REPO = REPO_ROOT
-DEG = math.pi / 180.0
 
 
 def _wavy_polar() -> Polar:

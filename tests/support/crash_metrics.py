@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from orchestrator.cosim.campaign import default_metrics
+from orchestrator.kite.metrics import plant_metrics
 
 #: a run with this seed kills its worker process (as a segfaulting FMU would)
 FATAL_SEED = 666
@@ -13,4 +13,4 @@ FATAL_SEED = 666
 def crash_on_fatal_seed(result: object) -> dict[str, float]:
     if result.metadata["master_seed"] == FATAL_SEED:  # type: ignore[attr-defined]
         os._exit(1)
-    return default_metrics(result)
+    return plant_metrics(result)

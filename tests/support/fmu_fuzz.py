@@ -687,36 +687,27 @@ class FuzzWorker:
             while True:
                 line = self._read_line(self.call_timeout)
                 if line is None:
-                    returncode, tail = self._wait_exit()
-                    return CaseResult(
-                        records,
-                        crashed=True,
-                        returncode=returncode,
-                        stderr_tail=tail,
-                        failed_op=_next_op(records),
-                    )
+                    return self._lost(records, hung=False)
                 record = json.loads(line)
                 if record.get("done"):
                     return CaseResult(records)
                 records.append(record)
         except TimeoutError:
-            returncode, tail = self._stop()
-            return CaseResult(
-                records,
-                hung=True,
-                returncode=returncode,
-                stderr_tail=tail,
-                failed_op=_next_op(records),
-            )
+            return self._lost(records, hung=True)
         except BrokenPipeError:
-            returncode, tail = self._wait_exit()
-            return CaseResult(
-                records,
-                crashed=True,
-                returncode=returncode,
-                stderr_tail=tail,
-                failed_op=_next_op(records),
-            )
+            return self._lost(records, hung=False)
+
+    def _lost(self, records: list[dict[str, Any]], hung: bool) -> CaseResult:
+        """The result of a case during which the worker hung (it is stopped) or died."""
+        returncode, tail = self._stop() if hung else self._wait_exit()
+        return CaseResult(
+            records,
+            crashed=not hung,
+            hung=hung,
+            returncode=returncode,
+            stderr_tail=tail,
+            failed_op=_next_op(records),
+        )
 
     def close(self) -> None:
         if self.proc is not None:
@@ -908,25 +899,17 @@ def check_case(info: ModelInfo, case: dict[str, Any], result: CaseResult) -> lis
     """Every violated property of one case, as readable lines."""
     problems: list[str] = []
     ops = case["ops"]
+    index = result.failed_op
+    failed = ops[index] if index is not None and index < len(ops) else None
     if result.crashed:
-        op = (
-            ops[result.failed_op]
-            if result.failed_op is not None and result.failed_op < len(ops)
-            else None
-        )
         problems.append(
-            f"CRASH (exit status {result.returncode}) during op {result.failed_op} {op}:\n"
+            f"CRASH (exit status {result.returncode}) during op {index} {failed}:\n"
             f"{result.stderr_tail}"
         )
     if result.hung:
-        op = (
-            ops[result.failed_op]
-            if result.failed_op is not None and result.failed_op < len(ops)
-            else None
-        )
         problems.append(
-            f"HANG: no answer within the call timeout during op {result.failed_op} "
-            f"{op}\n{result.stderr_tail}"
+            f"HANG: no answer within the call timeout during op {index} "
+            f"{failed}\n{result.stderr_tail}"
         )
     tracker = Tracker()
     logger = True

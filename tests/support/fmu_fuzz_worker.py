@@ -27,6 +27,7 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,12 @@ C_TYPES = {
     "Boolean": ctypes.c_int,
     "String": ctypes.c_char_p,
 }
+
+
+def c_array(ctype: type, n: int, values: Sequence[Any] = ()) -> ctypes.Array:
+    """A ctypes array of ``n`` elements of ``ctype`` starting with ``values`` (zeros after),
+    with room for one element at least: the FMU gets a valid pointer also for n = 0."""
+    return (ctype * max(n, 1))(*values)
 
 
 class Worker:
@@ -193,8 +200,8 @@ class Worker:
 
     def _get(self, index: int, kind: str, vrs: list[int], null: bool, auto: bool = False) -> None:
         n = len(vrs)
-        vr_array = None if null else (ctypes.c_uint * max(n, 1))(*vrs)
-        value_array = None if null else (C_TYPES[kind] * max(n, 1))()
+        vr_array = None if null else c_array(ctypes.c_uint, n, vrs)
+        value_array = None if null else c_array(C_TYPES[kind], n)
         function = "fmi2Get" + kind
         start_messages = len(self.messages)
         t0 = time.perf_counter()
@@ -329,7 +336,7 @@ class Worker:
     def op_set(self, index: int, a: dict[str, Any]) -> None:
         kind, vrs, values = a["type"], a["vrs"], a["values"]
         n = len(vrs)
-        vr_array = None if a["null"] else (ctypes.c_uint * max(n, 1))(*vrs)
+        vr_array = None if a["null"] else c_array(ctypes.c_uint, n, vrs)
         value_array = None if a["null"] else self._array(kind, values, max(n, 1))
         self._call(
             index,
@@ -464,38 +471,36 @@ class Worker:
             self.slots[slot] = state
             self.slot_times[slot] = None if math.isnan(time_of) else time_of
 
-    def op_set_input_derivatives(self, index: int, a: dict[str, Any]) -> None:
-        vrs, orders, values = a["vrs"], a["orders"], a["values"]
+    def _real_derivatives(
+        self, index: int, function: str, vrs: list[int], orders: list[int], values: list[float]
+    ) -> None:
+        """Call ``function(component, vr[], n, order[], value[])``, n = len(vrs): the shape
+        of fmi2SetRealInputDerivatives and fmi2GetRealOutputDerivatives."""
         n = len(vrs)
         self._call(
             index,
-            "fmi2SetRealInputDerivatives",
+            function,
             self.component,
-            (ctypes.c_uint * max(n, 1))(*vrs),
+            c_array(ctypes.c_uint, n, vrs),
             n,
-            (ctypes.c_int * max(n, 1))(*orders),
-            (ctypes.c_double * max(n, 1))(*values),
+            c_array(ctypes.c_int, n, orders),
+            c_array(ctypes.c_double, n, values),
             vrs=vrs,
         )
 
+    def op_set_input_derivatives(self, index: int, a: dict[str, Any]) -> None:
+        function = "fmi2SetRealInputDerivatives"
+        self._real_derivatives(index, function, a["vrs"], a["orders"], a["values"])
+
     def op_get_output_derivatives(self, index: int, a: dict[str, Any]) -> None:
-        vrs = a["vrs"]
-        n = len(vrs)
-        self._call(
-            index,
-            "fmi2GetRealOutputDerivatives",
-            self.component,
-            (ctypes.c_uint * max(n, 1))(*vrs),
-            n,
-            (ctypes.c_int * max(n, 1))(*([1] * max(n, 1))),
-            (ctypes.c_double * max(n, 1))(),
-            vrs=vrs,
-        )
+        vrs = a["vrs"]  # first derivatives, read into zeros
+        orders = [1] * max(len(vrs), 1)
+        self._real_derivatives(index, "fmi2GetRealOutputDerivatives", vrs, orders, [])
 
     def op_get_directional_derivative(self, index: int, a: dict[str, Any]) -> None:
         vrs = a["vrs"]
         n = len(vrs)
-        array = (ctypes.c_uint * max(n, 1))(*vrs)
+        array = c_array(ctypes.c_uint, n, vrs)
         self._call(
             index,
             "fmi2GetDirectionalDerivative",
@@ -504,8 +509,8 @@ class Worker:
             n,
             array,
             n,
-            (ctypes.c_double * max(n, 1))(),
-            (ctypes.c_double * max(n, 1))(),
+            c_array(ctypes.c_double, n),
+            c_array(ctypes.c_double, n),
         )
 
     def op_cancel_step(self, index: int, a: dict[str, Any]) -> None:

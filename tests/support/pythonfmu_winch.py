@@ -78,7 +78,8 @@ BASE_UNITS: dict[str, dict[str, str]] = {
     "1": {},
 }
 
-# parameter defaults of the C unit (winch_set_defaults)
+# parameter defaults of the C unit: the start values of models/winch_motor/modelDescription.xml
+# (tests/fmus/test_start_values.py checks that they agree)
 DEFAULTS: dict[str, float] = {
     "drum_radius": 0.3,
     "inertia": 2.25,
@@ -127,19 +128,11 @@ class WinchMotor(Fmi2Slave):
         self.length = DEFAULTS["length_start"]
         self.speed_omega = 0.0
         self.initialised = False
+        fixed, continuous = Fmi2Variability.fixed, Fmi2Variability.continuous
         for name in DEFAULTS:  # value references 0..6, as in the C unit
-            self.register_variable(
-                Real(
-                    name,
-                    causality=Fmi2Causality.parameter,
-                    variability=Fmi2Variability.fixed,
-                    initial=Fmi2Initial.exact,
-                )
-            )
+            self._register(name, Fmi2Causality.parameter, fixed, initial=Fmi2Initial.exact)
         for name in ("tension", "u_e"):  # 7, 8
-            self.register_variable(
-                Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous)
-            )
+            self._register(name, Fmi2Causality.input, continuous)
         outputs = {  # 9..15
             "tether_length": self._tether_length,
             "reel_speed": self._reel_speed,
@@ -149,16 +142,15 @@ class WinchMotor(Fmi2Slave):
             "power_mechanical": self._power_mechanical,
             "power_electric": self._power_electric,
         }
+        output = Fmi2Causality.output
         for name, getter in outputs.items():
-            self.register_variable(
-                Real(
-                    name,
-                    causality=Fmi2Causality.output,
-                    variability=Fmi2Variability.continuous,
-                    initial=Fmi2Initial.calculated,
-                    getter=getter,
-                )
-            )
+            self._register(name, output, continuous, initial=Fmi2Initial.calculated, getter=getter)
+
+    def _register(
+        self, name: str, causality: Fmi2Causality, variability: Fmi2Variability, **options: Any
+    ) -> None:
+        """Declare the Real variable ``name`` (the next value reference)."""
+        self.register_variable(Real(name, causality=causality, variability=variability, **options))
 
     # ---------------------------------------------------------------- model
 

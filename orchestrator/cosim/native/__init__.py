@@ -85,9 +85,73 @@ def find_compiler() -> str | None:
 
 def library_path(name: str, cache_dir: Path | None = None, source_dir: Path = SOURCE_DIR) -> Path:
     """Where the library built from ``<source_dir>/<name>.c`` with :data:`CFLAGS` is cached."""
-    text = (source_dir / f"{name}.c").read_bytes()
-    digest = hashlib.sha256(text + b"\0" + " ".join(CFLAGS).encode()).hexdigest()[:16]
+    return cached_library_path(name, (source_dir / f"{name}.c").read_bytes(), CFLAGS, cache_dir)
+
+
+def cached_library_path(
+    name: str, text: bytes, flags: tuple[str, ...], cache_dir: Path | None = None
+) -> Path:
+    """The cache entry of C source ``text`` built with ``flags``: named by a hash of both."""
+    digest = hashlib.sha256(text + b"\0" + " ".join(flags).encode()).hexdigest()[:16]
     return (cache_dir or CACHE_DIR) / f"{name}_{digest}.so"
+
+
+def compile_library(
+    name: str,
+    text: bytes,
+    flags: tuple[str, ...] = CFLAGS,
+    cache_dir: Path | None = None,
+    compiler: str | None = None,
+    libraries: tuple[str, ...] = (),
+) -> tuple[Path | None, str]:
+    """Compile C source ``text`` into the one cache of native code, if not there yet.
+
+    Every C kernel of the master and every casadi function compiled to C
+    (:mod:`orchestrator.cosim.native.casadi_native`) goes through here: one cache folder,
+    entries keyed by a hash of the source and the flags, written by an atomic rename so
+    that concurrent builders agree.
+
+    Parameters
+    ----------
+    name : str
+        Stem of the library's file name.
+    text : bytes
+        The C source.
+    flags : tuple of str
+        Compiler flags (part of the cache key); :data:`CFLAGS` by default.
+    cache_dir : Path, optional
+        Cache folder; :data:`CACHE_DIR` by default.
+    compiler : str, optional
+        Compiler executable; :func:`find_compiler` by default.
+    libraries : tuple of str
+        Linker arguments after the output (``"-lm"``).
+
+    Returns
+    -------
+    (Path or None, str)
+        The shared library and ``""``; or None and why it could not be built (no
+        compiler, a failed build, an unwritable cache).
+    """
+    library = cached_library_path(name, text, flags, cache_dir)
+    if library.exists():
+        return library, ""
+    compiler = compiler or find_compiler()
+    if compiler is None or shutil.which(compiler) is None:
+        return None, f"no C compiler found ({compiler or os.environ.get('CC', 'cc')})"
+    try:
+        library.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
+            source = Path(tmp) / f"{name}.c"
+            source.write_bytes(text)
+            out = Path(tmp) / library.name
+            command = [compiler, *flags, str(source), "-o", str(out), *libraries]
+            result = subprocess.run(command, capture_output=True, text=True)
+            if result.returncode != 0:
+                return None, f"{' '.join(command)}: {result.stderr.strip()[-500:]}"
+            out.replace(library)  # atomic: concurrent builders agree
+    except OSError as exc:  # a read-only cache folder, a full disk
+        return None, f"cannot build into {library.parent}: {exc}"
+    return library, ""
 
 
 def build_library(
@@ -119,24 +183,8 @@ def build_library(
     source = source_dir / f"{name}.c"
     if not source.exists():  # an install without the C sources
         return _unavailable(name, f"{source} is missing")
-    library = library_path(name, cache_dir, source_dir)
-    if library.exists():
-        return library
-    compiler = compiler or find_compiler()
-    if compiler is None or shutil.which(compiler) is None:
-        return _unavailable(name, f"no C compiler found ({compiler or os.environ.get('CC', 'cc')})")
-    try:
-        library.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
-            out = Path(tmp) / library.name
-            command = [compiler, *CFLAGS, str(source), "-o", str(out)]
-            result = subprocess.run(command, capture_output=True, text=True)
-            if result.returncode != 0:
-                return _unavailable(name, f"{' '.join(command)}: {result.stderr.strip()[-500:]}")
-            out.replace(library)  # atomic: concurrent builders agree
-    except OSError as exc:  # a read-only cache folder, a full disk
-        return _unavailable(name, f"cannot build into {library.parent}: {exc}")
-    return library
+    library, problem = compile_library(name, source.read_bytes(), CFLAGS, cache_dir, compiler)
+    return library if library is not None else _unavailable(name, problem)
 
 
 def load_library(name: str, source_dir: Path = SOURCE_DIR) -> ctypes.CDLL | None:
@@ -184,6 +232,8 @@ __all__ = [
     "CFLAGS",
     "NativeBlock",
     "build_library",
+    "cached_library_path",
+    "compile_library",
     "find_compiler",
     "function_address",
     "library_path",

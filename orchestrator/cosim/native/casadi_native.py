@@ -3,8 +3,9 @@
 casadi's Python call path costs 20–90 µs per call whatever the function; a
 controller evaluated at every 10 ms communication point cannot afford that.
 :func:`native` generates C for a :class:`casadi.Function` (casadi's own code
-generator), compiles it once with the C compiler into a cache folder (keyed by
-a hash of the source, so a changed function gets a new library) and calls it
+generator), compiles it once with the C compiler into the one cache of native code
+(:func:`orchestrator.cosim.native.compile_library`: keyed by a hash of the source and
+the flags, so a changed function gets a new library) and calls it
 with preallocated buffers: about a microsecond per call. Without a working
 compiler the casadi function itself is used, with the same interface.
 """
@@ -13,23 +14,18 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
-import os
-import shutil
-import subprocess
-import tempfile
 import threading
 import warnings
 from collections.abc import Callable
-from pathlib import Path
 from typing import TypeVar
 
 import casadi as ca
 import numpy as np
 
-from orchestrator.paths import REPO_ROOT
+from orchestrator.cosim.native import compile_library
 
-CACHE_DIR = Path(os.environ.get("KITECOSIM_CACHE", REPO_ROOT / "build" / "casadi"))
+#: casadi's generated C is not held to the kernels' warning flags (it is not ours to fix)
+CASADI_FLAGS = ("-O2", "-shared", "-fPIC")
 
 # casadi's evaluation is thread-safe, its symbolics are not (reference counts and
 # caches of SX/MX/DM nodes; casadi/casadi#1355, #3518), and its Python calls release
@@ -95,25 +91,11 @@ class NativeFunction:
         )
         generator.add(self.function)
         text = generator.dump()
-        digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-        library = CACHE_DIR / f"{self.name}_{digest}.so"
-        if not library.exists():
-            compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
-            if compiler is None:
-                return self._fallback("no C compiler found")
-            CACHE_DIR.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=CACHE_DIR) as tmp:
-                c_file = Path(tmp) / f"{self.name}.c"
-                c_file.write_text(text)
-                out = Path(tmp) / library.name
-                result = subprocess.run(
-                    [compiler, "-O2", "-shared", "-fPIC", str(c_file), "-o", str(out), "-lm"],
-                    capture_output=True,
-                    text=True,
-                )
-                if result.returncode != 0:
-                    return self._fallback(result.stderr.strip()[-500:])
-                out.replace(library)  # atomic: concurrent builders agree
+        library, problem = compile_library(
+            self.name, text.encode(), CASADI_FLAGS, libraries=("-lm",)
+        )
+        if library is None:
+            return self._fallback(problem)
         lib = ctypes.CDLL(str(library))
         fn = getattr(lib, self.name)
         fn.restype = ctypes.c_int

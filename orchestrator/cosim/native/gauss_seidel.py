@@ -1,21 +1,22 @@
 """The native fast path of the master's default (Gauss-Seidel) mode (``gs_kernel.c``).
 
 :class:`GaussSeidelKernel` binds the C kernel to a master's units, buffers,
-schedule, record and stop conditions: one :meth:`GaussSeidelKernel.run` call
-does up to N communication steps, each what :meth:`orchestrator.cosim.master.Master.step`
-does on the Python path (input extrapolation, every unit's step, the point's
-schedule, the record row, the stop conditions), with the same calls in the same
+schedule, record and stop conditions (a :class:`GsSystem`): one
+:meth:`GaussSeidelKernel.run` call does up to N communication steps, each what the
+Python :class:`~orchestrator.cosim.algorithms.gauss_seidel.GaussSeidel` does (input
+extrapolation, every unit's step, the point's schedule) followed by the run's
+arrival (the record row, the stop conditions), with the same calls in the same
 order on the same buffers, so the results are bit-identical.
 
 It applies when every unit is an :class:`~orchestrator.cosim.fmu.FmuUnit` or a
-stateless :class:`~orchestrator.cosim.python_unit.PythonUnit` with a native twin
-(:meth:`~orchestrator.cosim.python_unit.PythonUnit.native_block`), steps are not
-retried and every recorded signal is a Real output; algebraic loops are solved
-in C as :meth:`~orchestrator.cosim.master.Master._solve_loop` solves them
-(:mod:`orchestrator.cosim.loops` fixes the arithmetic both follow);
+stateless :class:`~orchestrator.cosim.python_unit.PythonUnit` whose outputs a C
+function computes (:meth:`~orchestrator.cosim.python_unit.PythonUnit.native_block`,
+see :func:`native_function_unit`), steps are not retried and every recorded signal
+is a Real output; algebraic loops are solved in C as
+:func:`orchestrator.cosim.loops.solve_loop` solves them (the same arithmetic);
 otherwise :meth:`GaussSeidelKernel.build` returns None and the master keeps the
-Python path. Like :mod:`orchestrator.cosim.native.jacobi`, it reads the private
-fast-path handles of :class:`~orchestrator.cosim.fmu.FmuUnit`.
+Python path. FMUs are called through
+:meth:`~orchestrator.cosim.fmu.FmuUnit.native_handles`.
 """
 
 from __future__ import annotations
@@ -29,7 +30,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from orchestrator.cosim.fmu import FmuUnit
-from orchestrator.cosim.native import NativeBlock, function_address, load_library, writeable_address
+from orchestrator.cosim.loops import LoopState
+from orchestrator.cosim.native import NativeBlock, load_library, writeable_address
+from orchestrator.cosim.native.unit_binding import (
+    BUFFER_FIELDS,
+    UnitBuffers,
+    bind_buffers,
+    bind_fmu,
+)
 from orchestrator.cosim.python_unit import PythonUnit
 from orchestrator.errors import LoopError, UnitError
 
@@ -37,7 +45,7 @@ from orchestrator.errors import LoopError, UnitError
 BUDGET, END, STOP, FAILED = 0, 1, 2, 3
 PHASE_FUNCTIONS = ("fmi2SetRealInputDerivatives", "fmi2DoStep", "fmi2SetReal", "fmi2GetReal")
 _DO_STEP, _LOOP = 1, 4  # KC_GS_DO_STEP, KC_GS_LOOP (PHASE_FUNCTIONS gives the others)
-_FMU, _BLOCK = 0, 1
+_FMU, _NATIVE_FUNCTION = 0, 1  # KC_KIND_* in gs_kernel.c
 ACTION_GET, ACTION_SET_GET, ACTION_LOOP = 0, 1, 2  # KC_ACTION_* in gs_kernel.c
 _SINGULAR = 2  # KC_LOOP_SINGULAR
 
@@ -76,17 +84,13 @@ class KcGsUnit(ctypes.Structure):
         ("in_order", c_void_p),
         ("out_vr", c_void_p),
         ("evaluate", c_void_p),
-        ("block", c_void_p),
+        ("context", c_void_p),
         ("u", c_void_p),
         ("u_index", c_void_p),
         ("y_unit", c_void_p),
-        ("n_in", c_size_t),
-        ("in_src", c_void_p),
-        ("in_buf", c_void_p),
+        *BUFFER_FIELDS,
         ("in_prev", c_void_p),
         ("in_slope", c_void_p),
-        ("n_out", c_size_t),
-        ("out", c_void_p),
     ]
 
 
@@ -131,155 +135,229 @@ class KcGs(ctypes.Structure):
     ]
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class GsLoopPlan:
-    """What the kernel needs of one algebraic loop: the master's ``_Loop`` and its units."""
+    """One algebraic loop for the kernel: its solver state and its units."""
 
-    loop: object  # orchestrator.cosim.master._Loop: source_index, jacobian, inverse, iterations
-    units: list[int]  # its units, as indices into the unit plans
-
-
-@dataclass
-class GsUnitPlan:
-    """What the kernel needs of one unit: the unit and the master's buffers for it."""
-
-    unit: object
-    in_index: np.ndarray  # positions in y of its connected inputs' sources
-    in_buf: np.ndarray  # its inputs as set
-    in_prev: np.ndarray  # its inputs at the previous point (extrapolation)
-    in_slope: np.ndarray  # its input slopes (extrapolation)
-    out: np.ndarray  # its slice of y
+    loop: LoopState  # source_index, jacobian, inverse, iterations: read and updated
+    units: list[int]  # its units, as indices into GsSystem.units
 
 
-def _native_block(unit: object) -> NativeBlock | None:
-    """The unit's native twin, if it is a stateless Python unit with one and the
-    base class's calls (which the kernel reproduces)."""
+@dataclass(frozen=True)
+class GsSchedule:
+    """The point's schedule as unit indices (into :attr:`GsSystem.units`).
+
+    ``actions[i]`` is a unit (``action_kinds[i]`` :data:`ACTION_GET`: get its outputs;
+    :data:`ACTION_SET_GET`: set its inputs first) or, for :data:`ACTION_LOOP`, the
+    index of a loop in :attr:`GsSystem.loops`.
+    """
+
+    order: list[int]  # stepping order
+    reads: list[int]  # units whose outputs without feedthrough are read first
+    actions: list[int]
+    action_kinds: list[int]
+    resets: list[int]  # units whose inputs are set once more at the end of the point
+    extrapolated: list[int]  # units whose input slopes are set before the step
+
+
+@dataclass(frozen=True, eq=False)
+class GsRecord:
+    """The run's record buffers and stop conditions, written in place by the kernel."""
+
+    index: np.ndarray  # positions in y of the recorded signals
+    values: np.ndarray  # rows x signals
+    times: np.ndarray  # [s] per row
+    stop_index: np.ndarray  # positions in y of the stop signals, in order
+    stop_below: np.ndarray
+    stop_above: np.ndarray
+
+
+@dataclass(frozen=True)
+class GsSettings:
+    """The run's timing and loop solver settings."""
+
+    start_time: float  # [s]
+    step: float  # [s]
+    n_steps: int
+    record_every: int
+    loop_tolerance: float
+    loop_max_iterations: int
+
+
+@dataclass(frozen=True, eq=False)
+class GsSystem:
+    """Everything the kernel runs on; the arrays must stay allocated in place for the
+    kernel's life (the master's do)."""
+
+    units: Sequence[UnitBuffers]  # every unit of the master with its buffers
+    loops: Sequence[GsLoopPlan]  # the algebraic loops to solve
+    schedule: GsSchedule
+    y: np.ndarray  # the master's signal vector
+    record: GsRecord
+    settings: GsSettings
+
+
+@dataclass(frozen=True, eq=False)
+class NativeFunctionUnit:
+    """A stateless Python unit whose outputs a C function computes, as the kernel calls it.
+
+    Attributes
+    ----------
+    unit : PythonUnit
+        The unit.
+    native : NativeBlock
+        Its C function and the struct it is called with.
+    u : ndarray
+        The unit's whole input vector.
+    u_index : ndarray
+        Where each connected input goes in ``u``.
+    y : ndarray
+        The unit's outputs, written by the function.
+    """
+
+    unit: PythonUnit
+    native: NativeBlock
+    u: np.ndarray
+    u_index: np.ndarray
+    y: np.ndarray
+
+
+def native_function_unit(unit: object) -> NativeFunctionUnit | None:
+    """The unit as the kernel calls it, if it is a stateless Python unit with a C function
+    for its outputs and the base class's calls (which the kernel reproduces); else None."""
     if not isinstance(unit, PythonUnit) or unit.state_attributes:
         return None
     cls = type(unit)
     for method in ("set_inputs", "get_outputs", "do_step", "advance"):
         if getattr(cls, method) is not getattr(PythonUnit, method):
             return None
-    return unit.native_block()
+    native = unit.native_block()
+    if native is None:
+        return None
+    u_index = np.array([unit.inputs.index(n) for n in unit.connected_inputs], dtype=np.intp)
+    return NativeFunctionUnit(unit, native, unit.u, u_index, unit.y)
 
 
 class GaussSeidelKernel:
     """The C Gauss-Seidel stepping bound to a master's units and buffers.
 
-    Build it with :meth:`build`; the arrays given must stay allocated in place
-    for the kernel's life (the master's are).
+    Build it with :meth:`build`.
+
+    Parameters
+    ----------
+    library : ctypes.CDLL
+        The loaded ``gs_kernel`` library.
+    system : GsSystem
+        The units, buffers, schedule, record and settings.
+    functions : sequence of NativeFunctionUnit or None
+        Per unit of ``system.units``: its C function, or None for an FMU unit.
     """
 
     def __init__(
         self,
         library: ctypes.CDLL,
-        plans: Sequence[GsUnitPlan],
-        blocks: Sequence[NativeBlock | None],
-        loops: Sequence[GsLoopPlan],
-        schedule: dict[str, object],
-        y: np.ndarray,
-        record: dict[str, np.ndarray],
-        stops: dict[str, np.ndarray],
-        timing: dict[str, float],
+        system: GsSystem,
+        functions: Sequence[NativeFunctionUnit | None],
     ) -> None:
-        self.units = [p.unit for p in plans]
-        self.blocks = list(blocks)
-        self.start_time = float(timing["start_time"])
-        self.step_size = float(timing["step"])
-        self._keep: list[object] = [y]
-        self._units = (KcGsUnit * len(plans))()
-        for slot, plan, block in zip(self._units, plans, self.blocks, strict=True):
-            unit = plan.unit
-            src = np.ascontiguousarray(plan.in_index, dtype=np.intp)
-            if src.size and (src.min() < 0 or src.max() >= y.size):
-                raise ValueError(f"unit '{unit.name}': input source outside y")  # type: ignore[attr-defined]
-            self._keep += [src, plan, unit]
-            slot.n_in = src.size
-            slot.in_src = src.ctypes.data
-            slot.in_buf = writeable_address(plan.in_buf, "an input buffer")
-            slot.in_prev = writeable_address(plan.in_prev, "an input history buffer")
-            slot.in_slope = writeable_address(plan.in_slope, "an input slope buffer")
-            slot.n_out = plan.out.size
-            slot.out = writeable_address(plan.out, "an output view")
-            if block is None:  # an FmuUnit
-                fmu: FmuUnit = unit  # type: ignore[assignment]
-                if src.size != fmu._n_in or plan.out.size != fmu._n_out:
-                    raise ValueError(f"unit '{fmu.name}': buffer sizes do not match its interface")
-                slot.kind = _FMU
-                slot.component = fmu._cp.value
-                slot.set_real = function_address(fmu._set_real_c)
-                slot.get_real = function_address(fmu._get_real_c)
-                slot.do_step = function_address(fmu._do_step_c)
-                if fmu.can_interpolate_inputs and fmu._n_in:
-                    slot.set_derivatives = function_address(fmu._set_input_derivatives_c)
-                    slot.in_order = ctypes.addressof(fmu._in_order)
-                slot.in_vr = ctypes.addressof(fmu._in_vr)
-                slot.out_vr = ctypes.addressof(fmu._out_vr)
-            else:
-                py: PythonUnit = unit  # type: ignore[assignment]
-                u_index = np.ascontiguousarray(py._in_index, dtype=np.intp)
-                if u_index.size != src.size or plan.out.size != py.y.size:
-                    raise ValueError(f"unit '{py.name}': buffer sizes do not match its interface")
-                self._keep += [u_index, block]
-                slot.kind = _BLOCK
-                slot.stale = 1
-                slot.evaluate = block.function
-                slot.block = block.block
-                slot.u = writeable_address(py.u, "a unit's input vector")
-                slot.u_index = u_index.ctypes.data
-                slot.y_unit = writeable_address(py.y, "a unit's output vector")
-
-        self.loops = list(loops)
+        self.units = [b.unit for b in system.units]
+        self.functions = list(functions)
+        self.loops = list(system.loops)
+        self.start_time = float(system.settings.start_time)
+        self.step_size = float(system.settings.step)
+        self._order = list(system.schedule.order)
+        self._keep: list[object] = [system.y]  # everything the C side points into
+        self._units = self._bind_units(system)
         self._loops = (KcLoop * max(1, len(self.loops)))()
-        self._loop_buffers: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        n_steps = int(timing["n_steps"])
-        for slot, plan in zip(self._loops, self.loops, strict=False):
-            src = np.ascontiguousarray(plan.loop.source_index, dtype=np.intp)  # type: ignore[attr-defined]
-            members = np.ascontiguousarray(plan.units, dtype=np.intc)
-            n = src.size
-            jacobian, inverse = np.zeros((n, n)), np.zeros((n, n))
-            work = np.zeros(6 * n + 2 * n * n)
-            iterations = np.zeros(n_steps + 1, dtype=np.intc)  # one per point at most
-            self._keep += [src, members, work]
-            self._loop_buffers.append((jacobian, inverse, iterations))
-            slot.units, slot.n_units = members.ctypes.data, members.size
-            slot.source_index, slot.n = src.ctypes.data, n
-            slot.jacobian, slot.inverse = jacobian.ctypes.data, inverse.ctypes.data
-            slot.work, slot.iterations = work.ctypes.data, iterations.ctypes.data
+        self._loop_buffers = [
+            self._bind_loop(slot, plan, system.settings.n_steps)
+            for slot, plan in zip(self._loops, self.loops, strict=False)
+        ]
+        self._ctx = self._context(system)
+        function = library.kc_gs_run
+        function.restype = c_int
+        function.argtypes = None  # arguments are passed as ready ctypes values
+        self._call = functools.partial(function, byref(self._ctx))
 
-        def indices(name: str) -> tuple[int, int]:
-            array = np.ascontiguousarray(schedule[name], dtype=np.intc)
-            self._keep.append(array)
-            return array.ctypes.data, array.size
+    def _bind_units(self, system: GsSystem) -> ctypes.Array:
+        """The kernel's unit structs: buffers, and FMU calls or the C function."""
+        slots = (KcGsUnit * len(self.units))()
+        for slot, buffers, function in zip(slots, system.units, self.functions, strict=True):
+            bind_buffers(slot, buffers, system.y, self._keep)
+            slot.in_prev = writeable_address(buffers.in_prev, "an input history buffer")
+            slot.in_slope = writeable_address(buffers.in_slope, "an input slope buffer")
+            if function is None:  # an FmuUnit
+                handles = buffers.unit.native_handles()  # type: ignore[attr-defined]
+                bind_fmu(slot, handles, buffers, self._keep)
+                slot.kind = _FMU
+                if handles.set_input_derivatives is not None and handles.n_in:
+                    slot.set_derivatives = handles.set_input_derivatives
+                    slot.in_order = handles.in_order
+                continue
+            if function.u_index.size != slot.n_in or slot.n_out != function.y.size:
+                raise ValueError(f"unit '{buffers.name}': buffer sizes do not match its interface")
+            self._keep += [function.u_index, function]
+            slot.kind = _NATIVE_FUNCTION
+            slot.stale = 1
+            slot.evaluate = function.native.function
+            slot.context = function.native.block
+            slot.u = writeable_address(function.u, "a unit's input vector")
+            slot.u_index = function.u_index.ctypes.data
+            slot.y_unit = writeable_address(function.y, "a unit's output vector")
+        return slots
 
-        order, n_order = indices("order")
-        self._order = [int(i) for i in schedule["order"]]  # type: ignore[attr-defined]
-        reads, n_reads = indices("reads")
-        actions, n_actions = indices("actions")
-        action_sets, _ = indices("action_sets")
-        resets, n_resets = indices("resets")
-        extrapolated, n_extrapolated = indices("extrapolated")
-        rec_idx = np.ascontiguousarray(record["index"], dtype=np.intp)
-        stop_idx = np.ascontiguousarray(stops["index"], dtype=np.intp)
-        below = np.ascontiguousarray(stops["below"], dtype=np.float64)
-        above = np.ascontiguousarray(stops["above"], dtype=np.float64)
-        rec, times = record["values"], record["times"]
+    def _bind_loop(
+        self, slot: KcLoop, plan: GsLoopPlan, n_steps: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fill a loop struct; its (jacobian, inverse, iterations) buffers."""
+        src = np.ascontiguousarray(plan.loop.source_index, dtype=np.intp)
+        members = np.ascontiguousarray(plan.units, dtype=np.intc)
+        n = src.size
+        jacobian, inverse = np.zeros((n, n)), np.zeros((n, n))
+        work = np.zeros(6 * n + 2 * n * n)
+        iterations = np.zeros(n_steps + 1, dtype=np.intc)  # one per point at most
+        self._keep += [src, members, work]
+        slot.units, slot.n_units = members.ctypes.data, members.size
+        slot.source_index, slot.n = src.ctypes.data, n
+        slot.jacobian, slot.inverse = jacobian.ctypes.data, inverse.ctypes.data
+        slot.work, slot.iterations = work.ctypes.data, iterations.ctypes.data
+        return jacobian, inverse, iterations
+
+    def _indices(self, values: list[int]) -> tuple[int, int]:
+        """Address and length of ``values`` as a C int array (kept alive)."""
+        array = np.ascontiguousarray(values, dtype=np.intc)
+        self._keep.append(array)
+        return array.ctypes.data, array.size
+
+    def _context(self, system: GsSystem) -> KcGs:
+        """The kernel's context: schedule, record, stop conditions and settings."""
+        schedule, record, settings = system.schedule, system.record, system.settings
+        order, n_order = self._indices(schedule.order)
+        reads, n_reads = self._indices(schedule.reads)
+        actions, n_actions = self._indices(schedule.actions)
+        action_kinds, _ = self._indices(schedule.action_kinds)
+        resets, n_resets = self._indices(schedule.resets)
+        extrapolated, n_extrapolated = self._indices(schedule.extrapolated)
+        rec_idx = np.ascontiguousarray(record.index, dtype=np.intp)
+        stop_idx = np.ascontiguousarray(record.stop_index, dtype=np.intp)
+        below = np.ascontiguousarray(record.stop_below, dtype=np.float64)
+        above = np.ascontiguousarray(record.stop_above, dtype=np.float64)
+        rec, times = record.values, record.times
         if rec.ndim != 2 or rec.shape[1] != rec_idx.size or times.shape[0] != rec.shape[0]:
             raise ValueError("record buffers do not match the recorded signals")
         self.max_rows = rec.shape[0]
         self._keep += [rec_idx, stop_idx, below, above, rec, times]
-        self._ctx = KcGs(
+        return KcGs(
             units=self._units,
             loops=self._loops,
-            loop_tolerance=float(timing.get("loop_tolerance", 0.0)),
-            loop_max_iterations=int(timing.get("loop_max_iterations", 0)),
-            y=writeable_address(y, "the signal vector"),
+            loop_tolerance=float(settings.loop_tolerance),
+            loop_max_iterations=int(settings.loop_max_iterations),
+            y=writeable_address(system.y, "the signal vector"),
             order=order,
             n_order=n_order,
             reads=reads,
             n_reads=n_reads,
             actions=actions,
-            action_sets=action_sets,
+            action_sets=action_kinds,
             n_actions=n_actions,
             resets=resets,
             n_resets=n_resets,
@@ -287,8 +365,8 @@ class GaussSeidelKernel:
             n_extrapolated=n_extrapolated,
             start_time=self.start_time,
             step=self.step_size,
-            n_steps=int(timing["n_steps"]),
-            record_every=int(timing["record_every"]),
+            n_steps=int(settings.n_steps),
+            record_every=int(settings.record_every),
             times=writeable_address(times, "the record times"),
             rec=writeable_address(rec, "the record"),
             rec_idx=rec_idx.ctypes.data,
@@ -298,64 +376,25 @@ class GaussSeidelKernel:
             stop_above=above.ctypes.data,
             n_stop=stop_idx.size,
         )
-        function = library.kc_gs_run
-        function.restype = c_int
-        function.argtypes = None  # arguments are passed as ready ctypes values
-        self._call = functools.partial(function, byref(self._ctx))
 
     @classmethod
-    def build(
-        cls,
-        plans: Sequence[GsUnitPlan],
-        loops: Sequence[GsLoopPlan],
-        schedule: dict[str, object],
-        y: np.ndarray,
-        record: dict[str, np.ndarray],
-        stops: dict[str, np.ndarray],
-        timing: dict[str, float],
-    ) -> GaussSeidelKernel | None:
-        """The kernel for these units, or None where it does not apply.
-
-        Parameters
-        ----------
-        plans : sequence of GsUnitPlan
-            Every unit of the master with its buffers; indices below refer to it.
-        loops : sequence of GsLoopPlan
-            The algebraic loops to solve.
-        schedule : dict
-            ``order`` (stepping), ``reads``, ``actions`` with ``action_sets``
-            (:data:`ACTION_GET`, :data:`ACTION_SET_GET`: the action is a unit;
-            :data:`ACTION_LOOP`: it is the loop of that index), ``resets``,
-            ``extrapolated``: unit indices, as the master's Gauss-Seidel plan.
-        y : ndarray
-            The master's signal vector.
-        record : dict
-            ``index`` (positions in y), ``values`` (rows x signals), ``times``.
-        stops : dict
-            ``index``, ``below``, ``above`` of the stop conditions, in order.
-        timing : dict
-            ``start_time`` [s], ``step`` [s], ``n_steps``, ``record_every``,
-            ``loop_tolerance``, ``loop_max_iterations``.
-
-        Returns
-        -------
-        GaussSeidelKernel or None
-            None when a unit is neither an :class:`FmuUnit` (exactly) nor a
-            Python unit with a native twin, or the libraries cannot be built.
-        """
-        blocks: list[NativeBlock | None] = []
-        for plan in plans:
-            if type(plan.unit) is FmuUnit:
-                blocks.append(None)
+    def build(cls, system: GsSystem) -> GaussSeidelKernel | None:
+        """The kernel for this system, or None where it does not apply: a unit is
+        neither an :class:`FmuUnit` (exactly: a subclass may change the calls) nor a
+        :func:`native_function_unit`, or the library cannot be built."""
+        functions: list[NativeFunctionUnit | None] = []
+        for buffers in system.units:
+            if type(buffers.unit) is FmuUnit:
+                functions.append(None)
                 continue
-            block = _native_block(plan.unit)
-            if block is None:
+            function = native_function_unit(buffers.unit)
+            if function is None:
                 return None
-            blocks.append(block)
+            functions.append(function)
         library = load_library("gs_kernel")
         if library is None:
             return None
-        return cls(library, plans, blocks, loops, schedule, y, record, stops, timing)
+        return cls(library, system, functions)
 
     def run(self, k: int, rows: int, max_steps: int) -> tuple[int, int, int]:
         """Up to ``max_steps`` steps from point ``k`` with ``rows`` rows recorded.
@@ -382,20 +421,20 @@ class GaussSeidelKernel:
         ):
             loop = plan.loop
             slot.n_iterations = 0
-            slot.has_inverse = int(loop.inverse is not None)  # type: ignore[attr-defined]
-            if loop.inverse is not None:  # type: ignore[attr-defined]
-                inverse[...] = loop.inverse  # type: ignore[attr-defined]
-                jacobian[...] = loop.jacobian  # type: ignore[attr-defined]
+            slot.has_inverse = int(loop.inverse is not None)
+            if loop.inverse is not None:
+                inverse[...] = loop.inverse
+                jacobian[...] = loop.jacobian
         code = self._call(c_long(max_steps))
         for slot, plan, (jacobian, inverse, iterations) in zip(
             self._loops, self.loops, self._loop_buffers, strict=False
         ):
             loop = plan.loop
-            loop.iterations.extend(iterations[: slot.n_iterations].tolist())  # type: ignore[attr-defined]
+            loop.iterations.extend(iterations[: slot.n_iterations].tolist())
             if slot.has_inverse:
-                loop.inverse, loop.jacobian = inverse.copy(), jacobian.copy()  # type: ignore[attr-defined]
+                loop.inverse, loop.jacobian = inverse.copy(), jacobian.copy()
             elif code == FAILED and ctx.phase == _LOOP and ctx.status == _SINGULAR:
-                loop.inverse, loop.jacobian = None, jacobian.copy()  # type: ignore[attr-defined]
+                loop.inverse, loop.jacobian = None, jacobian.copy()
         k_end, h = ctx.k, self.step_size
         if k_end > k:  # steps completed: every unit is where stepping from k_end - 1 left it
             stepped_time = self.start_time + (k_end - 1) * h + h
@@ -411,9 +450,9 @@ class GaussSeidelKernel:
                     self.units[index].time = here  # type: ignore[attr-defined]
                     break
                 self.units[index].time = here + h  # type: ignore[attr-defined]
-        for unit in self.units:
-            if isinstance(unit, PythonUnit):
-                unit._stale = True
+        for function in self.functions:
+            if function is not None:  # inputs and time moved in C: evaluate afresh in Python
+                function.unit.invalidate_outputs()
         return code, k_end, ctx.rows
 
     @property
@@ -426,13 +465,14 @@ class GaussSeidelKernel:
         ctx = self._ctx
         if ctx.phase == _LOOP:
             slot = self._loops[ctx.failed_unit]
-            units = self.loops[ctx.failed_unit].loop.units  # type: ignore[attr-defined]
+            units = self.loops[ctx.failed_unit].loop.units
             return LoopError(units, time, slot.failed_iterations, slot.residual)
         unit = self.units[ctx.failed_unit]
-        block = self.blocks[ctx.failed_unit]
-        if block is not None:
-            return UnitError(unit.name, "evaluate", "error", unit.time, block.message)  # type: ignore[attr-defined]
-        return unit._fail(PHASE_FUNCTIONS[ctx.phase], ctx.status)  # type: ignore[attr-defined]
+        function = self.functions[ctx.failed_unit]
+        if function is not None:
+            message = function.native.message
+            return UnitError(unit.name, "evaluate", "error", unit.time, message)  # type: ignore[attr-defined]
+        return unit.call_error(PHASE_FUNCTIONS[ctx.phase], ctx.status)  # type: ignore[attr-defined]
 
 
 __all__ = [
@@ -445,5 +485,10 @@ __all__ = [
     "STOP",
     "GaussSeidelKernel",
     "GsLoopPlan",
-    "GsUnitPlan",
+    "GsRecord",
+    "GsSchedule",
+    "GsSettings",
+    "GsSystem",
+    "NativeFunctionUnit",
+    "native_function_unit",
 ]

@@ -1,22 +1,23 @@
 /* gs_kernel.c -- many Gauss-Seidel communication steps of a whole system in one call.
  *
- * The native fast path of the master's default mode (orchestrator/cosim/master.py,
- * algorithm = "gauss-seidel", no step retries),
- * for systems whose units are all FMUs or native blocks (stateless Python
- * units with a C twin, a NativeBlock, e.g. orchestrator/dive/native_blocks.c). Per step it does what
- * Master.step does on the Python path, with the same calls in the same order
+ * The native fast path of the master's default mode (algorithm = "gauss-seidel",
+ * no step retries), for systems whose units are all FMUs or native-function units
+ * (stateless Python units whose outputs a C function computes: a NativeBlock of
+ * orchestrator/cosim/native). Per step it does what the Python algorithm
+ * (orchestrator/cosim/algorithms/gauss_seidel.py) and the run's arrival at the next
+ * point (orchestrator/cosim/recording.py) do, with the same calls in the same order
  * on the same buffers, so the results are bit-identical:
  *
- *   1. input extrapolation (Master._set_slopes): for every extrapolated unit,
+ *   1. input extrapolation (GaussSeidel.set_slopes): for every extrapolated unit,
  *      if k > 0: slope = (in_buf - in_prev) / h, fmi2SetRealInputDerivatives;
  *      then in_prev = in_buf                          (phase KC_GS_SLOPES)
- *   2. fmi2DoStep(t, h, fmi2True) of every FMU in the master's order; a block
- *      is marked stale                                (phase KC_GS_DO_STEP)
- *   3. k = k + 1, t = start + k h, and the point (Master._point_gauss_seidel):
+ *   2. fmi2DoStep(t, h, fmi2True) of every FMU in the master's order; a
+ *      native-function unit is marked stale            (phase KC_GS_DO_STEP)
+ *   3. k = k + 1, t = start + k h, and the point (GaussSeidel.solve_point):
  *      the reads of fresh outputs, the scheduled actions (gather a unit's
  *      inputs from y and set them, then get its outputs into y), the final
  *      input sets                                     (phases KC_GS_SET, KC_GS_GET)
- *      An algebraic loop is solved as Master._solve_loop does: Newton's method
+ *      An algebraic loop is solved as loops.solve_loop does: Newton's method
  *      on the loop's tear values with a finite-difference Jacobian, inverted
  *      by the Gauss-Jordan elimination of orchestrator/cosim/loops.py (the same
  *      operations in the same order) and kept between points (phase KC_GS_LOOP)
@@ -26,11 +27,11 @@
  *
  * kc_gs_run does that up to max_steps times and returns KC_GS_BUDGET (steps
  * left to do), KC_GS_END (k reached n_steps), KC_GS_STOP (stop_hit is the
- * condition) or KC_GS_FAILED (failed_unit, phase, status; for a block the
- * message is in the block; for a loop failed_unit is the loop, status 1 if
- * it did not converge and 2 if its Jacobian is singular). k, rows and the buffers are always left as the
- * Python path leaves them at the same event, so the master carries on (ends,
- * records, reports) in Python.
+ * condition) or KC_GS_FAILED (failed_unit, phase, status; for a native-function
+ * unit the message is in its context struct; for a loop failed_unit is the loop,
+ * status 1 if it did not converge and 2 if its Jacobian is singular). k, rows and
+ * the buffers are always left as the Python path leaves them at the same event,
+ * so the master carries on (ends, records, reports) in Python.
  *
  * The FMU function pointers and buffers are those of the units loaded by
  * fmpy (orchestrator/cosim/fmu.py); this file only needs the FMI 2 calling
@@ -45,19 +46,19 @@ typedef int (*kc_get_real_fn)(void *, const unsigned *, size_t, double *);
 typedef int (*kc_do_step_fn)(void *, double, double, int);
 typedef int (*kc_set_derivatives_fn)(void *, const unsigned *, size_t, const int *,
                                      const double *);
-typedef int (*kc_block_fn)(void *block, const double *u, double *y);
+typedef int (*kc_evaluate_fn)(void *context, const double *u, double *y);
 
 enum { KC_GS_BUDGET = 0, KC_GS_END = 1, KC_GS_STOP = 2, KC_GS_FAILED = 3 };
 enum { KC_GS_SLOPES = 0, KC_GS_DO_STEP = 1, KC_GS_SET = 2, KC_GS_GET = 3, KC_GS_LOOP = 4 };
 enum { KC_LOOP_NOT_CONVERGED = 1, KC_LOOP_SINGULAR = 2 };
 enum { KC_ACTION_GET = 0, KC_ACTION_SET_GET = 1, KC_ACTION_LOOP = 2 };
-enum { KC_KIND_FMU = 0, KC_KIND_BLOCK = 1 };
+enum { KC_KIND_FMU = 0, KC_KIND_NATIVE_FUNCTION = 1 };
 enum { KC_WARNING = 1 }; /* fmi2Warning: the last status that lets the step go on */
 
 /* Keep in step with KcGsUnit in orchestrator/cosim/native/gauss_seidel.py. */
 typedef struct {
     int kind;
-    int stale; /* block: inputs set (or stepped) since the last evaluation */
+    int stale; /* native function: inputs set (or stepped) since the last evaluation */
     /* FMU */
     void *component;
     kc_set_real_fn set_real;
@@ -67,20 +68,20 @@ typedef struct {
     const unsigned *in_vr;
     const int *in_order; /* derivative orders (all 1) */
     const unsigned *out_vr;
-    /* block */
-    kc_block_fn evaluate;
-    void *block;
-    double *u;               /* the unit's whole input vector */
+    /* native function */
+    kc_evaluate_fn evaluate;
+    void *context;            /* the struct evaluate is called with */
+    double *u;                /* the unit's whole input vector */
     const ptrdiff_t *u_index; /* where each connected input goes in u */
     const double *y_unit;     /* the unit's outputs, written by evaluate */
-    /* both */
+    /* both: the buffers (BUFFER_FIELDS in orchestrator/cosim/native/unit_binding.py) */
     size_t n_in;
     const ptrdiff_t *in_src; /* positions in y of the connected sources */
     double *in_buf;          /* the inputs as set (the master's buffer) */
-    double *in_prev;         /* extrapolated units: the inputs at the previous point */
-    double *in_slope;        /* extrapolated units: the slopes set */
     size_t n_out;
-    double *out; /* this unit's slice of y */
+    double *out;      /* this unit's slice of y */
+    double *in_prev;  /* extrapolated units: the inputs at the previous point */
+    double *in_slope; /* extrapolated units: the slopes set */
 } KcGsUnit;
 
 /* Keep in step with KcLoop in orchestrator/cosim/native/gauss_seidel.py. */
@@ -163,7 +164,7 @@ static int get_outputs(KcGs *ctx, int i) {
     size_t j;
     if (u->kind == KC_KIND_FMU) return u->get_real(u->component, u->out_vr, u->n_out, u->out);
     if (u->stale) {
-        if (u->evaluate(u->block, u->u, (double *)u->y_unit)) return 3; /* fmi2Error */
+        if (u->evaluate(u->context, u->u, (double *)u->y_unit)) return 3; /* fmi2Error */
         u->stale = 0;
     }
     for (j = 0; j < u->n_out; j++) u->out[j] = u->y_unit[j];
@@ -185,7 +186,7 @@ static double scaled_max(const double *v, const double *w, size_t n) {
 }
 
 /* r = y[src] - z after setting y[src] = z and evaluating the members
- * (Master._loop_residual): every member's inputs first, then every output. */
+ * (loops.loop_residual): every member's inputs first, then every output. */
 static int loop_residual(KcGs *ctx, KcLoop *loop, const double *z, double *r) {
     size_t i;
     int status;
@@ -254,7 +255,7 @@ static int loop_fail(KcGs *ctx, int index, KcLoop *loop, int iterations, const d
     return fail(ctx, index, KC_GS_LOOP, why);
 }
 
-/* Master._solve_loop: Newton on the tear values, the Jacobian refreshed when the
+/* loops.solve_loop: Newton on the tear values, the Jacobian refreshed when the
  * scaled residual falls by less than a factor 4 per iteration. */
 static int solve_loop(KcGs *ctx, int index) {
     KcLoop *loop = &ctx->loops[index];
@@ -358,7 +359,7 @@ int kc_gs_run(KcGs *ctx, long max_steps) {
         }
         for (a = 0; a < ctx->n_order; a++) {
             KcGsUnit *u = &ctx->units[ctx->order[a]];
-            if (u->kind == KC_KIND_BLOCK) {
+            if (u->kind == KC_KIND_NATIVE_FUNCTION) {
                 u->stale = 1;
                 continue;
             }

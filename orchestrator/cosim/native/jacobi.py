@@ -1,18 +1,18 @@
 """The native fast path of the master's Jacobi mode (``jacobi_kernel.c``).
 
 :class:`JacobiKernel` binds the C kernel to a master's FMU units and buffers:
-one :meth:`JacobiKernel.step` does, in one foreign call, what the Python path
-of :class:`orchestrator.cosim.master.Master` does in ``_transfer_jacobi``,
-``_step_all`` and ``_read_all`` (about 3 foreign calls per unit and step, plus
+one :meth:`JacobiKernel.step` does, in one foreign call, what the Python
+:class:`~orchestrator.cosim.algorithms.jacobi.Jacobi` does in ``transfer``,
+``step_all`` and ``read_all`` (about 3 foreign calls per unit and step, plus
 their Python frames): the same FMI calls, in the same order, on the same
 buffers, so the results are bit-identical. With step retries (``save_states``)
-the kernel also saves every unit's state before stepping, as ``_step_all``
+the kernel also saves every unit's state before stepping, as ``step_all``
 does, and keeps those states after a failed ``fmi2DoStep`` for the master's
-rollback.
+rollback (:class:`~orchestrator.cosim.algorithms.native.NativeJacobi`).
 
-It reads the private fast-path handles of :class:`orchestrator.cosim.fmu.FmuUnit`
-(component pointer, raw FMI function handles, value reference arrays) and so,
-beside that module, is the only place that names FMI functions.
+It calls the FMUs through :meth:`orchestrator.cosim.fmu.FmuUnit.native_handles`
+(component pointer, FMI function addresses, value reference arrays) and names
+the FMI functions only to report a failed call as that module does.
 """
 
 from __future__ import annotations
@@ -25,7 +25,13 @@ from ctypes import POINTER, byref, c_double, c_int, c_size_t, c_void_p
 import numpy as np
 
 from orchestrator.cosim.fmu import FmuUnit
-from orchestrator.cosim.native import function_address, load_library, writeable_address
+from orchestrator.cosim.native import load_library
+from orchestrator.cosim.native.unit_binding import (
+    BUFFER_FIELDS,
+    UnitBuffers,
+    bind_buffers,
+    bind_fmu,
+)
 from orchestrator.errors import UnitError
 
 # the kernel's phases (KC_SET ... KC_GET in jacobi_kernel.c) and their FMI functions
@@ -50,12 +56,8 @@ class KcUnit(ctypes.Structure):
         ("get_state", c_void_p),
         ("free_state", c_void_p),
         ("in_vr", c_void_p),
-        ("n_in", c_size_t),
-        ("in_src", c_void_p),
-        ("in_buf", c_void_p),
         ("out_vr", c_void_p),
-        ("n_out", c_size_t),
-        ("out", c_void_p),
+        *BUFFER_FIELDS,
         ("state", c_void_p),
     ]
 
@@ -86,14 +88,8 @@ class JacobiKernel:
     ----------
     library : ctypes.CDLL
         The loaded ``jacobi_kernel`` library.
-    units : sequence of FmuUnit
-        The units, in the master's evaluation order.
-    in_index : sequence of ndarray
-        Per unit, positions in ``y`` of the sources of its connected inputs.
-    in_buf : sequence of ndarray
-        Per unit, the buffer its inputs are gathered into and set from.
-    out : sequence of ndarray
-        Per unit, its slice of ``y`` (views), written by ``fmi2GetReal``.
+    units : sequence of UnitBuffers
+        The FMU units and their buffers, in the master's evaluation order.
     y : ndarray
         The master's output vector.
     step : float
@@ -107,42 +103,23 @@ class JacobiKernel:
     def __init__(
         self,
         library: ctypes.CDLL,
-        units: Sequence[FmuUnit],
-        in_index: Sequence[np.ndarray],
-        in_buf: Sequence[np.ndarray],
-        out: Sequence[np.ndarray],
+        units: Sequence[UnitBuffers],
         y: np.ndarray,
         step: float,
         save_states: bool,
     ) -> None:
-        self.units = list(units)
+        self.units: list[FmuUnit] = [b.unit for b in units]  # type: ignore[misc]
         self.step_size = float(step)
         self.save_states = bool(save_states)
         self._keep: list[object] = [y]  # everything the C side points into
         self._units = (KcUnit * len(self.units))()
-        for slot, unit, index, buf, view in zip(
-            self._units, self.units, in_index, in_buf, out, strict=True
-        ):
-            src = np.ascontiguousarray(index, dtype=np.intp)
-            if src.size != unit._n_in or buf.size != unit._n_in or view.size != unit._n_out:
-                raise ValueError(f"unit '{unit.name}': buffer sizes do not match its interface")
-            if src.size and (src.min() < 0 or src.max() >= y.size):
-                raise ValueError(f"unit '{unit.name}': input source outside y")
-            self._keep += [src, buf, view, unit._in_vr, unit._out_vr, unit]
-            slot.component = unit._cp.value
-            slot.set_real = function_address(unit._set_real_c)
-            slot.get_real = function_address(unit._get_real_c)
-            slot.do_step = function_address(unit._do_step_c)
+        for slot, buffers in zip(self._units, units, strict=True):
+            handles = buffers.unit.native_handles()  # type: ignore[attr-defined]
+            bind_fmu(slot, handles, buffers, self._keep)
+            bind_buffers(slot, buffers, y, self._keep)
             if self.save_states:
-                slot.get_state = function_address(unit._get_state_c)
-                slot.free_state = function_address(unit._free_state_c)
-            slot.in_vr = ctypes.addressof(unit._in_vr)
-            slot.n_in = unit._n_in
-            slot.in_src = src.ctypes.data
-            slot.in_buf = writeable_address(buf, "an input buffer")
-            slot.out_vr = ctypes.addressof(unit._out_vr)
-            slot.n_out = unit._n_out
-            slot.out = writeable_address(view, "an output view")
+                slot.get_state = handles.get_state
+                slot.free_state = handles.free_state
         self._ctx = KcJacobi(
             units=self._units,
             n_units=len(self.units),
@@ -157,14 +134,7 @@ class JacobiKernel:
 
     @classmethod
     def build(
-        cls,
-        units: Sequence[object],
-        in_index: Sequence[np.ndarray],
-        in_buf: Sequence[np.ndarray],
-        out: Sequence[np.ndarray],
-        y: np.ndarray,
-        step: float,
-        save_states: bool,
+        cls, units: Sequence[UnitBuffers], y: np.ndarray, step: float, save_states: bool
     ) -> JacobiKernel | None:
         """The kernel for these units, or None where it does not apply.
 
@@ -174,17 +144,17 @@ class JacobiKernel:
         Python path then reports it), or when the library cannot be built.
         Arguments as for the constructor.
         """
-        if not units or not all(type(u) is FmuUnit for u in units):
+        if not units or not all(type(b.unit) is FmuUnit for b in units):
             return None
-        fmus: list[FmuUnit] = list(units)  # type: ignore[arg-type]
-        if save_states and any(
-            None in (u._get_state_c, u._set_state_c, u._free_state_c) for u in fmus
-        ):
-            return None
+        if save_states:
+            for b in units:
+                handles = b.unit.native_handles()  # type: ignore[attr-defined]
+                if None in (handles.get_state, handles.set_state, handles.free_state):
+                    return None
         library = load_library("jacobi_kernel")
         if library is None:
             return None
-        return cls(library, fmus, in_index, in_buf, out, y, step, save_states)
+        return cls(library, units, y, step, save_states)
 
     def step(self, t: float) -> bool:
         """One Jacobi step over [t, t + h] of every unit; False if a unit failed.
@@ -205,7 +175,7 @@ class JacobiKernel:
         Sets the units' ``time`` as the Python path leaves it (units stepped
         before a failing ``fmi2DoStep`` are at t + h, the failing one at t) and
         builds the error with the failing unit's log lines
-        (:meth:`FmuUnit._fail`).
+        (:meth:`FmuUnit.call_error`).
         """
         ctx = self._ctx
         index, phase = ctx.failed_unit, ctx.phase
@@ -213,7 +183,7 @@ class JacobiKernel:
         for i, unit in enumerate(self.units):
             stepped = phase > _DO_STEP or (phase == _DO_STEP and i < index)
             unit.time = t_next if stepped else t
-        return self.units[index]._fail(PHASE_FUNCTIONS[phase], ctx.status)
+        return self.units[index].call_error(PHASE_FUNCTIONS[phase], ctx.status)
 
     def take_states(self, t: float) -> dict[str, object]:
         """The states saved at ``t`` by a step whose ``fmi2DoStep`` failed, by unit name.

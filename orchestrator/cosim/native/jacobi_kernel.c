@@ -1,10 +1,10 @@
 /* jacobi_kernel.c -- one Jacobi communication step of every FMU unit in one call.
  *
- * The native fast path of the master's Jacobi mode (orchestrator/cosim/master.py,
- * algorithm = "jacobi", every unit an FMU). Per step the Python master makes
- * one foreign call instead of three per unit; the call does what
- * Master._transfer_jacobi, Master._step_all and Master._read_all do, with the
- * same FMI calls in the same order and on the same buffers:
+ * The native fast path of the master's Jacobi mode (algorithm = "jacobi", every
+ * unit an FMU). Per step the Python master makes one foreign call instead of
+ * three per unit; the call does what Jacobi.transfer, Jacobi.step_all and
+ * Jacobi.read_all do (orchestrator/cosim/algorithms/jacobi.py), with the same
+ * FMI calls in the same order and on the same buffers:
  *
  *   1. for every unit with connected inputs: in_buf[j] = y[in_src[j]],
  *      fmi2SetReal(in_vr, in_buf)                         (phase KC_SET)
@@ -47,13 +47,14 @@ typedef struct {
     kc_get_state_fn get_state;   /* may be NULL when the run saves no states */
     kc_free_state_fn free_state; /* may be NULL when the run saves no states */
     const unsigned *in_vr;
+    const unsigned *out_vr;
+    /* the buffers (BUFFER_FIELDS in orchestrator/cosim/native/unit_binding.py) */
     size_t n_in;
     const ptrdiff_t *in_src; /* positions in y of the connected sources */
     double *in_buf;          /* the inputs as set (the master's buffer) */
-    const unsigned *out_vr;
     size_t n_out;
-    double *out;  /* this unit's slice of y */
-    void *state;  /* saved at t while save_states (NULL otherwise) */
+    double *out; /* this unit's slice of y */
+    void *state; /* saved at t while save_states (NULL otherwise) */
 } KcUnit;
 
 /* Keep in step with KcJacobi in orchestrator/cosim/native/jacobi.py. */

@@ -56,6 +56,12 @@ for attack angles up to about 90 deg (and their mirror); it is not periodic.
 
 With ``t/c = 0.15`` (NACA 4415) and ``AR = inf``: ``CD2max = 2.034``,
 ``CL2max = 1.163``; this is the ``C_d(90°) ≈ 2.0`` of the notes.
+
+Every curve function here (:func:`pre_stall_cl`, :func:`pre_stall_cd`,
+:func:`post_stall_cl`, :func:`post_stall_cd`, :func:`aerodas_cl`, :func:`aerodas_cd`)
+takes ``alpha`` (array_like, the angle of attack [rad]; about ``[2·a0 − π/2, π/2]``
+for the selected coefficients) and ``c`` (the model constants,
+:class:`AerodasCoefficients`) and returns an ndarray of ``alpha``'s shape.
 """
 
 from __future__ import annotations
@@ -66,7 +72,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from orchestrator.errors import InvalidValueError
+from orchestrator.errors import AerodasError
 
 __all__ = [
     "AerodasCoefficients",
@@ -95,22 +101,6 @@ CL2_HUMP_WIDTH = math.radians(51.0)
 RCL2_BASE = 1.632
 #: Lifting-line angle factor of eq. 5 [rad] (18.2 deg).
 AR_ANGLE_FACTOR = math.radians(18.2)
-
-
-class AerodasError(InvalidValueError):
-    """An AERODAS input outside the model's domain.
-
-    Parameters
-    ----------
-    name : str
-        The input concerned.
-    value : float
-        Its value.
-    reason : str
-        Why it is rejected.
-    """
-
-    subject = "AERODAS input"
 
 
 @dataclass(frozen=True)
@@ -234,24 +224,10 @@ def cl2max(thickness_ratio: float, aspect_ratio: float = math.inf) -> float:
 
 
 def cd2max(thickness_ratio: float, aspect_ratio: float = math.inf) -> float:
-    """Post-stall drag maximum ``CD2max = G1·G2`` (Spera 2008, eq. 8b, 10).
+    """Post-stall drag maximum ``CD2max = G1·G2`` (Spera 2008, eq. 8b, 10) [-].
 
-    Parameters
-    ----------
-    thickness_ratio : float
-        ``t/c`` [-].
-    aspect_ratio : float, optional
-        ``AR`` [-]; ``inf`` (default) for the 2-D section.
-
-    Returns
-    -------
-    float
-        ``CD2max`` [-], reached at 90 deg (2.034 for ``t/c = 0.15``, AR = inf).
-
-    Raises
-    ------
-    AerodasError
-        If ``t/c`` is outside [0, 1) or ``AR <= 0``.
+    Reached at 90 deg (2.034 for ``t/c = 0.15``, AR = inf); arguments and errors as
+    :func:`cl2max`.
     """
     _check_thickness(thickness_ratio)
     _check_aspect_ratio(aspect_ratio)
@@ -347,13 +323,6 @@ def aspect_ratio_correction(
 def pre_stall_cl(alpha: ArrayLike, c: AerodasCoefficients) -> FloatArray:
     """Pre-stall lift ``CL1`` (Spera 2008, eq. 6a, 6b), odd about ``A0``.
 
-    Parameters
-    ----------
-    alpha : array_like
-        Angle of attack [rad].
-    c : AerodasCoefficients
-        Model constants.
-
     Returns
     -------
     ndarray
@@ -367,13 +336,6 @@ def pre_stall_cl(alpha: ArrayLike, c: AerodasCoefficients) -> FloatArray:
 
 def pre_stall_cd(alpha: ArrayLike, c: AerodasCoefficients) -> FloatArray:
     """Pre-stall drag ``CD1`` (Spera 2008, eq. 7), zero outside its interval.
-
-    Parameters
-    ----------
-    alpha : array_like
-        Angle of attack [rad].
-    c : AerodasCoefficients
-        Model constants.
 
     Returns
     -------
@@ -401,13 +363,6 @@ def post_stall_cl(alpha: ArrayLike, c: AerodasCoefficients) -> FloatArray:
     so it is a smooth function on each side of ``A0``; :func:`aerodas_cl`
     applies Spera's selection rules.
 
-    Parameters
-    ----------
-    alpha : array_like
-        Angle of attack [rad].
-    c : AerodasCoefficients
-        Model constants.
-
     Returns
     -------
     ndarray
@@ -426,13 +381,6 @@ def post_stall_cd(alpha: ArrayLike, c: AerodasCoefficients) -> FloatArray:
 
     Evaluated wherever asked (no gating); below ``acd1`` the sine keeps
     falling, so ``CD2 < cd1max`` there and :func:`aerodas_cd` ignores it.
-
-    Parameters
-    ----------
-    alpha : array_like
-        Angle of attack [rad].
-    c : AerodasCoefficients
-        Model constants.
 
     Returns
     -------
@@ -454,13 +402,6 @@ def aerodas_cl(alpha: ArrayLike, c: AerodasCoefficients) -> FloatArray:
     continuous but has slope jumps where the branches cross (use
     :mod:`orchestrator.kite.aero.build_default_polar` for a C¹ polar).
 
-    Parameters
-    ----------
-    alpha : array_like
-        Angle of attack [rad], about ``[2·a0 − π/2, π/2]``.
-    c : AerodasCoefficients
-        Model constants.
-
     Returns
     -------
     ndarray
@@ -479,13 +420,6 @@ def aerodas_cd(alpha: ArrayLike, c: AerodasCoefficients) -> FloatArray:
 
     ``CD1`` on ``[2·a0 − acd1, acd1]``, ``CD2`` (reflected about ``a0``)
     outside; continuous at ``acd1`` where both equal ``cd1max``.
-
-    Parameters
-    ----------
-    alpha : array_like
-        Angle of attack [rad], about ``[2·a0 − π/2, π/2]``.
-    c : AerodasCoefficients
-        Model constants.
 
     Returns
     -------

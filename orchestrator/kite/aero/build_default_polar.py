@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from orchestrator.errors import InvalidValueError
+from orchestrator.errors import PolarParameterError
 from orchestrator.kite.aero.aerodas import (
     AerodasCoefficients,
     AerodasSection,
@@ -84,22 +84,6 @@ GENERATOR_COMMAND = "python -m orchestrator.kite.aero.build_default_polar"
 #: (within 1.5 %) up to 8 deg and its drag a clean bucket up to 10 deg.
 LIFT_FIT_RANGE_DEG = (0.0, 8.0)
 DRAG_FIT_RANGE_DEG = (0.0, 10.0)
-
-
-class PolarParameterError(InvalidValueError):
-    """A :class:`PolarParameters` value the polar cannot be built with.
-
-    Parameters
-    ----------
-    name : str
-        Parameter name.
-    value : float
-        Its value.
-    reason : str
-        Why it is rejected.
-    """
-
-    subject = "polar parameter"
 
 
 @dataclass(frozen=True)

@@ -43,26 +43,35 @@ from __future__ import annotations
 
 import math
 import re
+from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import overload
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from orchestrator.errors import KitecosimError
+from orchestrator.constants import DEG
+from orchestrator.errors import PolarError
 from orchestrator.paths import REPO_ROOT
 
 __all__ = [
+    "CURVES",
+    "DEFAULT_POLAR",
     "HEADER",
     "MIN_ROWS",
     "HermiteCoefficients",
     "Polar",
     "PolarError",
+    "SegmentPolar",
     "bessel_slopes",
+    "cubic",
+    "cubic_slope",
     "hermite_coefficients",
     "read_polar",
+    "segment_index",
     "write_polar",
 ]
 
@@ -72,6 +81,9 @@ HEADER = "alpha_deg,cl,cd"
 #: The KitePlant default polar (the file the FMU loads; built by
 #: :mod:`orchestrator.kite.aero.build_default_polar`).
 DEFAULT_POLAR = REPO_ROOT / "models" / "kite_plant" / "resources" / "naca4415.csv"
+
+#: The curves :meth:`Polar.evaluate` gives: coefficients and their slopes in α.
+CURVES = ("cl", "cd", "dcl", "dcd")
 
 #: Fewest data rows a polar file may have (the end slopes need four knots'
 #: worth of differences to be independent of each other).
@@ -83,50 +95,6 @@ MIN_ROWS = 4
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 
 FloatArray = NDArray[np.float64]
-
-
-class PolarError(KitecosimError, ValueError):
-    """A polar file, table or query that breaks the polar rules.
-
-    Parameters
-    ----------
-    message : str
-        What is wrong.
-    file : str or os.PathLike or None
-        The polar file concerned, if any.
-    line : int or None
-        1-based line number in ``file``, if the problem is on one line.
-    value : object
-        The offending text or number.
-
-    Attributes
-    ----------
-    file : str or None
-        As given, converted to ``str``.
-    line : int or None
-        As given.
-    value : object
-        As given.
-    reason : str
-        ``message`` without the location prefix.
-    """
-
-    def __init__(
-        self,
-        message: str,
-        *,
-        file: str | Path | None = None,
-        line: int | None = None,
-        value: object = None,
-    ) -> None:
-        self.file = None if file is None else str(file)
-        self.line = line
-        self.value = value
-        self.reason = message
-        where = self.file if self.file is not None else "<polar>"
-        if line is not None:
-            where = f"{where}:{line}"
-        super().__init__(f"{where}: {message} (value: {value!r})")
 
 
 def bessel_slopes(x: FloatArray, y: FloatArray) -> FloatArray:
@@ -166,6 +134,34 @@ def bessel_slopes(x: FloatArray, y: FloatArray) -> FloatArray:
     m[0] = ((2.0 * h[0] + h[1]) * d[0] - h[0] * d[1]) / (h[0] + h[1])
     m[-1] = ((2.0 * h[-1] + h[-2]) * d[-1] - h[-1] * d[-2]) / (h[-1] + h[-2])
     return m
+
+
+def _table_arrays(
+    alpha: ArrayLike, cl: ArrayLike, cd: ArrayLike, alpha_name: str, file: str | Path | None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The three columns of a polar table as float arrays: 1-D, one length, >= MIN_ROWS."""
+    a = np.asarray(alpha, dtype=np.float64)
+    y_l = np.asarray(cl, dtype=np.float64)
+    y_d = np.asarray(cd, dtype=np.float64)
+    if a.ndim != 1 or a.shape != y_l.shape or a.shape != y_d.shape:
+        raise PolarError(
+            f"{alpha_name}, cl and cd must be 1-D arrays of one length",
+            file=file,
+            value=(a.shape, y_l.shape, y_d.shape),
+        )
+    if a.size < MIN_ROWS:
+        raise PolarError(f"a polar needs at least {MIN_ROWS} rows", file=file, value=a.size)
+    return a, y_l, y_d
+
+
+def segment_index(knots: FloatArray, alpha: ArrayLike) -> NDArray[np.intp]:
+    """Segment of each angle: ``searchsorted(knots, α, 'right') − 1`` clipped to ``[0, n−2]``.
+
+    The one segment rule of the module docstring (an angle on an interior knot takes the
+    segment to its right, the last knot the last segment); ``knots`` [rad] strictly
+    increasing, ``alpha`` [rad] a number or an array.
+    """
+    return np.clip(np.searchsorted(knots, alpha, side="right") - 1, 0, knots.size - 2)
 
 
 def _read_only(a: ArrayLike) -> FloatArray:
@@ -238,17 +234,7 @@ class Polar:
             values or non-increasing angles (the message names the 1-based
             row; ``line`` is None since no file line is involved).
         """
-        a = np.asarray(alpha, dtype=np.float64)
-        y_l = np.asarray(cl, dtype=np.float64)
-        y_d = np.asarray(cd, dtype=np.float64)
-        if a.ndim != 1 or a.shape != y_l.shape or a.shape != y_d.shape:
-            raise PolarError(
-                "alpha, cl and cd must be 1-D arrays of one length",
-                file=file,
-                value=(a.shape, y_l.shape, y_d.shape),
-            )
-        if a.size < MIN_ROWS:
-            raise PolarError(f"a polar needs at least {MIN_ROWS} rows", file=file, value=a.size)
+        a, y_l, y_d = _table_arrays(alpha, cl, cd, "alpha", file)
         for name, arr in (("alpha", a), ("cl", y_l), ("cd", y_d)):
             bad = np.flatnonzero(~np.isfinite(arr))
             if bad.size:
@@ -304,134 +290,80 @@ class Polar:
                 file=self.file,
                 value=v,
             )
-        i = np.clip(np.searchsorted(knots, a, side="right") - 1, 0, knots.size - 2)
+        i = segment_index(knots, a)
         t = (a - knots[i]) / (knots[i + 1] - knots[i])
         return a, i, t
 
-    def _value(self, alpha: ArrayLike, y: FloatArray, m: FloatArray) -> FloatArray:
-        _, i, t = self._locate(alpha)
-        h = self.alpha[i + 1] - self.alpha[i]
-        t2 = t * t
-        t3 = t2 * t
-        return (
-            (2.0 * t3 - 3.0 * t2 + 1.0) * y[i]
-            + (t3 - 2.0 * t2 + t) * h * m[i]
-            + (-2.0 * t3 + 3.0 * t2) * y[i + 1]
-            + (t3 - t2) * h * m[i + 1]
+    def evaluate(self, alpha: ArrayLike, curve: str) -> float | FloatArray:
+        """One curve of the interpolant in the Hermite form of the module docstring.
+
+        This form is the KitePlant C code's (``kp_hermite_eval``), operation for
+        operation, so both agree to the last bit on IEEE doubles; the faster
+        per-segment cubic form (:class:`SegmentPolar`) is algebraically the same.
+
+        Parameters
+        ----------
+        alpha : float or array_like
+            Angle of attack [rad], inside ``[alpha_min, alpha_max]``.
+        curve : str
+            ``"cl"``, ``"cd"`` (coefficients [-]) or ``"dcl"``, ``"dcd"`` (their
+            slopes ``dC/dα`` [1/rad], continuous in ``alpha``).
+
+        Returns
+        -------
+        float or ndarray
+            Same shape as ``alpha`` (a float for a scalar).
+
+        Raises
+        ------
+        PolarError
+            If any angle is outside the polar range or NaN, or ``curve`` is unknown.
+        """
+        if curve not in CURVES:
+            raise PolarError(f"curve must be one of {CURVES}", file=self.file, value=curve)
+        y, m = (
+            (self.cl_knots, self.cl_slopes) if curve[-1] == "l" else (self.cd_knots, self.cd_slopes)
         )
-
-    def _slope(self, alpha: ArrayLike, y: FloatArray, m: FloatArray) -> FloatArray:
         _, i, t = self._locate(alpha)
         h = self.alpha[i + 1] - self.alpha[i]
         t2 = t * t
-        # Same operation order as the C code (kp_hermite_eval), so both agree
-        # to the last bit on IEEE doubles.
-        return (
-            (6.0 * t2 - 6.0 * t) * y[i]
-            + (3.0 * t2 - 4.0 * t + 1.0) * h * m[i]
-            + (-6.0 * t2 + 6.0 * t) * y[i + 1]
-            + (3.0 * t2 - 2.0 * t) * h * m[i + 1]
-        ) / h
+        if curve.startswith("d"):
+            out = (
+                (6.0 * t2 - 6.0 * t) * y[i]
+                + (3.0 * t2 - 4.0 * t + 1.0) * h * m[i]
+                + (-6.0 * t2 + 6.0 * t) * y[i + 1]
+                + (3.0 * t2 - 2.0 * t) * h * m[i + 1]
+            ) / h
+        else:
+            t3 = t2 * t
+            out = (
+                (2.0 * t3 - 3.0 * t2 + 1.0) * y[i]
+                + (t3 - 2.0 * t2 + t) * h * m[i]
+                + (-2.0 * t3 + 3.0 * t2) * y[i + 1]
+                + (t3 - t2) * h * m[i + 1]
+            )
+        return float(out) if np.ndim(alpha) == 0 else out
 
-    @overload
-    def cl(self, alpha: float) -> float: ...
-    @overload
-    def cl(self, alpha: NDArray[np.floating]) -> FloatArray: ...
     def cl(self, alpha: ArrayLike) -> float | FloatArray:
-        """Lift coefficient.
+        """Lift coefficient ``C_l`` [-] at α [rad]: :meth:`evaluate` of ``"cl"``."""
+        return self.evaluate(alpha, "cl")
 
-        Parameters
-        ----------
-        alpha : float or array_like
-            Angle of attack [rad], inside ``[alpha_min, alpha_max]``.
-
-        Returns
-        -------
-        float or ndarray
-            ``C_l`` [-], same shape as ``alpha`` (a float for a scalar).
-
-        Raises
-        ------
-        PolarError
-            If any angle is outside the polar range or NaN.
-        """
-        return _scalar_or_array(alpha, self._value(alpha, self.cl_knots, self.cl_slopes))
-
-    @overload
-    def cd(self, alpha: float) -> float: ...
-    @overload
-    def cd(self, alpha: NDArray[np.floating]) -> FloatArray: ...
     def cd(self, alpha: ArrayLike) -> float | FloatArray:
-        """Drag coefficient.
+        """Drag coefficient ``C_d`` [-] at α [rad]: :meth:`evaluate` of ``"cd"``."""
+        return self.evaluate(alpha, "cd")
 
-        Parameters
-        ----------
-        alpha : float or array_like
-            Angle of attack [rad], inside ``[alpha_min, alpha_max]``.
-
-        Returns
-        -------
-        float or ndarray
-            ``C_d`` [-], same shape as ``alpha`` (a float for a scalar).
-
-        Raises
-        ------
-        PolarError
-            If any angle is outside the polar range or NaN.
-        """
-        return _scalar_or_array(alpha, self._value(alpha, self.cd_knots, self.cd_slopes))
-
-    @overload
-    def dcl(self, alpha: float) -> float: ...
-    @overload
-    def dcl(self, alpha: NDArray[np.floating]) -> FloatArray: ...
     def dcl(self, alpha: ArrayLike) -> float | FloatArray:
-        """Lift slope ``dC_l/dα`` of the interpolant.
+        """Lift slope ``dC_l/dα`` [1/rad] at α [rad]: :meth:`evaluate` of ``"dcl"``."""
+        return self.evaluate(alpha, "dcl")
 
-        Parameters
-        ----------
-        alpha : float or array_like
-            Angle of attack [rad], inside ``[alpha_min, alpha_max]``.
-
-        Returns
-        -------
-        float or ndarray
-            ``dC_l/dα`` [1/rad], continuous in ``alpha``.
-
-        Raises
-        ------
-        PolarError
-            If any angle is outside the polar range or NaN.
-        """
-        return _scalar_or_array(alpha, self._slope(alpha, self.cl_knots, self.cl_slopes))
-
-    @overload
-    def dcd(self, alpha: float) -> float: ...
-    @overload
-    def dcd(self, alpha: NDArray[np.floating]) -> FloatArray: ...
     def dcd(self, alpha: ArrayLike) -> float | FloatArray:
-        """Drag slope ``dC_d/dα`` of the interpolant.
+        """Drag slope ``dC_d/dα`` [1/rad] at α [rad]: :meth:`evaluate` of ``"dcd"``."""
+        return self.evaluate(alpha, "dcd")
 
-        Parameters
-        ----------
-        alpha : float or array_like
-            Angle of attack [rad], inside ``[alpha_min, alpha_max]``.
-
-        Returns
-        -------
-        float or ndarray
-            ``dC_d/dα`` [1/rad], continuous in ``alpha``.
-
-        Raises
-        ------
-        PolarError
-            If any angle is outside the polar range or NaN.
-        """
-        return _scalar_or_array(alpha, self._slope(alpha, self.cd_knots, self.cd_slopes))
-
-
-def _scalar_or_array(alpha: ArrayLike, out: FloatArray) -> float | FloatArray:
-    return float(out) if np.ndim(alpha) == 0 else out
+    @cached_property
+    def segments(self) -> SegmentPolar:
+        """The fast per-segment cubic evaluator of this polar (built once per polar)."""
+        return SegmentPolar(self)
 
 
 # -- per-segment polynomial form ------------------------------------------------
@@ -446,21 +378,10 @@ class HermiteCoefficients:
 
         C_l(α) = cl[k, 0] + cl[k, 1]·s + cl[k, 2]·s² + cl[k, 3]·s³
 
-    and likewise for ``C_d``; this is algebraically the Hermite form of
-    :class:`Polar`. Units: column ``j`` is in ``1/rad**j``.
-
-    For a symbolic model (e.g. casadi SX) select the segment with
-    piecewise-constant functions over the interior knots, which follow the
-    same right-continuous segment choice as :class:`Polar`::
-
-        brk = knots[1:-1]
-        s = alpha - casadi.pw_const(alpha, brk, knots[:-1])
-        c = [casadi.pw_const(alpha, brk, cl[:, j]) for j in range(4)]
-        cl_expr = c[0] + s * (c[1] + s * (c[2] + s * c[3]))
-
-    (pw_const is constant per segment, so its derivative is zero and
-    ``jacobian(cl_expr, alpha)`` is the interpolant's slope.) Outside the knot
-    range such an expression extrapolates; keep ``alpha`` bounded there.
+    and likewise for ``C_d`` (:func:`cubic`); this is algebraically the Hermite form
+    of :class:`Polar`. Units: column ``j`` is in ``1/rad**j``. :class:`SegmentPolar`
+    evaluates it on numbers and arrays, :class:`orchestrator.kite.model.CasadiPolar`
+    builds casadi expressions of it.
 
     Attributes
     ----------
@@ -508,6 +429,73 @@ def hermite_coefficients(polar: Polar) -> HermiteCoefficients:
         cl=_read_only(_segment_coefficients(polar.alpha, polar.cl_knots, polar.cl_slopes)),
         cd=_read_only(_segment_coefficients(polar.alpha, polar.cd_knots, polar.cd_slopes)),
     )
+
+
+def cubic(c0: Any, c1: Any, c2: Any, c3: Any, s: Any) -> Any:
+    """``c0 + c1 s + c2 s² + c3 s³`` (Horner): one segment of :class:`HermiteCoefficients`.
+
+    The one evaluation of the per-segment form, for numbers, numpy arrays and casadi
+    expressions alike; ``s`` is the offset from the segment's first knot [rad], column
+    ``j`` of the coefficients is in ``1/rad**j``. The C twin of the tracking controller
+    (``orchestrator/dive/native_blocks.c``) has the same operations in the same order.
+    """
+    return c0 + s * (c1 + s * (c2 + s * c3))
+
+
+def cubic_slope(c1: Any, c2: Any, c3: Any, s: Any) -> Any:
+    """``d/ds`` of :func:`cubic`, ``c1 + 2 c2 s + 3 c3 s²`` (Horner, the C twin's order)."""
+    return c1 + s * (2.0 * c2 + 3.0 * c3 * s)
+
+
+class SegmentPolar:
+    """C_l, dC_l/dα, C_d, dC_d/dα from the per-segment cubics: the fast evaluator.
+
+    One segment search per call, no range check (callers keep α inside the knots;
+    outside them the end cubics extrapolate). Get it as :attr:`Polar.segments`
+    (built once per polar); ``coefficients`` holds the :class:`HermiteCoefficients`
+    it evaluates, ``knots`` their knots [rad].
+
+    Parameters
+    ----------
+    polar : Polar
+        The polar.
+    """
+
+    def __init__(self, polar: Polar) -> None:
+        h = hermite_coefficients(polar)
+        self.coefficients = h
+        self.knots = np.ascontiguousarray(h.knots)
+        # one contiguous 1-D array per coefficient: cheaper gathers than rows of a 2-D table
+        self._cl = [np.ascontiguousarray(h.cl[:, j]) for j in range(4)]
+        self._cd = [np.ascontiguousarray(h.cd[:, j]) for j in range(4)]
+        # plain floats for one angle at a time (no numpy overhead)
+        self._knot_list = [float(k) for k in h.knots]
+        self._cl_rows = h.cl.tolist()
+        self._cd_rows = h.cd.tolist()
+
+    def __call__(self, alpha: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(C_l, dC_l/dα, C_d, dC_d/dα)`` at angles α [rad] (arrays; [-], [1/rad])."""
+        k = segment_index(self.knots, alpha)
+        s = alpha - self.knots.take(k)
+        out = []
+        for c in (self._cl, self._cd):
+            c0, c1, c2, c3 = (cj.take(k) for cj in c)
+            out.extend((cubic(c0, c1, c2, c3, s), cubic_slope(c1, c2, c3, s)))
+        return out[0], out[1], out[2], out[3]
+
+    def at(self, alpha: float) -> tuple[float, float, float, float]:
+        """:meth:`__call__` for one angle α [rad] in plain floats (the same rule and bits)."""
+        knots = self._knot_list
+        k = min(max(bisect_right(knots, alpha) - 1, 0), len(knots) - 2)
+        s = alpha - knots[k]
+        a0, a1, a2, a3 = self._cl_rows[k]
+        b0, b1, b2, b3 = self._cd_rows[k]
+        return (
+            cubic(a0, a1, a2, a3, s),
+            cubic_slope(a1, a2, a3, s),
+            cubic(b0, b1, b2, b3, s),
+            cubic_slope(b1, b2, b3, s),
+        )
 
 
 # -- file I/O -------------------------------------------------------------------
@@ -596,7 +584,7 @@ def read_polar(path: str | Path) -> Polar:
             line=len(lines),
             value=len(alpha_deg),
         )
-    alpha = np.asarray(alpha_deg) * (math.pi / 180.0)
+    alpha = np.asarray(alpha_deg) * DEG
     return Polar.from_arrays(alpha, cl, cd, source="\n".join(comments), file=p)
 
 
@@ -640,17 +628,7 @@ def write_polar(
         line holds a newline; ``line`` is the file line the row would take.
     """
     p = Path(path)
-    a = np.asarray(alpha_deg, dtype=np.float64)
-    y_l = np.asarray(cl, dtype=np.float64)
-    y_d = np.asarray(cd, dtype=np.float64)
-    if a.ndim != 1 or a.shape != y_l.shape or a.shape != y_d.shape:
-        raise PolarError(
-            "alpha_deg, cl and cd must be 1-D arrays of one length",
-            file=p,
-            value=(a.shape, y_l.shape, y_d.shape),
-        )
-    if a.size < MIN_ROWS:
-        raise PolarError(f"a polar needs at least {MIN_ROWS} rows", file=p, value=a.size)
+    a, y_l, y_d = _table_arrays(alpha_deg, cl, cd, "alpha_deg", p)
     out = []
     for n, text in enumerate(header_lines, start=1):
         if "\n" in text or "\r" in text:

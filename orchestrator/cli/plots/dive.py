@@ -1,0 +1,105 @@
+"""Figures of the closed-loop dive: one dive in the paper's Fig. 6 layout, and the kite
+paths of several σ_ref (Fig. 7)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.cli.plots import kite_path_axes, pyplot, save_figure
+from orchestrator.cosim.results import RunResult
+
+
+def plot_dive(result: RunResult, out_dir: Path, definition: dict, description: str) -> list[Path]:
+    """The paper's Fig. 6 layout for one dive: θ, r, α with α∘, σ with σ_ref, T, power, W_t.
+
+    Parameters
+    ----------
+    result : RunResult
+        The dive.
+    out_dir : Path
+        Folder of ``dive.png``.
+    definition : dict
+        What defines the dive (``alpha_crit_deg``, ``sigma_ref_deg`` [deg] or None, ``omega``),
+        see :func:`orchestrator.cli.dive.dive_definition`.
+    description : str
+        The dive's one-line name for the title (row, μ, seed).
+
+    Returns
+    -------
+    list of Path
+        The file written.
+    """
+    alpha_crit_deg = definition["alpha_crit_deg"]
+    sigma_ref_deg = definition["sigma_ref_deg"]
+    omega = definition["omega"]
+    plt = pyplot()
+    d = result.data
+    t = d["time"].to_numpy()
+    fig, axes = plt.subplots(4, 2, figsize=(11, 10), sharex=True, constrained_layout=True)
+    ax = axes.ravel()
+    ax[0].plot(t, np.degrees(d["kite.theta"]), label="θ")
+    ax[0].set(ylabel="θ [deg]", title="complementary elevation")
+    ax[1].plot(t, d["winch.tether_length"])
+    ax[1].set(ylabel="r [m]", title="tether length")
+    ax[2].plot(t, np.degrees(d["kite.alpha"]), label="α")
+    ax[2].axhline(alpha_crit_deg, color="r", ls="--", label="α∘")
+    ax[2].set(ylabel="[deg]", title="angle of attack")
+    ax[2].legend(fontsize=8)
+    ax[3].plot(t, np.degrees(d["monitor.sigma"]), label="σ")
+    if sigma_ref_deg is not None:
+        ax[3].axhline(sigma_ref_deg, color="r", ls="--", label="σ_ref")
+    ax[3].set(ylabel="[deg]", title="robustness index (eq. 6)")
+    ax[3].legend(fontsize=8)
+    ax[4].plot(t, d["kite.tension"])
+    ax[4].set(ylabel="T [N]", title="tether tension")
+    ax[5].plot(t, d["winch.power_electric"] / 1e3)
+    ax[5].set(ylabel="P_e [kW]", title="electric power (negative: drawn)")
+    ax[6].plot(t, np.degrees(d["kite.dtheta"]), label="θ̇")
+    ax[6].plot(t, np.degrees(d["reference.dtheta_ref"]), "--", label="θ̇_ref")
+    ax[6].set(ylabel="[deg/s]", title="tracking")
+    ax[6].legend(fontsize=8)
+    for col, label in [
+        ("wind.turbulence_x", "W_t,x"),
+        ("wind.turbulence_y", "W_t,y"),
+        ("wind.turbulence_z", "W_t,z"),
+    ]:
+        ax[7].plot(t, d[col], lw=0.6, label=label)
+    ax[7].set(ylabel="[m/s]", title="turbulence")
+    ax[7].legend(fontsize=8)
+    for a in ax:
+        a.grid(alpha=0.3)
+    for a in axes[-1]:
+        a.set_xlabel("t [s]")
+    metrics = result.metadata.get("dive_metrics", {})
+    fig.suptitle(
+        f"Dive {description}: {result.status}; "
+        f"P_cyc = {metrics.get('P_cyc_kW', float('nan')):.2f} kW, "
+        f"Δt_p = {metrics.get('dt_p_s', float('nan')):.1f} s\n"
+        f"Ω = (γ_θ {omega['gamma_theta_degps']:.4g} °/s, μ_θ {omega['mu_theta_per_s']:.4g} 1/s, "
+        f"γ_r {omega['gamma_r_mps']:.4g} m/s, μ_r {omega['mu_r_mps_per_deg']:.4g} m/s/°)",
+        fontsize=10,
+    )
+    return [save_figure(fig, out_dir / "dive.png", dpi=110)]
+
+
+def plot_paths(results: dict[float, RunResult], out_dir: Path) -> Path:
+    """The paper's Fig. 7: kite paths in the x-z plane for several σ_ref (no turbulence).
+
+    Parameters
+    ----------
+    results : dict
+        The dive of each σ_ref [deg].
+    out_dir : Path
+        Folder of ``figure7_paths.png`` (created).
+    """
+    plt = pyplot()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(7, 6), constrained_layout=True)
+    for sigma, result in sorted(results.items()):
+        d = result.data
+        ax.plot(d["kite.x"], d["kite.z"], label=f"σ_ref = {sigma:g}° ({result.status})")
+    kite_path_axes(ax, "Dive maneuver paths, α∘ = −2°, W_t = 0")
+    ax.legend(fontsize=8)
+    return save_figure(fig, out_dir / "figure7_paths.png", dpi=110)

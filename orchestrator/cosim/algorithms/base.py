@@ -1,0 +1,135 @@
+"""What every master algorithm provides, and the stepping shared by the Python ones.
+
+An :class:`Algorithm` couples the units of a :class:`~orchestrator.cosim.state.SystemState`:
+it initialises them, solves a communication point, and advances the run by whole
+communication steps, each ended by the run's arrival at the next point
+(:meth:`~orchestrator.cosim.recording.RunState.arrive`: point solve, record, stop
+test). The Python implementations step one unit call at a time
+(:class:`SteppedAlgorithm`); a native one hands whole steps to a C kernel.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Protocol
+
+from orchestrator.cosim.recording import RunState
+from orchestrator.cosim.scenario import RunSettings
+from orchestrator.cosim.state import SystemState
+from orchestrator.errors import UnitError
+
+
+class Algorithm(Protocol):
+    """A master algorithm bound to a system's state and run settings."""
+
+    #: the C kernel that does the stepping (``"gs_kernel"``, ``"jacobi_kernel"``), or None
+    kernel_name: str | None
+
+    def initialize(self, start_time: float) -> None:
+        """Initialise every unit at ``start_time`` [s] and read the outputs it makes valid."""
+
+    def solve_point(self, time: float) -> None:
+        """Make the signal vector consistent at communication point ``time`` [s]."""
+
+    def advance(self, run: RunState, max_steps: int) -> None:
+        """Up to ``max_steps`` communication steps, each with the run's arrival at the
+        next point; stops early when the run ends.
+
+        Raises
+        ------
+        UnitError, LoopError
+            A unit or an algebraic loop failed (the master ends the run with it).
+        """
+
+    def native(self, run: RunState) -> Algorithm | None:
+        """The same algorithm on a C kernel for this run, or None where none applies."""
+
+
+class SteppedAlgorithm(ABC):
+    """The Python stepping of an algorithm: :meth:`step` by :meth:`step`.
+
+    Subclasses provide :meth:`initialize`, :meth:`solve_point`, :meth:`step` and
+    :meth:`prepare_interval`, and may offer a native twin (:meth:`native`).
+
+    Parameters
+    ----------
+    state : SystemState
+        The units, their plan and buffers.
+    settings : RunSettings
+        The scenario's run settings.
+    """
+
+    kernel_name: str | None = None
+
+    def __init__(self, state: SystemState, settings: RunSettings) -> None:
+        self.state = state
+        self.settings = settings
+        self._order = [state.units[n] for n in state.plan.order]
+
+    def advance(self, run: RunState, max_steps: int) -> None:
+        """Up to ``max_steps`` steps: :meth:`step`, then the arrival at the next point."""
+        h = self.settings.step
+        solve_point = self.solve_point
+        for _ in range(max_steps):
+            if run.ended:
+                return
+            self.step(run.k, run.t, h)
+            run.k += 1
+            run.arrive(solve_point)
+
+    def native(self, run: RunState) -> Algorithm | None:
+        """No native kernel (subclasses that have one say when it applies)."""
+        return None
+
+    @abstractmethod
+    def initialize(self, start_time: float) -> None:
+        """Initialise every unit at ``start_time`` [s] and read the outputs it makes valid."""
+
+    @abstractmethod
+    def solve_point(self, time: float) -> None:
+        """Make the signal vector consistent at communication point ``time`` [s]."""
+
+    @abstractmethod
+    def step(self, k: int, time: float, step: float) -> None:
+        """Step the system from point ``k`` at ``time`` over ``step`` [s]."""
+
+    @abstractmethod
+    def prepare_interval(self, start: float) -> None:
+        """Set the inputs of a retried part of a step that begins at ``start`` [s]."""
+
+    def step_all(self, time: float, step: float, retries: int) -> None:
+        """Step every unit over [time, time + step] with its inputs held.
+
+        With ``retries`` > 0 every unit's state is saved first: a unit that rejects
+        the step makes every unit return to ``time`` and the interval is redone in
+        two halves (each prepared by :meth:`prepare_interval`), with one retry less.
+        """
+        units = self.state.units
+        states = {n: u.get_state() for n, u in units.items()} if retries > 0 else None
+        try:
+            for unit in self._order:
+                unit.do_step(time, step)
+        except UnitError:
+            if not states:
+                raise
+            self.retry_in_halves(states, time, step, retries)
+        finally:
+            if states:
+                for name, token in states.items():
+                    units[name].free_state(token)
+
+    def retry_in_halves(
+        self, states: dict[str, object], time: float, step: float, retries: int
+    ) -> None:
+        """Roll every unit back to ``states`` (saved at ``time``) and redo the interval
+        in two halves; the caller frees the states."""
+        units = self.state.units
+        for name, token in states.items():
+            units[name].set_state(token)
+        for start in (time, time + step / 2):
+            self.prepare_interval(start)
+            self.step_all(start, step / 2, retries - 1)
+        self.state.retried_steps += 1
+
+
+__all__ = ["Algorithm", "SteppedAlgorithm"]

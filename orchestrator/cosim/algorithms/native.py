@@ -1,0 +1,159 @@
+"""The master's algorithms with their stepping in C: adapters of the native kernels.
+
+:class:`NativeJacobi` and :class:`NativeGaussSeidel` are the Python algorithms
+(:class:`~orchestrator.cosim.algorithms.jacobi.Jacobi`,
+:class:`~orchestrator.cosim.algorithms.gauss_seidel.GaussSeidel`) whose steps are done
+by the kernels of :mod:`orchestrator.cosim.native` (same calls on the same buffers,
+bit-identical results); initialisation, and for Jacobi the rollback of a rejected
+step, stay on the Python path. Imported only when a kernel is wanted.
+"""
+
+from __future__ import annotations
+
+from orchestrator.cosim.algorithms.gauss_seidel import GaussSeidel
+from orchestrator.cosim.algorithms.jacobi import Jacobi
+from orchestrator.cosim.native.gauss_seidel import (
+    ACTION_GET,
+    ACTION_LOOP,
+    ACTION_SET_GET,
+    END,
+    FAILED,
+    STOP,
+    GaussSeidelKernel,
+    GsLoopPlan,
+    GsRecord,
+    GsSchedule,
+    GsSettings,
+    GsSystem,
+)
+from orchestrator.cosim.native.jacobi import JacobiKernel
+from orchestrator.cosim.native.unit_binding import UnitBuffers
+from orchestrator.cosim.recording import RunState
+from orchestrator.cosim.scenario import RunSettings
+from orchestrator.cosim.state import SystemState
+
+
+class NativeJacobi(Jacobi):
+    """Jacobi with every step one call of ``jacobi_kernel.c`` (every unit an FMU).
+
+    Step retries are supported: the kernel saves the states as the Python path does,
+    and a rejected step is rolled back and redone in halves on the Python path.
+    """
+
+    kernel_name = "jacobi_kernel"
+
+    def __init__(self, state: SystemState, settings: RunSettings, kernel: JacobiKernel) -> None:
+        super().__init__(state, settings)
+        self._kernel = kernel
+
+    @classmethod
+    def build(cls, state: SystemState, settings: RunSettings) -> NativeJacobi | None:
+        """The algorithm on the kernel, or None where the kernel does not apply."""
+        units = [
+            UnitBuffers(state.units[n], state.in_index[n], state.in_buf[n], state.out_views[n])
+            for n in state.plan.order
+        ]
+        kernel = JacobiKernel.build(
+            units, state.y, settings.step, save_states=settings.max_step_retries > 0
+        )
+        return None if kernel is None else cls(state, settings, kernel)
+
+    def step(self, k: int, time: float, step: float) -> None:
+        """One step by the kernel; a failure as on the Python path (UnitError, or
+        rollback of a rejected step and a retry in two halves while retries are left)."""
+        kernel = self._kernel
+        if kernel.step(time):
+            return
+        error = kernel.error(time)
+        saved = kernel.take_states(time)  # saved at time, if the failure was in the step
+        if not saved:
+            raise error
+        units = self.state.units
+        states = {name: saved[name] for name in units}
+        try:
+            self.retry_in_halves(states, time, step, self.settings.max_step_retries)
+        finally:
+            for name, token in states.items():
+                units[name].free_state(token)
+        self.read_all()
+
+
+class NativeGaussSeidel(GaussSeidel):
+    """Gauss-Seidel with whole steps, point solves, records and stop tests in
+    ``gs_kernel.c``, many steps per call (no step retries)."""
+
+    kernel_name = "gs_kernel"
+
+    def __init__(
+        self, state: SystemState, settings: RunSettings, kernel: GaussSeidelKernel
+    ) -> None:
+        super().__init__(state, settings)
+        self._kernel = kernel
+
+    @classmethod
+    def build(
+        cls, state: SystemState, settings: RunSettings, run: RunState
+    ) -> NativeGaussSeidel | None:
+        """The algorithm on the kernel for ``run``, or None where the kernel does not apply."""
+        plan = state.plan
+        position = {n: i for i, n in enumerate(plan.order)}
+        units = [
+            UnitBuffers(
+                state.units[n],
+                state.in_index[n],
+                state.in_buf[n],
+                state.out_views[n],
+                state.in_prev[n],
+                state.in_slope[n],
+            )
+            for n in plan.order
+        ]
+        loops: list[GsLoopPlan] = []
+        actions: list[tuple[int, int]] = []
+        loop_states = iter(state.loops)
+        for group in plan.groups:
+            loop = next(loop_states) if group.loop is not None else None
+            if loop is not None and settings.solve_loops:
+                actions.append((len(loops), ACTION_LOOP))
+                loops.append(GsLoopPlan(loop, [position[n] for n in loop.units]))
+                continue
+            for n in group.units:
+                kind = ACTION_SET_GET if state.in_buf[n].size else ACTION_GET
+                actions.append((position[n], kind))
+        extrapolated = plan.extrapolated if settings.input_extrapolation else []
+        schedule = GsSchedule(
+            order=[position[n] for n in plan.order],
+            reads=[position[n] for n in plan.fresh_units],
+            actions=[a for a, _ in actions],
+            action_kinds=[kind for _, kind in actions],
+            resets=[position[n] for n in plan.reset_inputs],
+            extrapolated=[position[n] for n in extrapolated],
+        )
+        record = GsRecord(
+            run.rec_idx, run.rec, run.times, run.stop_idx, run.stop_below, run.stop_above
+        )
+        timing = GsSettings(
+            start_time=settings.start_time,
+            step=settings.step,
+            n_steps=run.n_steps,
+            record_every=run.record_every,
+            loop_tolerance=settings.loop_tolerance,
+            loop_max_iterations=settings.loop_max_iterations,
+        )
+        kernel = GaussSeidelKernel.build(GsSystem(units, loops, schedule, state.y, record, timing))
+        return None if kernel is None else cls(state, settings, kernel)
+
+    def advance(self, run: RunState, max_steps: int) -> None:
+        """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path."""
+        kernel = self._kernel
+        code, run.k, run.rows = kernel.run(run.k, run.rows, max_steps)
+        run.t = run.start_time + run.k * run.step
+        if code == FAILED:
+            raise kernel.error(run.t)
+        if code == STOP:
+            run.stop(kernel.stop_hit)
+        elif code == END:
+            run.end()
+
+
+__all__ = ["NativeGaussSeidel", "NativeJacobi"]

@@ -1,0 +1,192 @@
+"""Assembling a system from a scenario: its units, their parameters, its connections.
+
+:func:`build_units` creates the FMU units of the system structure and the Python
+units of the scenario (or takes given instances), :func:`apply_parameters` checks
+and sets the scenario's parameter values (degrees to radians, types, derived
+seeds), :func:`collect_connections` checks every connection. Each error names the
+scenario key it comes from (:class:`~orchestrator.errors.ScenarioError`).
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+from orchestrator.cosim.python_unit import python_unit_class
+from orchestrator.cosim.scenario import Scenario
+from orchestrator.cosim.ssp import Connection, SystemDescription
+from orchestrator.cosim.units import Unit
+from orchestrator.errors import ScenarioError, UnitError
+
+#: the Python types a value of each FMI type may have in a scenario
+_VALUE_TYPES = {"Real": (int, float), "Integer": (int,), "Boolean": (bool,), "String": (str,)}
+
+
+def derive_seed(master_seed: int, unit_name: str) -> int:
+    """Seed of one unit from the run's master seed (stable across processes)."""
+    seq = np.random.SeedSequence([master_seed & 0xFFFFFFFF, zlib.crc32(unit_name.encode())])
+    return int(seq.generate_state(1, dtype=np.uint32)[0] & 0x7FFFFFFF)
+
+
+def build_units(
+    scenario: Scenario, system: SystemDescription, units: dict[str, Unit], owned: list[str]
+) -> None:
+    """Create the system's units into ``units`` (in system order, then the Python units).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The checked scenario.
+    system : SystemDescription
+        Its system structure.
+    units : dict of str to Unit
+        On entry the given instances (used instead of building those names; extra
+        ones are kept as they are); on return every unit, in order.
+    owned : list of str
+        Filled with the names of the units created here (the caller closes them,
+        also when this raises half-way).
+    """
+    file = scenario.file
+    given = dict(units)
+    units.clear()
+    for name, fmu_path in system.components.items():
+        if name in given:
+            units[name] = given.pop(name)
+            continue
+        override = scenario.units.get(name)
+        path = override.fmu if override and override.fmu else fmu_path
+        if not path.exists():
+            raise ScenarioError(file, f"units.{name}.fmu", f"FMU not found: {path}")
+        from orchestrator.cosim.fmu import FmuUnit
+
+        units[name] = FmuUnit(name, path)
+        owned.append(name)
+    for name in scenario.units:
+        if name not in units:
+            raise ScenarioError(file, f"units.{name}", f"no component '{name}' in {system.source}")
+    for name, spec in scenario.python_units.items():
+        key = f"python_units.{name}"
+        if name in units:
+            raise ScenarioError(file, key, f"name '{name}' is already a component of the system")
+        if name in given:
+            units[name] = given.pop(name)
+            continue
+        try:
+            cls = python_unit_class(spec.class_name)
+        except ValueError as exc:
+            raise ScenarioError(file, f"{key}.class", str(exc)) from exc
+        unit = cls(name)
+        try:
+            unit.set_parameters(dict(spec.options))
+        except UnitError as exc:
+            raise ScenarioError(file, f"{key}.options", exc.detail or str(exc)) from exc
+        units[name] = unit
+        owned.append(name)
+    units.update(given)  # extra mock units
+
+
+def apply_parameters(scenario: Scenario, units: dict[str, Unit]) -> dict[str, int]:
+    """Check and set the scenario's parameter values of every unit.
+
+    A key ``<name>_deg`` sets the angle ``<name>`` (unit rad) in degrees. A unit
+    with a ``seed`` parameter not given gets one derived from the run's seed
+    (:func:`derive_seed`).
+
+    Returns
+    -------
+    dict of str to int
+        The seed set in each unit that has one.
+    """
+    seeds: dict[str, int] = {}
+    for name, unit in units.items():
+        override = scenario.units.get(name)
+        values: dict[str, object] = {}
+        for key, value in (override.parameters if override else {}).items():
+            var_name, value_si = _typed_value(scenario.file, name, unit, key, value)
+            values[var_name] = value_si
+        seed_var = unit.interface.variables.get("seed")
+        if seed_var is not None and seed_var.causality == "parameter" and "seed" not in values:
+            values["seed"] = derive_seed(scenario.run.seed, name)
+        if "seed" in values:
+            seeds[name] = int(values["seed"])  # type: ignore[arg-type]
+        for var_name, value in values.items():  # one by one: the error names its key
+            try:
+                unit.set_parameters({var_name: value})
+            except UnitError as exc:
+                where = f"units.{name}.parameters.{var_name}"
+                raise ScenarioError(scenario.file, where, str(exc)) from exc
+    return seeds
+
+
+def _typed_value(file: str, name: str, unit: Unit, key: str, value: object) -> tuple[str, object]:
+    """(variable name, value in SI units) of the scenario's ``units.<name>.parameters.<key>``."""
+    where = f"units.{name}.parameters.{key}"
+    variables = unit.interface.variables
+    var_name, value_si = key, value
+    if key not in variables and key.endswith("_deg"):
+        var_name = key[:-4]
+        if var_name in variables:
+            if variables[var_name].unit != "rad":
+                raise ScenarioError(file, where, f"{var_name} is not an angle (unit rad)")
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ScenarioError(file, where, f"must be a number, got {value!r}")
+            value_si = float(np.radians(value))
+    var = variables.get(var_name)
+    if var is None:
+        raise ScenarioError(file, where, f"unit '{name}' has no variable '{var_name}'")
+    if var.causality not in ("parameter", "input"):
+        raise ScenarioError(file, where, f"{var_name} is an {var.causality}, not settable")
+    ok = isinstance(value_si, _VALUE_TYPES[var.type]) and (
+        var.type == "Boolean" or not isinstance(value_si, bool)
+    )
+    if not ok:
+        raise ScenarioError(file, where, f"{var_name} is {var.type}, got {value_si!r}")
+    return var_name, value_si
+
+
+def collect_connections(
+    scenario: Scenario, units: dict[str, Unit], from_system: list[Connection]
+) -> list[Connection]:
+    """The system's connections and the scenario's, checked: known units and
+    variables, output to input, both Real, every input fed once."""
+    file = scenario.file
+    conns = list(from_system)
+    for src, dst in scenario.connections:
+        su, sv = src.split(".", 1)
+        du, dv = dst.split(".", 1)
+        conns.append(Connection(su, sv, du, dv))
+    targets: dict[tuple[str, str], Connection] = {}
+    for i, c in enumerate(conns):
+        key = f"connections[{i - len(from_system)}]" if i >= len(from_system) else f"system {c}"
+        for unit in (c.source_unit, c.target_unit):
+            if unit not in units:
+                raise ScenarioError(file, key, f"unknown unit '{unit}' in {c}")
+        sv = units[c.source_unit].interface.variables.get(c.source_var)
+        dv = units[c.target_unit].interface.variables.get(c.target_var)
+        if sv is None:
+            raise ScenarioError(
+                file, key, f"unit '{c.source_unit}' has no variable '{c.source_var}'"
+            )
+        if dv is None:
+            raise ScenarioError(
+                file, key, f"unit '{c.target_unit}' has no variable '{c.target_var}'"
+            )
+        if sv.causality != "output":
+            raise ScenarioError(file, key, f"{c.source_unit}.{c.source_var} is not an output")
+        if dv.causality != "input":
+            raise ScenarioError(file, key, f"{c.target_unit}.{c.target_var} is not an input")
+        if sv.type != dv.type:
+            raise ScenarioError(file, key, f"type mismatch in {c}: {sv.type} -> {dv.type}")
+        if sv.type != "Real":
+            raise ScenarioError(file, key, f"only Real signals can be connected ({c} is {sv.type})")
+        if (c.target_unit, c.target_var) in targets:
+            fed_by = targets[(c.target_unit, c.target_var)]
+            raise ScenarioError(
+                file, key, f"{c.target_unit}.{c.target_var} is already fed by {fed_by}"
+            )
+        targets[(c.target_unit, c.target_var)] = c
+    return conns
+
+
+__all__ = ["apply_parameters", "build_units", "collect_connections", "derive_seed"]

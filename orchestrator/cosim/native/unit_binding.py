@@ -1,0 +1,103 @@
+"""Binding units and the master's buffers to a kernel's per-unit struct.
+
+Both kernels (:mod:`orchestrator.cosim.native.jacobi`,
+:mod:`orchestrator.cosim.native.gauss_seidel`) describe each unit to C by a struct
+with the same named fields for its FMU calls (``component``, ``set_real``,
+``get_real``, ``do_step``, ``in_vr``, ``out_vr``) and its buffers
+(:data:`BUFFER_FIELDS`, one run of fields in both): :func:`bind_fmu` and
+:func:`bind_buffers` fill those from an FMU unit's
+:meth:`~orchestrator.cosim.fmu.FmuUnit.native_handles` and a :class:`UnitBuffers`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from ctypes import c_size_t, c_void_p
+from dataclasses import dataclass
+
+import numpy as np
+
+from orchestrator.cosim.fmu import FmuHandles
+from orchestrator.cosim.native import writeable_address
+
+#: the buffer fields of both kernels' unit structs, in their C order (:func:`bind_buffers`)
+BUFFER_FIELDS = (
+    ("n_in", c_size_t),
+    ("in_src", c_void_p),
+    ("in_buf", c_void_p),
+    ("n_out", c_size_t),
+    ("out", c_void_p),
+)
+
+
+@dataclass(frozen=True, eq=False)
+class UnitBuffers:
+    """A unit and the master's buffers for it; a kernel points into the arrays, which
+    must stay allocated in place for its life (the master's do).
+
+    Attributes
+    ----------
+    unit : Unit
+        The unit.
+    in_index : ndarray
+        Positions in the signal vector of its connected inputs' sources.
+    in_buf : ndarray
+        Its inputs as set.
+    out : ndarray
+        Its outputs: its slice (a view) of the signal vector.
+    in_prev, in_slope : ndarray or None
+        Its inputs at the previous point and their slopes (input extrapolation; the
+        Gauss-Seidel kernel).
+    """
+
+    unit: object
+    in_index: np.ndarray
+    in_buf: np.ndarray
+    out: np.ndarray
+    in_prev: np.ndarray | None = None
+    in_slope: np.ndarray | None = None
+
+    @property
+    def name(self) -> str:
+        """The unit's name."""
+        return self.unit.name  # type: ignore[attr-defined]
+
+
+def bind_buffers(
+    slot: ctypes.Structure, buffers: UnitBuffers, y: np.ndarray, keep: list[object]
+) -> None:
+    """Point ``slot``'s ``n_in``, ``in_src``, ``in_buf``, ``n_out``, ``out`` at the buffers.
+
+    Everything pointed into is appended to ``keep``. Raises ValueError for a source
+    outside ``y`` or an input buffer of another size (a master bug).
+    """
+    src = np.ascontiguousarray(buffers.in_index, dtype=np.intp)
+    if src.size and (src.min() < 0 or src.max() >= y.size):
+        raise ValueError(f"unit '{buffers.name}': input source outside y")
+    if buffers.in_buf.size != src.size:
+        raise ValueError(f"unit '{buffers.name}': input buffer size does not match its sources")
+    keep += [src, buffers]
+    slot.n_in = src.size
+    slot.in_src = src.ctypes.data
+    slot.in_buf = writeable_address(buffers.in_buf, "an input buffer")
+    slot.n_out = buffers.out.size
+    slot.out = writeable_address(buffers.out, "an output view")
+
+
+def bind_fmu(
+    slot: ctypes.Structure, handles: FmuHandles, buffers: UnitBuffers, keep: list[object]
+) -> None:
+    """Point ``slot``'s FMU calls (``component``, ``set_real``, ``get_real``, ``do_step``,
+    ``in_vr``, ``out_vr``) at the unit's handles, after checking the buffer sizes."""
+    if buffers.in_index.size != handles.n_in or buffers.out.size != handles.n_out:
+        raise ValueError(f"unit '{buffers.name}': buffer sizes do not match its interface")
+    keep.append(handles)
+    slot.component = handles.component
+    slot.set_real = handles.set_real
+    slot.get_real = handles.get_real
+    slot.do_step = handles.do_step
+    slot.in_vr = handles.in_vr
+    slot.out_vr = handles.out_vr
+
+
+__all__ = ["BUFFER_FIELDS", "UnitBuffers", "bind_buffers", "bind_fmu"]

@@ -1,0 +1,228 @@
+"""A run's progress: the point counter, the record rows, the stop conditions, the end.
+
+:class:`RunState` is the master's own state during a run. At every point
+(:meth:`RunState.arrive`) it has the point solved, records a row when the point is
+a recorded one (every ``record_every``-th and the last), tests the stop conditions
+in their order on consistent values, and ends the run at the stop time. Native
+kernels write its record buffers and counters directly.
+"""
+
+from __future__ import annotations
+
+import time as wallclock
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from orchestrator.cosim.results import RunResult
+from orchestrator.cosim.scenario import Scenario, StopCondition
+from orchestrator.cosim.units import Unit
+from orchestrator.errors import ScenarioError
+
+
+@dataclass(eq=False)
+class RunState:
+    """The master's state during a run (:meth:`start` builds it).
+
+    Attributes
+    ----------
+    k : int
+        The current point; its time ``t = start_time + k * step`` [s].
+    rows : int
+        Rows recorded (``times[:rows]``, ``rec[:rows]``, ``rec_other[:rows]``).
+    status, reason, error : str
+        How the run ended (``completed`` / a stop condition's status / ``error``).
+    ended : bool
+        The run is over (units terminated, last point recorded).
+    """
+
+    n_steps: int
+    start_time: float
+    step: float
+    record_every: int
+    stops: list[StopCondition]
+    stop_idx: np.ndarray
+    stop_below: np.ndarray
+    stop_above: np.ndarray
+    rec_names: list[str]
+    rec_idx: np.ndarray
+    other_names: list[str]
+    rec: np.ndarray
+    times: np.ndarray
+    y: np.ndarray
+    units: dict[str, Unit]
+    order: list[str]
+    t: float
+    started: float
+    rec_other: list[list[object]] = field(default_factory=list)
+    rows: int = 0
+    k: int = 0
+    status: str = "completed"
+    reason: str = "stop time reached"
+    error: str | None = None
+    ended: bool = False
+
+    @classmethod
+    def start(
+        cls,
+        scenario: Scenario,
+        signal_index: dict[str, int],
+        units: dict[str, Unit],
+        y: np.ndarray,
+        order: list[str],
+    ) -> RunState:
+        """A run of ``scenario`` at its start time, with room for every recorded row.
+
+        Raises
+        ------
+        ScenarioError
+            A stop signal is not a Real output, or a recorded signal is unknown.
+        """
+        run = scenario.run
+        n_steps = int(round((run.stop_time - run.start_time) / run.step))
+        stop_idx, stop_below, stop_above = _stop_arrays(scenario, signal_index)
+        rec_names, rec_idx, other_names = _record_plan(scenario, signal_index, units)
+        n_rows = n_steps // scenario.record_every + 2
+        return cls(
+            n_steps=n_steps,
+            start_time=run.start_time,
+            step=run.step,
+            record_every=scenario.record_every,
+            stops=list(scenario.stop),
+            stop_idx=stop_idx,
+            stop_below=stop_below,
+            stop_above=stop_above,
+            rec_names=rec_names,
+            rec_idx=rec_idx,
+            other_names=other_names,
+            rec=np.empty((n_rows, len(rec_idx))),
+            times=np.empty(n_rows),
+            y=y,
+            units=units,
+            order=order,
+            t=run.start_time,
+            started=wallclock.perf_counter(),
+        )
+
+    def arrive(self, solve_point: Callable[[float], None]) -> None:
+        """At point k: solve it, record it, test the stop conditions, end at the stop time."""
+        self.t = self.start_time + self.k * self.step
+        solve_point(self.t)
+        if self.k % self.record_every == 0 or self.k == self.n_steps:
+            self.record_row()
+        if self.stop_idx.size:
+            values = self.y[self.stop_idx]
+            hit = np.nonzero((values < self.stop_below) | (values > self.stop_above))[0]
+            if hit.size:
+                self.stop(int(hit[0]))
+                return
+        if self.k >= self.n_steps:
+            self.end()
+
+    def record_row(self) -> None:
+        """Record the current point."""
+        self.times[self.rows] = self.t
+        self.rec[self.rows] = self.y[self.rec_idx]
+        if self.other_names:
+            del self.rec_other[self.rows :]
+            self.rec_other.append([self.value(s) for s in self.other_names])
+        self.rows += 1
+
+    def value(self, signal: str) -> object:
+        """The current value of ``unit.variable`` (any type), asked of the unit."""
+        unit, _, var = signal.partition(".")
+        return self.units[unit].get_value(var)
+
+    def stop(self, index: int) -> None:
+        """End the run by stop condition ``index`` (its status, and why and when)."""
+        first = self.stops[index]
+        self.status, self.reason = first.status, f"{first.describe()} at t = {self.t:.6g} s"
+        self.end()
+
+    def end(self) -> None:
+        """Record the final point (if not yet) and terminate every unit."""
+        if self.rows == 0 or self.times[self.rows - 1] != self.t:
+            self.record_row()
+        for name in self.order:
+            self.units[name].terminate()
+        self.ended = True
+
+    def fail(self, exc: Exception) -> None:
+        """End the run with status ``error`` (units are not terminated)."""
+        self.status, self.reason, self.error = "error", str(exc), str(exc)
+        self.ended = True
+
+    def result(
+        self, end_values: dict[str, float], units: dict[str, str], metadata: dict[str, object]
+    ) -> RunResult:
+        """The run so far: the recorded rows, how it ended, and the master's ``metadata``.
+
+        ``units`` gives the SI unit of every recorded signal."""
+        return RunResult.build(
+            times=self.times[: self.rows].copy(),
+            values=self.rec[: self.rows].copy(),
+            names=self.rec_names,
+            other=self.rec_other[: self.rows],
+            other_names=self.other_names,
+            units=units,
+            status=self.status,
+            reason=self.reason,
+            error=self.error,
+            end_time=self.t,
+            end_values=end_values,
+            metadata=metadata,
+        )
+
+    def progress_line(self, now: float) -> str:
+        """Where the run is at wall-clock ``now`` (``time.perf_counter``), with an estimate
+        of the time left."""
+        frac = self.k / max(self.n_steps, 1)
+        eta = (now - self.started) * (1 - frac) / max(frac, 1e-9)
+        return f"\r  t = {self.t:8.3f} s  {100 * frac:5.1f} %  eta {eta:5.1f} s"
+
+    def restart_at(self, k: int, t: float, rows: int) -> None:
+        """Go back to point ``k`` at ``t`` [s] with ``rows`` rows recorded, not ended."""
+        self.k, self.t, self.rows = k, t, rows
+        self.status, self.reason, self.error, self.ended = (
+            "completed",
+            "stop time reached",
+            None,
+            False,
+        )
+
+
+def _stop_arrays(
+    scenario: Scenario, signal_index: dict[str, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions in the signal vector, lower and upper bounds of the stop conditions."""
+    idx, below, above = [], [], []
+    for i, s in enumerate(scenario.stop):
+        if s.signal not in signal_index:
+            raise ScenarioError(
+                scenario.file, f"stop[{i}].signal", f"'{s.signal}' is not a Real output"
+            )
+        idx.append(signal_index[s.signal])
+        below.append(s.below if s.below is not None else -np.inf)
+        above.append(s.above if s.above is not None else np.inf)
+    return np.array(idx, dtype=np.intp), np.array(below), np.array(above)
+
+
+def _record_plan(
+    scenario: Scenario, signal_index: dict[str, int], units: dict[str, Unit]
+) -> tuple[list[str], np.ndarray, list[str]]:
+    """The recorded Real outputs, their positions, and the other recorded variables."""
+    names = list(signal_index) if scenario.record == "all" else list(scenario.record)
+    real, other = [], []
+    for i, sig in enumerate(names):
+        if sig in signal_index:
+            real.append(sig)
+            continue
+        unit, _, var = sig.partition(".")
+        if unit not in units or var not in units[unit].interface.variables:
+            raise ScenarioError(scenario.file, f"record.signals[{i}]", f"unknown signal '{sig}'")
+        other.append(sig)
+    return real, np.array([signal_index[s] for s in real], dtype=np.intp), other
+
+
+__all__ = ["RunState"]

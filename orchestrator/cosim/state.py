@@ -1,0 +1,95 @@
+"""The master's signal vector and per-unit buffers, shared by the algorithms.
+
+:class:`SystemState` holds the units, their :class:`~orchestrator.cosim.schedule.Plan`
+and the arrays every algorithm (Python or native) reads and writes in place: the
+signal vector ``y`` (every Real output), each unit's view of it, and each unit's
+input buffers. The arrays are allocated once; native kernels point into them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from orchestrator.cosim.loops import LoopMember, LoopState
+from orchestrator.cosim.schedule import Plan
+from orchestrator.cosim.units import Unit
+
+
+@dataclass(eq=False)
+class SystemState:
+    """The units, their plan and the buffers of a run.
+
+    Attributes
+    ----------
+    units : dict of str to Unit
+        Every unit, by name.
+    plan : Plan
+        Signal positions and the point's schedule.
+    y : ndarray
+        The signal vector: every unit's Real outputs (:attr:`Plan.signal_index`).
+    out_views : dict of str to ndarray
+        Each unit's outputs, a view of ``y``.
+    in_index : dict of str to ndarray
+        Per unit, positions in ``y`` of its connected inputs' sources.
+    in_buf : dict of str to ndarray
+        Per unit, its inputs as last set.
+    in_prev, in_slope : dict of str to ndarray
+        Per unit, its inputs at the previous point and their slopes (input extrapolation).
+    loops : list of LoopState
+        The algebraic loops of the plan, with their solver state.
+    retried_steps : int
+        Steps rejected by a unit and redone in halves so far.
+    """
+
+    units: dict[str, Unit]
+    plan: Plan
+    y: np.ndarray
+    out_views: dict[str, np.ndarray]
+    in_index: dict[str, np.ndarray]
+    in_buf: dict[str, np.ndarray]
+    in_prev: dict[str, np.ndarray]
+    in_slope: dict[str, np.ndarray]
+    loops: list[LoopState] = field(default_factory=list)
+    retried_steps: int = 0
+
+    @classmethod
+    def build(cls, units: dict[str, Unit], plan: Plan) -> SystemState:
+        """Allocate the buffers of ``plan`` for ``units``."""
+        y = np.zeros(plan.n_signals)
+        names = plan.names
+        inputs = plan.inputs
+        state = cls(
+            units=units,
+            plan=plan,
+            y=y,
+            out_views={n: y[plan.slices[n]] for n in names},
+            in_index={n: np.array(plan.input_sources[n], dtype=np.intp) for n in names},
+            in_buf={n: np.zeros(len(inputs[n])) for n in names},
+            in_prev={n: np.zeros(len(inputs[n])) for n in names},
+            in_slope={n: np.zeros(len(inputs[n])) for n in names},
+        )
+        state.loops = [
+            LoopState(
+                units=loop.units,
+                source_index=loop.source_index,
+                members=[state.loop_member(n) for n in loop.units],
+            )
+            for loop in plan.loops
+        ]
+        return state
+
+    def loop_member(self, name: str) -> LoopMember:
+        """Unit ``name``'s calls and buffers as a loop solve uses them (a ``LoopMember``)."""
+        unit = self.units[name]
+        return (
+            unit.set_inputs,
+            self.in_index[name],
+            self.in_buf[name],
+            unit.get_outputs,
+            self.out_views[name],
+        )
+
+
+__all__ = ["SystemState"]

@@ -1,0 +1,389 @@
+"""The slot model as one casadi/IPOPT NLP over all p slots (eq. 11 for a fixed n).
+
+Decision variables are scaled to the paper's units (well conditioned):
+``z = [γ_θ deg/s, μ_θ 1/s, γ_r m/s, μ_r m/(s deg), α[1..p] deg]``. NLP parameters:
+``[α∘ (deg), σ_ref (deg), active[1..p], last[1..p]]``; ``active`` and ``last`` are 0/1
+masks of the slots 1…n and of slot n. In the slots after n the angle is pinned
+(``α = 0``) and every constraint is multiplied by 0, so one NLP serves every n.
+The end-of-phase test of eq. (9) is the pair ``r[n] ≥ r̲`` and
+``r[n] + ṙ[n] δϑ/|θ̇[n]| ≤ r̲``.
+
+Per α window (``fast`` and ``bracket``, see :class:`PassivePhaseSpec`) the expressions
+are built once on first use, with up to three solvers: ``power`` (maximise P_cyc s.t.
+σ[i] ≥ σ_ref), ``power_warm`` (the same, warm-started from multipliers) and ``sigma``
+(maximise s s.t. σ[i] ≥ s: the best σ reachable). Building takes about 1 s per solver.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from orchestrator.constants import DEG
+from orchestrator.dive.optimizer.slots import SlotEvaluation
+from orchestrator.dive.optimizer.spec import FloatArray, OptimizerError, PassivePhaseSpec
+from orchestrator.kite.model import (
+    CASADI_MATH,
+    CasadiPolar,
+    KiteModel,
+    force_balance,
+    robustness_index,
+)
+
+__all__ = ["NlpSolution", "SlotNlp"]
+
+_OMEGA_TO_SCALED = np.array([1.0 / DEG, 1.0, 1.0, DEG])
+_FORCE_SCALE = 100.0  # N, F_θ residual scaling
+_POWER_SCALE = 1e3  # W
+_END_ACTIVE = 1e-3  # m, end-of-phase bound taken as active
+_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+#: IPOPT settings of the warm-started solves (a neighbouring slot count from a
+#: converged solution and its multipliers): start close to the central path.
+WARM_OPTIONS: dict[str, Any] = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-6,
+    "ipopt.warm_start_bound_push": 1e-8,
+    "ipopt.warm_start_bound_frac": 1e-8,
+    "ipopt.warm_start_slack_bound_push": 1e-8,
+    "ipopt.warm_start_slack_bound_frac": 1e-8,
+    "ipopt.warm_start_mult_bound_push": 1e-8,
+}
+
+
+@dataclass(frozen=True)
+class NlpSolution:
+    """One solve of the slot NLP for a fixed n.
+
+    Attributes
+    ----------
+    z : ndarray
+        Solution (scaled, see the module docstring), inside the variable bounds.
+    value : float
+        P_cyc [W] (power) or the smallest σ [rad] (sigma).
+    success : bool
+        IPOPT reported success (or acceptable level).
+    g : ndarray
+        Constraint values at the solution (scaled as built).
+    multipliers : tuple of ndarray or None
+        ``(lam_x, lam_g)`` of a power solve, for a warm start from it.
+    window_fallback : bool
+        The fast-window solve put an α on a window bound and was repeated on the bracket.
+    """
+
+    z: FloatArray
+    value: float
+    success: bool
+    g: FloatArray
+    multipliers: tuple[FloatArray, FloatArray] | None
+    window_fallback: bool = False
+
+
+@dataclass(eq=False)
+class _WindowNlp:
+    """The slot NLP on one α window, and its solvers (built on first use)."""
+
+    name: str
+    power: dict[str, Any]
+    sigma: dict[str, Any]
+    lbx: FloatArray
+    ubx: FloatArray
+    lbg: FloatArray
+    ubg: FloatArray
+    sigma_of_z: Any
+    solvers: dict[str, Any] = field(default_factory=dict)
+
+
+class _SlotTerms(NamedTuple):
+    """The slot recursion as casadi expressions (lists over the p domain slots)."""
+
+    p_kw: Any
+    balance: list[Any]
+    sigma: list[Any]
+    tension: list[Any]
+    ends: tuple[Any, Any, Any, Any]  # θ̇[n] deg/s, ṙ[n] m/s, r[n] − r̲, r[n] + ṙ[n] δt_full − r̲
+
+
+def _slot_terms(
+    model: KiteModel, spec: PassivePhaseSpec, bounds: tuple[float, float], z: Any, par: Any
+) -> _SlotTerms:
+    """Eq. (7)–(10) over all slots with the masks of ``par`` (see the module docstring)."""
+    s = spec
+    p_dom = s.n_domain
+    alpha_crit_deg, sigma_ref_deg = par[0], par[1]
+    active = par[2 : 2 + p_dom]
+    last = par[2 + p_dom :]
+    g_th, m_th, g_r, m_r = z[0], z[1], z[2], z[3]
+    slot_width_deg = s.slot_width / DEG
+    theta_bar_deg = s.theta_start / DEG
+    wind = (s.nominal_wind, 0.0, 0.0)
+    r_end = s.tether_end
+    coef = CasadiPolar(model.polar, bounds).coefficients
+
+    r = s.tether_start
+    energy = 0
+    duration = 0
+    g_balance, g_sigma, g_tension = [], [], []
+    dth_last = 0
+    dr_last = 0
+    end_start = 0
+    end_stop = 0
+    for i in range(p_dom):
+        off_deg = i * slot_width_deg
+        theta = (theta_bar_deg - off_deg) * DEG
+        dth_deg_raw = g_th + m_th * off_deg
+        dr_raw = g_r + m_r * off_deg
+        # after slot n the rates are replaced by harmless values (no 1/0)
+        dth_deg = active[i] * dth_deg_raw + (1 - active[i]) * (-1.0)
+        dr = active[i] * dr_raw + (1 - active[i]) * (-1.0)
+        a_deg = z[4 + i]
+        fb = force_balance(
+            model.params, coef, theta, dth_deg * DEG, r, dr, wind, alpha=a_deg * DEG, xp=CASADI_MATH
+        )
+        full_dt = slot_width_deg / (-dth_deg)
+        step = dr * full_dt
+        slot_dt = (active[i] - last[i]) * full_dt + last[i] * (r_end - r) / dr
+        energy = energy + fb.f_r * dr * slot_dt
+        duration = duration + slot_dt
+        g_balance.append(active[i] * fb.f_theta / _FORCE_SCALE + (1 - active[i]) * a_deg)
+        sigma_deg = robustness_index(fb.airspeed, a_deg, alpha_crit_deg, s.nominal_wind)
+        g_sigma.append(active[i] * (sigma_deg - sigma_ref_deg))
+        g_tension.append(active[i] * fb.f_r / _FORCE_SCALE)
+        dth_last = dth_last + last[i] * dth_deg_raw
+        dr_last = dr_last + last[i] * dr_raw
+        end_start = end_start + last[i] * (r - r_end)
+        end_stop = end_stop + last[i] * (r + step - r_end)
+        r = r + step
+    p_kw = s.cycle_power(energy, duration) / _POWER_SCALE
+    ends = (dth_last, dr_last, end_start, end_stop)
+    return _SlotTerms(p_kw, g_balance, g_sigma, g_tension, ends)
+
+
+def _build_window(
+    model: KiteModel, spec: PassivePhaseSpec, bounds: tuple[float, float], name: str
+) -> _WindowNlp:
+    """The power and the max-σ NLP on the α window ``bounds`` [rad]."""
+    s = spec
+    p_dom = s.n_domain
+    z = ca.SX.sym("z", 4 + p_dom)
+    sig_var = ca.SX.sym("s")  # only in the max-sigma NLP (deg)
+    par = ca.SX.sym("par", 2 + 2 * p_dom)
+    terms = _slot_terms(model, spec, bounds, z, par)
+    active, sigma_ref_deg = par[2 : 2 + p_dom], par[1]
+
+    g_common = [ca.vertcat(*terms.balance), ca.vertcat(*terms.ends, terms.p_kw)]
+    lbg_common = [np.zeros(p_dom)]
+    ubg_common = [np.zeros(p_dom)]
+    lbg_common.append(np.array([-np.inf, s.reel_speed_bounds[0], 0.0, -np.inf, 0.0]))
+    ubg_common.append(
+        np.array(
+            [
+                s.pitch_rate_max / DEG,
+                s.reel_speed_bounds[1],
+                np.inf,
+                0.0,
+                s.traction_power_mean / _POWER_SCALE,
+            ]
+        )
+    )
+    if s.require_positive_tension:
+        g_common.append(ca.vertcat(*terms.tension))
+        lbg_common.append(np.zeros(p_dom))
+        ubg_common.append(np.full(p_dom, np.inf))
+
+    g_power = ca.vertcat(*g_common, ca.vertcat(*terms.sigma))
+    # max-sigma: x = [z, s], constraints σ_i − s >= 0 (σ_ref not used)
+    sigma_rows = [
+        terms.sigma[i] + active[i] * sigma_ref_deg - active[i] * sig_var for i in range(p_dom)
+    ]
+    g_sig = ca.vertcat(*g_common, ca.vertcat(*sigma_rows))
+    lb_om = s.lower_bounds * _OMEGA_TO_SCALED
+    ub_om = s.upper_bounds * _OMEGA_TO_SCALED
+    lo, hi = bounds
+    return _WindowNlp(
+        name=name,
+        power={"x": z, "p": par, "f": -terms.p_kw, "g": g_power},
+        sigma={"x": ca.vertcat(z, sig_var), "p": par, "f": -sig_var, "g": g_sig},
+        lbx=np.concatenate([lb_om, np.full(p_dom, lo / DEG)]),
+        ubx=np.concatenate([ub_om, np.full(p_dom, hi / DEG)]),
+        lbg=np.concatenate([*lbg_common, np.zeros(p_dom)]),
+        ubg=np.concatenate([*ubg_common, np.full(p_dom, np.inf)]),
+        sigma_of_z=ca.Function("sigma_rows", [z, par], [ca.vertcat(*terms.sigma)]),
+    )
+
+
+class SlotNlp:
+    """The slot NLP of one optimiser on both α windows: built on first use, solved for any n.
+
+    Parameters
+    ----------
+    model : KiteModel
+        Kite model (its polar and parameters).
+    spec : PassivePhaseSpec
+        Slot-model settings.
+    ipopt_options : dict
+        IPOPT options of every solver (the warm-started one adds :data:`WARM_OPTIONS`).
+    """
+
+    def __init__(
+        self, model: KiteModel, spec: PassivePhaseSpec, ipopt_options: dict[str, Any]
+    ) -> None:
+        self.model = model
+        self.spec = spec
+        self.n_domain = spec.n_domain
+        self.ipopt_options = ipopt_options
+        self._windows: dict[str, _WindowNlp] = {}
+        lo, hi = spec.alpha_bracket
+        # bounds of the whole-bracket problem (start points are clipped to them)
+        self._lbx = np.concatenate(
+            [spec.lower_bounds * _OMEGA_TO_SCALED, np.full(self.n_domain, lo / DEG)]
+        )
+        self._ubx = np.concatenate(
+            [spec.upper_bounds * _OMEGA_TO_SCALED, np.full(self.n_domain, hi / DEG)]
+        )
+
+    def window(self, name: str) -> _WindowNlp:
+        """The slot NLP on the α window ``"fast"`` or ``"bracket"`` (built once)."""
+        if name not in self._windows:
+            if name == "fast":
+                bounds = self.spec.fast_alpha_window
+            elif name == "bracket":
+                bounds = self.spec.alpha_bracket
+            else:
+                raise OptimizerError("window", name, "must be 'fast' or 'bracket'")
+            self._windows[name] = _build_window(self.model, self.spec, bounds, name)
+        return self._windows[name]
+
+    def solver(self, kind: str, window: str = "bracket") -> Any:
+        """IPOPT solver ``power``, ``power_warm`` or ``sigma`` on a window (built on first use)."""
+        nlp = self.window(window)
+        if kind not in nlp.solvers:
+            name = f"passive_{kind}_{window}"
+            if kind == "power":
+                nlp.solvers[kind] = ca.nlpsol(name, "ipopt", nlp.power, self.ipopt_options)
+            elif kind == "power_warm":
+                nlp.solvers[kind] = ca.nlpsol(
+                    name, "ipopt", nlp.power, {**self.ipopt_options, **WARM_OPTIONS}
+                )
+            elif kind == "sigma":
+                nlp.solvers[kind] = ca.nlpsol(name, "ipopt", nlp.sigma, self.ipopt_options)
+            else:
+                raise OptimizerError("solver", kind, "must be power, power_warm or sigma")
+        return nlp.solvers[kind]
+
+    def parameters(self, alpha_crit: float, sigma_ref: float, n: int) -> FloatArray:
+        """The NLP parameter vector for α∘, σ_ref [rad] and slot count n."""
+        p_dom = self.n_domain
+        active = (np.arange(p_dom) < n).astype(float)
+        last = (np.arange(p_dom) == n - 1).astype(float)
+        return np.concatenate([[alpha_crit / DEG, sigma_ref / DEG], active, last])
+
+    def z_from_evaluation(self, ev: SlotEvaluation, row: int, n: int) -> FloatArray:
+        """NLP start vector from a numpy evaluation (α of unreached slots: nearby)."""
+        z0 = np.zeros(4 + self.n_domain)
+        z0[:4] = ev.omega[row] * _OMEGA_TO_SCALED
+        lo, hi = self.spec.alpha_bracket
+        a = ev.alpha[row, :n] / DEG
+        finite = np.flatnonzero(np.isfinite(a))
+        fill = a[finite[-1]] if finite.size else 0.5 * (lo + hi) / DEG
+        z0[4 : 4 + n] = np.clip(np.where(np.isfinite(a), a, fill), lo / DEG, hi / DEG)
+        return np.clip(z0, self._lbx, self._ubx)
+
+    @staticmethod
+    def z_for_n(z: FloatArray, n_from: int, n_to: int) -> FloatArray:
+        """Warm start for slot count ``n_to`` from a solution at ``n_from``."""
+        z1 = z.copy()
+        if n_to > n_from:
+            z1[4 + n_from : 4 + n_to] = z[4 + n_from - 1]  # new slots start at the last α
+        else:
+            z1[4 + n_to :] = 0.0
+        return z1
+
+    def omega_of(self, z: FloatArray) -> FloatArray:
+        """Ω (SI, inside the box) of a solution vector."""
+        return np.clip(z[:4] / _OMEGA_TO_SCALED, self.spec.lower_bounds, self.spec.upper_bounds)
+
+    def end_activity(self, g: FloatArray) -> tuple[bool, bool]:
+        """(start bound active, stop bound active) of the end-of-phase pair.
+
+        Active means within 1 mm of tether: at a kink of P_cyc between n and
+        n ± 1 IPOPT may stop a few µm inside the bound, and trying the
+        neighbour costs one warm-started solve.
+        """
+        base = self.n_domain
+        end_start, end_stop = g[base + 2], g[base + 3]
+        return bool(end_start < _END_ACTIVE), bool(end_stop > -_END_ACTIVE)
+
+    def satisfies_constraints(self, g: FloatArray) -> bool:
+        """The constraint values ``g`` lie within their bounds (to 1e-6, scaled)."""
+        nlp = self.window("fast")
+        tol = 1e-6
+        return bool(np.all(g >= nlp.lbg - tol) and np.all(g <= nlp.ubg + tol))
+
+    def solve(
+        self,
+        alpha_crit: float,
+        sigma_ref: float,
+        n: int,
+        z0: FloatArray,
+        maximise: str,
+        multipliers: tuple[FloatArray, FloatArray] | None = None,
+    ) -> NlpSolution:
+        """Solve on the fast α window; again on the whole bracket if an α sits on
+        a fast-window bound (that bound would then be an artificial constraint)."""
+        out = self._solve_on(alpha_crit, sigma_ref, n, z0, maximise, multipliers, "fast")
+        lo, hi = (math.degrees(b) for b in self.spec.fast_alpha_window)
+        a = out.z[4 : 4 + n]
+        if np.any(a <= lo + 1e-6) or np.any(a >= hi - 1e-6):
+            out = self._solve_on(alpha_crit, sigma_ref, n, z0, maximise, None, "bracket")
+            out = NlpSolution(out.z, out.value, out.success, out.g, out.multipliers, True)
+        return out
+
+    def _solve_on(
+        self,
+        alpha_crit: float,
+        sigma_ref: float,
+        n: int,
+        z0: FloatArray,
+        maximise: str,
+        multipliers: tuple[FloatArray, FloatArray] | None,
+        window: str,
+    ) -> NlpSolution:
+        nlp = self.window(window)
+        par = self.parameters(alpha_crit, sigma_ref, n)
+        z0 = np.clip(z0, nlp.lbx, nlp.ubx)
+        found: tuple[FloatArray, float] | None = None
+        mult: tuple[FloatArray, FloatArray] | None = None
+        if maximise == "power":
+            bounds = {"lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg}
+            if multipliers is None:
+                solver = self.solver("power", window)
+                sol = solver(x0=z0, p=par, **bounds)
+            else:
+                solver = self.solver("power_warm", window)
+                sol = solver(x0=z0, p=par, lam_x0=multipliers[0], lam_g0=multipliers[1], **bounds)
+            found = (np.asarray(sol["x"]).ravel(), -float(sol["f"]) * _POWER_SCALE)
+            mult = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        elif maximise == "sigma":
+            # start value of s: the smallest σ of the reached slots [deg]
+            rows = np.asarray(nlp.sigma_of_z(z0, par)).ravel()[:n]
+            s0 = float(rows.min()) + sigma_ref / DEG
+            solver = self.solver("sigma", window)
+            sol = solver(
+                x0=np.append(z0, s0),
+                p=par,
+                lbx=np.append(nlp.lbx, -90.0),
+                ubx=np.append(nlp.ubx, 90.0),
+                lbg=nlp.lbg,
+                ubg=nlp.ubg,
+            )
+            found = (np.asarray(sol["x"]).ravel()[:-1], -float(sol["f"]) * DEG)
+        else:
+            raise OptimizerError("maximise", maximise, "must be 'power' or 'sigma'")
+        success = solver.stats()["return_status"] in _SUCCESS
+        z = np.clip(found[0], nlp.lbx, nlp.ubx)
+        return NlpSolution(z, found[1], success, np.asarray(sol["g"]).ravel(), mult)

@@ -1,0 +1,34 @@
+"""Per-run metrics of the kite plant's runs, for campaigns (``--metrics``).
+
+:func:`plant_metrics` is the default of ``kitecosim campaign``; the dive's own metrics are
+:func:`orchestrator.dive.scenarios.dive_metrics`.
+"""
+
+from __future__ import annotations
+
+#: the name a campaign's ``--metrics`` gives :func:`plant_metrics` by
+PLANT_METRICS = "orchestrator.kite.metrics:plant_metrics"
+
+
+def plant_metrics(result: object) -> dict[str, float]:
+    """Metrics of any plant run: tension minimum, turbulence maximum, final tether length.
+
+    Parameters
+    ----------
+    result : RunResult
+        A finished run; the signals it did not record are left out.
+
+    Returns
+    -------
+    dict
+        ``tension_min_N`` [N], ``turbulence_max_mps`` [m/s], ``tether_length_end_m`` [m].
+    """
+    data = result.data  # type: ignore[attr-defined]
+    metrics: dict[str, float] = {}
+    if "kite.tension" in data:
+        metrics["tension_min_N"] = float(data["kite.tension"].min())
+    if "wind.turbulence_norm" in data:
+        metrics["turbulence_max_mps"] = float(data["wind.turbulence_norm"].max())
+    if "winch.tether_length" in data:
+        metrics["tether_length_end_m"] = float(data["winch.tether_length"].iloc[-1])
+    return metrics

@@ -1,0 +1,74 @@
+"""The point's schedule from a hand-made description of units: no FMU, no unit instance."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from orchestrator.cosim.schedule import make_plan
+from orchestrator.cosim.ssp import Connection
+from orchestrator.cosim.units import UnitInterface, Variable
+
+
+def interface(
+    inputs: list[str], outputs: list[str], feedthrough: dict[str, set[str]]
+) -> UnitInterface:
+    """A unit's interface with Real inputs and outputs."""
+    variables = {n: Variable(n, "input") for n in inputs}
+    variables.update({n: Variable(n, "output") for n in outputs})
+    return UnitInterface(variables, inputs, outputs, feedthrough)
+
+
+def connect(*pairs: str) -> list[Connection]:
+    """Connections from ``"unit.output -> unit.input"`` strings."""
+    out = []
+    for pair in pairs:
+        src, dst = (side.strip().split(".") for side in pair.split("->"))
+        out.append(Connection(src[0], src[1], dst[0], dst[1]))
+    return out
+
+
+def test_two_units_feeding_through_to_each_other_are_one_algebraic_loop() -> None:
+    """a.y = f(a.u), b.y = g(b.u), a.y -> b.u, b.y -> a.u: one loop of both units,
+    torn at both connections (the tear values are the two outputs)."""
+    units = {
+        "a": interface(["u"], ["y"], {"y": {"u"}}),
+        "b": interface(["u"], ["y"], {"y": {"u"}}),
+    }
+    plan = make_plan(units, connect("a.y -> b.u", "b.y -> a.u"))
+    assert len(plan.loops) == 1
+    assert sorted(plan.loops[0].units) == ["a", "b"]
+    tear = sorted(plan.loops[0].source_index.tolist())
+    assert tear == sorted([plan.signal_index["a.y"], plan.signal_index["b.y"]])
+    assert [g.loop is not None for g in plan.groups] == [True]
+
+
+def test_a_feedthrough_chain_is_evaluated_from_its_source() -> None:
+    """src (no feedthrough) -> g1 -> g2, given in the reverse order: the schedule
+    evaluates g1 before g2, there is no loop, and src is read right after the step."""
+    units = {
+        "g2": interface(["u"], ["y"], {"y": {"u"}}),
+        "g1": interface(["u"], ["y"], {"y": {"u"}}),
+        "src": interface([], ["x"], {}),
+    }
+    plan = make_plan(units, connect("src.x -> g1.u", "g1.y -> g2.u"))
+    assert plan.loops == []
+    assert [g.units for g in plan.groups] == [["g1"], ["g2"]]
+    assert plan.order == ["g1", "g2", "src"]  # scheduled units first, then the others
+    assert plan.fresh_units == ["src"]
+    assert plan.reset_inputs == []  # every source is evaluated before its reader
+
+
+def test_a_path_through_an_input_without_feedthrough_is_no_loop() -> None:
+    """a -> b -> a through b's input that b's output does not depend on (an integrator):
+    no loop, only a is evaluated at the point, and b's input is set at its end."""
+    units = {
+        "a": interface(["u"], ["y"], {"y": {"u"}}),
+        "b": interface(["u"], ["y"], {}),
+    }
+    plan = make_plan(units, connect("a.y -> b.u", "b.y -> a.u"), extrapolating={"b"})
+    assert plan.loops == []
+    assert [g.units for g in plan.groups] == [["a"]]
+    assert plan.reset_inputs == ["b"]  # b is not evaluated by the schedule at all
+    assert plan.extrapolated == ["b"]
+    assert plan.inputs == {"a": ["u"], "b": ["u"]}
+    np.testing.assert_array_equal(plan.input_sources["b"], [plan.signal_index["a.y"]])
