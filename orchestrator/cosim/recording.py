@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from orchestrator.cosim.results import RunResult
-from orchestrator.cosim.scenario import Scenario, StopCondition
+from orchestrator.cosim.scenario import COMPLETED, ERROR, Scenario, StopCondition
 from orchestrator.cosim.units import Unit
 from orchestrator.errors import ScenarioError
 
@@ -58,7 +58,7 @@ class RunState:
     rec_other: list[list[object]] = field(default_factory=list)
     rows: int = 0
     k: int = 0
-    status: str = "completed"
+    status: str = COMPLETED
     reason: str = "stop time reached"
     error: str | None = None
     ended: bool = False
@@ -150,7 +150,7 @@ class RunState:
 
     def fail(self, exc: Exception) -> None:
         """End the run with status ``error`` (units are not terminated)."""
-        self.status, self.reason, self.error = "error", str(exc), str(exc)
+        self.status, self.reason, self.error = ERROR, str(exc), str(exc)
         self.ended = True
 
     def result(

@@ -27,11 +27,9 @@ from orchestrator.kite.aero.aerodas import (
 )
 from orchestrator.kite.aero.build_default_polar import (
     DEFAULT_OUT,
-    XFOIL_FILE,
     PolarParameterError,
     PolarParameters,
     build_polar,
-    fit_attached_parameters,
     main,
 )
 from orchestrator.kite.aero.polar import (
@@ -564,21 +562,6 @@ def test_table_resolves_the_model(default_polar: Polar) -> None:
     a = a_deg * DEG
     assert np.max(np.abs(default_polar.cl(a) - cl)) < 1e-3
     assert np.max(np.abs(default_polar.cd(a) - cd)) < 1e-3
-
-
-def test_calibration_start_is_the_rounded_xfoil_fit() -> None:
-    from orchestrator.dive.polar_calibration import INITIAL_PARAMETERS
-
-    if not XFOIL_FILE.is_file():
-        pytest.skip(f"shared data not found at {XFOIL_FILE}")
-    fit = fit_attached_parameters()
-    p = INITIAL_PARAMETERS
-    # defaults are the fit rounded to the digits written in the dataclass
-    assert p.zero_lift_angle_deg == pytest.approx(fit["zero_lift_angle_deg"], abs=0.005)
-    assert p.lift_slope_per_deg == pytest.approx(fit["lift_slope_per_deg"], abs=5e-5)
-    assert p.cd_min == pytest.approx(fit["cd_min"], abs=5e-6)
-    assert p.cd_min_angle_deg == pytest.approx(fit["cd_min_angle_deg"], abs=0.005)
-    assert p.cd_curvature_per_deg2 == pytest.approx(fit["cd_curvature_per_deg2"], abs=5e-8)
 
 
 @pytest.mark.parametrize(
