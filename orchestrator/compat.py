@@ -45,12 +45,11 @@ MOVED_NAMES: dict[str, str] = {
 }
 
 
-def current_name(spec: str) -> str:
-    """``module:name`` as it is called today (:data:`MOVED_NAMES`, then
-    :data:`MOVED_MODULES` for the module part); other text is returned as it is."""
-    spec = MOVED_NAMES.get(spec, spec)
-    module, sep, name = spec.partition(":")
-    return f"{MOVED_MODULES.get(module, module)}{sep}{name}" if sep else spec
+def moved_name(spec: str) -> str:
+    """``module:name`` with an object that left its old module (:data:`MOVED_NAMES`) given
+    its new name; other text as it is. The module part is then imported with
+    :func:`import_named_module`, which follows the modules that moved whole."""
+    return MOVED_NAMES.get(spec, spec)
 
 
 def import_named_module(name: str) -> ModuleType:

@@ -254,7 +254,6 @@ class FmuUnit(Unit):
         self._out_vr = (c_uint * n_out)(*[self._vr[n] for n in self.interface.output_names])
         self._n_out = n_out
         self._n_out_c = c_size_t(n_out)
-        self._state: c_void_p | None = None
 
     # -- helpers --------------------------------------------------------------
 
@@ -333,10 +332,6 @@ class FmuUnit(Unit):
         cache[id(values)] = ptr
         self._keep[id(values)] = values
         return ptr, values
-
-    def _check(self, function: str, status: int) -> None:
-        if status > 1:
-            raise self.call_error(function, status)
 
     def variable(self, name: str) -> Variable:
         """The variable ``name``; UnitError if the FMU has none of that name."""

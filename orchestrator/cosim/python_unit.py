@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from orchestrator.compat import current_name, import_named_module
+from orchestrator.compat import import_named_module, moved_name
 from orchestrator.cosim.units import Unit, UnitInterface, Variable
 from orchestrator.errors import UnitError
 
@@ -252,7 +252,7 @@ def python_unit_class(spec: str) -> type[PythonUnit]:
     """Resolve a builtin name or a ``module:Class`` path to a PythonUnit subclass."""
     if spec in BUILTIN_UNITS:
         return BUILTIN_UNITS[spec]
-    module_name, _, class_name = current_name(spec).partition(":")
+    module_name, _, class_name = moved_name(spec).partition(":")
     if not class_name:
         raise ValueError(
             f"'{spec}' is neither a builtin ({', '.join(BUILTIN_UNITS)}) nor module:Class"

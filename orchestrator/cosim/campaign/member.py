@@ -16,7 +16,7 @@ import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
-from orchestrator.compat import current_name, import_named_module
+from orchestrator.compat import import_named_module, moved_name
 from orchestrator.cosim.campaign.runs import apply_overrides
 from orchestrator.cosim.scenario import ERROR
 from orchestrator.errors import CampaignError, KitecosimError
@@ -74,7 +74,7 @@ def resolve_metrics(spec: str, option: str = "--metrics") -> Callable[[object], 
         Naming ``option`` and ``spec`` when the text is not ``module:function``, the
         module cannot be imported or has no such function.
     """
-    module, sep, name = current_name(spec).partition(":")
+    module, sep, name = moved_name(spec).partition(":")
     if not sep or not module or not name:
         raise CampaignError(f"{option} {spec!r}: expected module:function")
     try:

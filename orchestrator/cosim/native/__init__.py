@@ -83,11 +83,6 @@ def find_compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
 
 
-def library_path(name: str, cache_dir: Path | None = None, source_dir: Path = SOURCE_DIR) -> Path:
-    """Where the library built from ``<source_dir>/<name>.c`` with :data:`CFLAGS` is cached."""
-    return cached_library_path(name, (source_dir / f"{name}.c").read_bytes(), CFLAGS, cache_dir)
-
-
 def cached_library_path(
     name: str, text: bytes, flags: tuple[str, ...], cache_dir: Path | None = None
 ) -> Path:
@@ -236,7 +231,6 @@ __all__ = [
     "compile_library",
     "find_compiler",
     "function_address",
-    "library_path",
     "load_library",
     "writeable_address",
 ]

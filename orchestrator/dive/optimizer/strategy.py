@@ -197,7 +197,8 @@ class SlotOptimizer:
                 stats.time_s = time.perf_counter() - t0
                 raise self._infeasible(alpha_crit, sigma_ref, best_sigma, stats)
             seeds = [(best_sigma[0], best_sigma[2])]
-        solutions = self._solve_seeds(alpha_crit, sigma_ref, seeds, stats)
+        solutions, solved = self._solve_seeds(alpha_crit, sigma_ref, seeds)
+        stats.add(solved)
         stats.starts = len(seeds)
         # verify with the numpy slot model, best first
         for _, (_, z) in sorted(solutions.items(), key=lambda kv: -kv[1][0]):
@@ -250,10 +251,11 @@ class SlotOptimizer:
         alpha_crit: float,
         sigma_ref: float,
         seeds: Sequence[tuple[int, FloatArray]],
-        stats: SolveStats,
-    ) -> Solutions:
-        """The n-walk from every seed, then the neighbours n ± 1 of the best n."""
+    ) -> tuple[Solutions, SolveStats]:
+        """The n-walk from every seed, then the neighbours n ± 1 of the best n; the
+        solutions, and what their solves did."""
         solutions: Solutions = {}
+        stats = SolveStats()
         for n0, z0 in seeds:
             found, walked = self._walk_n(alpha_crit, sigma_ref, n0, z0, solutions)
             solutions.update(found)
@@ -268,7 +270,7 @@ class SlotOptimizer:
                     found, walked = self._walk_n(alpha_crit, sigma_ref, m, z_m, solutions)
                     solutions.update(found)
                     stats.add(walked)
-        return solutions
+        return solutions, stats
 
     def _walk_n(
         self,
