@@ -90,7 +90,7 @@ def monolithic(reference: Reference) -> tuple[float, int]:
     controller = TrackingController("controller")
     controller.set_parameters({})
     controller.initialize(0.0)
-    out = np.zeros(5)
+    out = np.zeros(len(controller.outputs))
 
     def rhs(_t: float, x: np.ndarray) -> np.ndarray:
         controller.set_inputs(np.array([*x, 10.0, 0.0, 0.0, *reference.evaluate(x[0])]))

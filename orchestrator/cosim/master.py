@@ -16,8 +16,8 @@ At every communication point t_k = t_0 + k·h (k an integer counter):
    once, as libcosim's fixed-step algorithm does (feedthrough paths lag by one
    step). With every unit an FMU, the step of all units is one call of a C
    kernel (``orchestrator/cosim/native/jacobi_kernel.c``; same calls, same results).
-   In the default mode without step retries, a system of FMUs and stateless
-   Python units with a native twin (a C function computing their outputs) runs
+   In the default mode without step retries, a system of FMUs and function
+   units (stateless Python units whose outputs a casadi Function computes) runs
    whole steps, loop solves, records and stop tests included, in a C kernel
    (``orchestrator/cosim/native/gs_kernel.c``; same calls, same results).
 2. Record the point and test the stop conditions on consistent values.

@@ -10,16 +10,12 @@ master can save and restore it.
 from __future__ import annotations
 
 import copy
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from orchestrator.compat import import_named_module, moved_name
 from orchestrator.cosim.units import Unit, UnitInterface, Variable
 from orchestrator.errors import UnitError
-
-if TYPE_CHECKING:
-    from orchestrator.cosim.native import NativeBlock
 
 
 class PythonUnit(Unit):
@@ -75,16 +71,6 @@ class PythonUnit(Unit):
 
     def advance(self, time: float, step: float) -> None:
         """Advance the internal state from ``time`` by ``step`` [s] (inputs held)."""
-
-    def native_block(self) -> NativeBlock | None:
-        """This unit's ``evaluate`` as a C function, or None (the default).
-
-        A stateless unit (no ``advance``, no ``state_attributes``) may return
-        one (:mod:`orchestrator.dive.native_blocks`) computing bit for bit what
-        :meth:`evaluate` computes; the master's Gauss-Seidel kernel then runs
-        whole steps in C. Return None from a subclass that changes ``evaluate``.
-        """
-        return None
 
     def invalidate_outputs(self) -> None:
         """Evaluate afresh at the next :meth:`get_outputs`: ``u`` or the time changed

@@ -54,10 +54,32 @@ __all__ = [
     "KiteModel",
     "KiteModelError",
     "KiteParameters",
+    "PARAMETER_SOURCES",
     "MathNamespace",
     "force_balance",
     "robustness_index",
 ]
+
+
+#: field of :class:`KiteParameters` -> (unit, variable) of the plant FMU that declares it:
+#: the one place its default and admissible range come from
+PARAMETER_SOURCES: dict[str, tuple[str, str]] = {
+    "mass": ("KitePlant", "mass"),
+    "area": ("KitePlant", "area"),
+    "rho_air": ("KitePlant", "rho_air"),
+    "gravity": ("KitePlant", "gravity"),
+    "tether_diameter": ("KitePlant", "tether_diameter"),
+    "tether_density": ("KitePlant", "tether_density"),
+    "tether_drag_coefficient": ("KitePlant", "tether_drag_coefficient"),
+    "k_alpha": ("KitePlant", "k_alpha"),
+    "drum_radius": ("WinchMotor", "drum_radius"),
+    "drum_inertia": ("WinchMotor", "inertia"),
+    "torque_constant": ("WinchMotor", "torque_constant"),
+}
+
+
+def _declared_start(field_name: str) -> float:
+    return real_start(*PARAMETER_SOURCES[field_name])
 
 
 @dataclass(frozen=True)
@@ -90,17 +112,17 @@ class KiteParameters:
         k_m [N·m/V].
     """
 
-    mass: float = real_start("KitePlant", "mass")
-    area: float = real_start("KitePlant", "area")
-    rho_air: float = real_start("KitePlant", "rho_air")
-    gravity: float = real_start("KitePlant", "gravity")
-    tether_diameter: float = real_start("KitePlant", "tether_diameter")
-    tether_density: float = real_start("KitePlant", "tether_density")
-    tether_drag_coefficient: float = real_start("KitePlant", "tether_drag_coefficient")
-    k_alpha: float = real_start("KitePlant", "k_alpha")
-    drum_radius: float = real_start("WinchMotor", "drum_radius")
-    drum_inertia: float = real_start("WinchMotor", "inertia")
-    torque_constant: float = real_start("WinchMotor", "torque_constant")
+    mass: float = _declared_start("mass")
+    area: float = _declared_start("area")
+    rho_air: float = _declared_start("rho_air")
+    gravity: float = _declared_start("gravity")
+    tether_diameter: float = _declared_start("tether_diameter")
+    tether_density: float = _declared_start("tether_density")
+    tether_drag_coefficient: float = _declared_start("tether_drag_coefficient")
+    k_alpha: float = _declared_start("k_alpha")
+    drum_radius: float = _declared_start("drum_radius")
+    drum_inertia: float = _declared_start("drum_inertia")
+    torque_constant: float = _declared_start("torque_constant")
 
     def __post_init__(self) -> None:
         for name in ("mass", "area", "rho_air", "drum_radius"):

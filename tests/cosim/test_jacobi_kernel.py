@@ -55,19 +55,15 @@ def run_both(scenario: object) -> tuple[object, object]:
 
 
 @needs_compiler
-@pytest.mark.parametrize("name", ["jacobi_kernel", "gs_kernel", "native_blocks"])
+@pytest.mark.parametrize("name", ["jacobi_kernel", "gs_kernel"])
 def test_kernel_sources_are_warning_free_c11(tmp_path: Path, name: str) -> None:
-    """Every C source of the master's kernels (orchestrator/cosim/native) and of the dive's
-    native blocks (orchestrator/dive) compiles as C11 with -Wall -Wextra -Wpedantic -Werror
-    (the runtime build drops only -Werror, so that a newer compiler's new warning cannot
-    cost the fast path)."""
+    """Every C source of the master's kernels (orchestrator/cosim/native) compiles as C11
+    with -Wall -Wextra -Wpedantic -Werror (the runtime build drops only -Werror, so that
+    a newer compiler's new warning cannot cost the fast path). The package holds no
+    other C: blocks are casadi Functions, their C is generated."""
     sources = {p.stem: p for p in native.SOURCE_DIR.glob("*.c")}
-    sources |= {p.stem: p for p in (REPO_ROOT / "orchestrator" / "dive").glob("*.c")}
-    assert set(sources) == {
-        "jacobi_kernel",
-        "gs_kernel",
-        "native_blocks",
-    }  # a new kernel joins the list above
+    sources |= {p.stem: p for p in (REPO_ROOT / "orchestrator").rglob("*.c")}
+    assert set(sources) == {"jacobi_kernel", "gs_kernel"}  # a new kernel joins the list above
     source = sources[name]
     command = [native.find_compiler(), *native.CFLAGS, "-Werror", str(source)]
     proc = subprocess.run(

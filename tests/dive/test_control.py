@@ -52,7 +52,7 @@ def control(
 ) -> tuple[float, float]:  # noqa: ANN001, E501
     theta, dtheta, r, dr, alpha0 = x
     c.set_inputs(np.array([theta, dtheta, r, dr, alpha0, *wind, *ref.evaluate(theta)]))
-    out = np.zeros(5)
+    out = np.zeros(len(c.outputs))
     c.get_outputs(out)
     return out[0], out[1]
 
@@ -99,11 +99,11 @@ def test_singularity_guard_keeps_the_pitch_input_bounded() -> None:
     dr = math.sin(theta) * 10.0  # W_er = sinθ W_x − ṙ = 0
     x = np.array([theta, -3 * DEG, r, dr, 2 * DEG])
     u_alpha, _ = control(c, x, ref)
-    out = np.zeros(5)
+    out = np.zeros(len(c.outputs))
     c.get_outputs(out)
     fb = model.numeric_balance(x[0], x[1], x[2], x[3], alpha0=x[4])
     assert abs(float(fb.delta_alpha)) < 1e-9
-    assert out[4] == 1.0  # the guard is active
+    assert out[c.outputs.index("guard")] == 1.0  # the guard is active
     assert abs(u_alpha) <= 50.0
 
 
@@ -144,43 +144,62 @@ def test_cosimulated_dive_tracks_its_reference(fmu_paths: dict[str, Path]) -> No
     assert result.end_values["winch.tether_length"] == pytest.approx(400.0, abs=0.05)
 
 
-def test_controller_polar_is_read_again_when_its_file_changes(tmp_path: Path) -> None:
+def test_controller_polar_is_read_again_when_its_file_changes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Campaign workers start the controller for every run from a cached parse of its
     polar; an edited file (other size or mtime) must not be served from that cache."""
+    import orchestrator.dive.control as control_module
+
+    reads: list[str] = []
+
+    def counted(path: str) -> object:
+        reads.append(path)
+        return read_polar(path)
+
+    monkeypatch.setattr(control_module, "read_polar", counted)
     polar = tmp_path / "polar.csv"
     lines = DEFAULT_POLAR.read_text().splitlines()
     polar.write_text("\n".join(lines) + "\n")
     first = make_controller(polar_file=str(polar))
     again = make_controller(polar_file=str(polar))
-    assert again._polar is first._polar  # the same parse, not a new one
+    assert len(reads) == 1  # the same parse, not a new one
+    assert np.array_equal(again.tables[0], first.tables[0])
     short = [ln for ln in lines if ln.startswith(("#", "alpha")) or float(ln.split(",")[0]) <= 30]
     polar.write_text("\n".join(short) + "\n")
     edited = make_controller(polar_file=str(polar))
-    assert edited._polar is not first._polar
-    assert edited._polar.knots[-1] == pytest.approx(30 * DEG)
+    assert len(reads) == 2
+    knots = edited.tables[0][: edited.tables[0].size // 5]  # the table starts with the knots
+    assert knots[-1] == pytest.approx(30 * DEG)
+    assert first.tables[0].size > edited.tables[0].size
 
 
-def test_threads_asking_at_once_share_one_build_of_the_controller_functions() -> None:
-    """casadi symbolics are not thread-safe: the controller's casadi functions (and the
-    start model) are built once per process under one lock. Four threads asking at the
-    same moment for functions not built yet get the same object; without the lock each
-    builds its own, concurrently."""
+def test_threads_asking_at_once_share_one_build_of_the_controller_block() -> None:
+    """casadi symbolics are not thread-safe: the controller's block (its casadi Function),
+    its compiled code and the start model are built once per process under one lock.
+    Four threads asking at the same moment for a block, its compilation and a model not
+    built yet get the same objects; without the lock each builds its own, concurrently."""
     import dataclasses
     import threading
 
-    from orchestrator.dive.control import _cached_model, _native_control_functions
+    from orchestrator.cosim.function_unit import _compiled
+    from orchestrator.dive.blocks import controller_block
+    from orchestrator.dive.control import _cached_model
     from orchestrator.kite.model import KiteParameters
 
     params = dataclasses.replace(KiteParameters(), mass=KiteParameters().mass + 0.123)
     polar = str(Path(DEFAULT_POLAR).resolve())
     version = (polar, Path(polar).stat().st_mtime_ns, Path(polar).stat().st_size)
     together = threading.Barrier(4)
-    functions: list[object] = []
+    blocks: list[object] = []
+    compiled: list[object] = []
     models: list[object] = []
 
     def ask() -> None:
         together.wait()
-        functions.append(_native_control_functions(params))
+        block = controller_block(37)  # a knot count no other test builds
+        blocks.append(block)
+        compiled.append(_compiled(block))
         models.append(_cached_model(*version, params))
 
     threads = [threading.Thread(target=ask) for _ in range(4)]
@@ -188,6 +207,7 @@ def test_threads_asking_at_once_share_one_build_of_the_controller_functions() ->
         thread.start()
     for thread in threads:
         thread.join()
-    assert len(functions) == len(models) == 4  # no thread died
-    assert all(f is functions[0] for f in functions)
+    assert len(blocks) == len(compiled) == len(models) == 4  # no thread died
+    assert all(b is blocks[0] for b in blocks)
+    assert all(c is compiled[0] for c in compiled)
     assert all(m is models[0] for m in models)

@@ -1,15 +1,16 @@
 """C kernels of the master, compiled at first use and loaded through ctypes.
 
 The C sources live beside this file: ``jacobi_kernel.c``, the fast path of the
-Jacobi mode (:mod:`orchestrator.cosim.native.jacobi`), and ``gs_kernel.c``, the fast path of
-the default mode (:mod:`orchestrator.cosim.native.gauss_seidel`). A layer above may bring
-its own C source (the dive's native blocks, :mod:`orchestrator.dive.native_blocks`) and
-hand the kernel a :class:`NativeBlock`. :func:`load_library` compiles one with the C
-compiler (``$CC``, else ``cc`` or ``gcc``) into a cache folder, ``$KITECOSIM_CACHE`` or
-``build/native`` in the repository, under a name keyed by a hash of the source and the
-flags (a changed kernel gets a new library; concurrent builders agree through an atomic
-rename), and loads it. Without a working compiler it warns once and returns None: callers
-then take their pure-Python path, with the same results.
+Jacobi mode (:mod:`orchestrator.cosim.native.jacobi`), and ``gs_kernel.c``, the fast path
+of the default mode (:mod:`orchestrator.cosim.native.gauss_seidel`), which calls the
+casadi-generated C of function units (:mod:`orchestrator.cosim.native.casadi_native`,
+built through :func:`compile_library` into the same cache). :func:`load_library`
+compiles a kernel with the C compiler (``$CC``, else ``cc`` or ``gcc``) into a cache
+folder, ``$KITECOSIM_CACHE`` or ``build/native`` in the repository, under a name keyed
+by a hash of the source and the flags (a changed kernel gets a new library; concurrent
+builders agree through an atomic rename), and loads it. Without a working compiler it
+warns once and returns None: callers then take their pure-Python path, with the same
+results.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ import shutil
 import subprocess
 import tempfile
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -44,38 +44,7 @@ if os.environ.get("KITECOSIM_NATIVE_SANITIZE") == "1":
         "-fno-sanitize-recover=all",
     )
 
-_loaded: dict[str, ctypes.CDLL | None] = {}  # by source path without .c
-
-
-@dataclass
-class NativeBlock:
-    """A stateless Python unit's ``evaluate`` as a C function bound to its parameter struct.
-
-    The Gauss-Seidel kernel calls ``function(block, u, y)`` instead of the Python method;
-    a non-zero return is a failed evaluation whose reason is the struct's ``message``.
-
-    Attributes
-    ----------
-    function : int
-        Address of ``int evaluate(void *block, const double *u, double *y)``.
-    block : int
-        Address of the struct passed as ``block``.
-    struct : ctypes.Structure
-        That struct; its ``message`` field (a char array) holds the reason of a failed
-        evaluation.
-    keep : tuple
-        Objects the struct points into, kept alive with it.
-    """
-
-    function: int
-    block: int
-    struct: ctypes.Structure
-    keep: tuple = ()
-
-    @property
-    def message(self) -> str:
-        """Why the last evaluation failed."""
-        return bytes(self.struct.message).split(b"\0", 1)[0].decode(errors="replace")
+_loaded: dict[str, ctypes.CDLL | None] = {}  # by source path without .c (SOURCE_DIR / name)
 
 
 def find_compiler() -> str | None:
@@ -153,9 +122,8 @@ def build_library(
     name: str,
     cache_dir: Path | None = None,
     compiler: str | None = None,
-    source_dir: Path = SOURCE_DIR,
 ) -> Path | None:
-    """Compile ``<source_dir>/<name>.c`` into the cache, if not there yet.
+    """Compile the kernel ``<name>.c`` of this package into the cache, if not there yet.
 
     Parameters
     ----------
@@ -165,9 +133,6 @@ def build_library(
         Cache folder; :data:`CACHE_DIR` by default.
     compiler : str, optional
         Compiler executable; :func:`find_compiler` by default.
-    source_dir : Path
-        Folder of the source: this package's by default (the master's kernels); a layer
-        above passes its own (the dive's native blocks).
 
     Returns
     -------
@@ -175,22 +140,22 @@ def build_library(
         The shared library, or None (with a RuntimeWarning saying why) when
         there is no compiler or the build fails.
     """
-    source = source_dir / f"{name}.c"
+    source = SOURCE_DIR / f"{name}.c"
     if not source.exists():  # an install without the C sources
         return _unavailable(name, f"{source} is missing")
     library, problem = compile_library(name, source.read_bytes(), CFLAGS, cache_dir, compiler)
     return library if library is not None else _unavailable(name, problem)
 
 
-def load_library(name: str, source_dir: Path = SOURCE_DIR) -> ctypes.CDLL | None:
-    """The library of ``<source_dir>/<name>.c`` loaded (built first if needed); None without
+def load_library(name: str) -> ctypes.CDLL | None:
+    """The library of the kernel ``<name>.c`` loaded (built first if needed); None without
     a compiler.
 
     Built and loaded once per process; a failure is warned about once.
     """
-    key = str(source_dir / name)
+    key = str(SOURCE_DIR / name)
     if key not in _loaded:
-        library = build_library(name, source_dir=source_dir)
+        library = build_library(name)
         loaded = None
         if library is not None:
             try:
@@ -225,7 +190,6 @@ def _unavailable(name: str, why: str) -> None:
 __all__ = [
     "CACHE_DIR",
     "CFLAGS",
-    "NativeBlock",
     "build_library",
     "cached_library_path",
     "compile_library",

@@ -16,7 +16,8 @@ import ctypes
 import functools
 import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import TypeVar
 
 import casadi as ca
@@ -51,6 +52,38 @@ def built_once(maxsize: int) -> Callable[[Callable[..., _Built]], Callable[..., 
         return get
 
     return decorate
+
+
+@dataclass(frozen=True, eq=False)
+class CasadiBinding:
+    """A compiled casadi function bound to caller-owned arrays, for calls from C.
+
+    ``function(arg, res, iw, w, 0)`` reads input ``i`` from ``inputs[i]`` and writes
+    output ``j`` into ``outputs[j]`` (casadi's C function ABI, ``casadi_int`` = ``long
+    long``); the work arrays are this binding's own.
+
+    Attributes
+    ----------
+    name : str
+        The function's name.
+    function : int
+        Address of ``int f(const double **arg, double **res, long long *iw, double *w, int mem)``;
+        a non-zero return is the failure :func:`call_failure` describes.
+    arg, res : int
+        Addresses of the argument and result pointer arrays.
+    iw, w : int
+        Addresses of the integer and real work arrays.
+    keep : tuple
+        The objects those addresses point into, kept alive with the binding.
+    """
+
+    name: str
+    function: int
+    arg: int
+    res: int
+    iw: int
+    w: int
+    keep: tuple
 
 
 class NativeFunction:
@@ -142,31 +175,82 @@ class NativeFunction:
 
         return call
 
-    def c_handle(self) -> tuple[int, int, int, object, object] | None:
-        """The compiled function for calls from C, or None without native code.
-
-        ``(function, arg, res, iw, w)``: the address of the generated
-        ``int f(const double **arg, double **res, long long *iw, double *w, int mem)``
-        and of this object's argument and result pointer arrays (into the input
-        and output buffers ``__call__`` uses) and work arrays.
-        """
+    def bind(
+        self, inputs: Sequence[np.ndarray], outputs: Sequence[np.ndarray]
+    ) -> CasadiBinding | None:
+        """The compiled function on the caller's arrays (float64, contiguous, one per
+        input and output of the function's sizes), or None without native code."""
         fn = self._fn
         if fn is None:
             return None
-        return (
-            ctypes.cast(fn, ctypes.c_void_p).value,
-            ctypes.addressof(self._arg),
-            ctypes.addressof(self._res),
-            self._iw,
-            self._w,
+        f = self.function
+        for kind, arrays, count, size in (
+            ("input", inputs, self.n_in, f.nnz_in),
+            ("output", outputs, self.n_out, f.nnz_out),
+        ):
+            if len(arrays) != count:
+                raise ValueError(f"{self.name}: {len(arrays)} {kind} arrays for {count} {kind}s")
+            for i, a in enumerate(arrays):
+                if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != size(i):
+                    raise ValueError(f"{self.name}: {kind} {i} is not {size(i)} contiguous doubles")
+        dbl_p = ctypes.POINTER(ctypes.c_double)
+        arg = (dbl_p * max(f.sz_arg(), 1))(*[a.ctypes.data_as(dbl_p) for a in inputs])
+        res = (dbl_p * max(f.sz_res(), 1))(*[r.ctypes.data_as(dbl_p) for r in outputs])
+        iw = (ctypes.c_longlong * max(f.sz_iw(), 1))()
+        w = (ctypes.c_double * max(f.sz_w(), 1))()
+        return CasadiBinding(
+            name=self.name,
+            function=ctypes.cast(fn, ctypes.c_void_p).value,  # type: ignore[arg-type]
+            arg=ctypes.addressof(arg),
+            res=ctypes.addressof(res),
+            iw=ctypes.addressof(iw),
+            w=ctypes.addressof(w),
+            keep=(arg, res, iw, w, tuple(inputs), tuple(outputs), self),
         )
+
+    def bound_call(
+        self, inputs: Sequence[np.ndarray], outputs: Sequence[np.ndarray]
+    ) -> Callable[[], None]:
+        """A call without arguments that evaluates the function from ``inputs`` into
+        ``outputs`` in place (the caller's arrays, as :meth:`bind` takes them): no copies,
+        about a microsecond natively; casadi's own evaluation without native code.
+
+        Raises (when called) the error of :func:`call_failure` on a failed evaluation.
+        """
+        binding = self.bind(inputs, outputs)
+        name = self.name
+        if binding is None:
+            function = self.function
+
+            def evaluate_in_casadi() -> None:
+                values = function(*inputs)
+                values = values if isinstance(values, tuple | list) else [values]
+                for out, value in zip(outputs, values, strict=True):
+                    out[:] = np.asarray(value).ravel(order="F")
+
+            return evaluate_in_casadi
+        fn = self._fn
+        arg, res, iw, w = binding.keep[:4]
+
+        def evaluate_natively() -> None:
+            if fn(arg, res, iw, w, 0) != 0:  # type: ignore[misc]
+                raise call_failure(name)
+
+        evaluate_natively.binding = binding  # type: ignore[attr-defined]  # keeps it alive
+        return evaluate_natively
 
     def __call__(self, *inputs: object) -> list[np.ndarray]:
         for buf, value in zip(self._in, inputs, strict=True):
             buf[:] = value
         if self._call() != 0:
-            raise RuntimeError(f"casadi function {self.name} failed")
+            raise call_failure(self.name)
         return self._out
+
+
+def call_failure(name: str) -> RuntimeError:
+    """The error of a call of compiled function ``name`` that returned non-zero (from
+    Python or from C: one text)."""
+    return RuntimeError(f"casadi function {name} failed")
 
 
 def native(function: ca.Function) -> NativeFunction:

@@ -9,14 +9,20 @@ arrival (the record row, the stop conditions), with the same calls in the same
 order on the same buffers, so the results are bit-identical.
 
 It applies when every unit is an :class:`~orchestrator.cosim.fmu.FmuUnit` or a
-stateless :class:`~orchestrator.cosim.python_unit.PythonUnit` whose outputs a C
-function computes (:meth:`~orchestrator.cosim.python_unit.PythonUnit.native_block`,
-see :func:`native_function_unit`), steps are not retried and every recorded signal
-is a Real output; algebraic loops are solved in C as
+:class:`~orchestrator.cosim.function_unit.FunctionUnit` (a stateless unit whose outputs
+a casadi Function computes: the kernel calls its generated C through casadi's function
+ABI, :meth:`~orchestrator.cosim.function_unit.FunctionUnit.native_call`; see
+:func:`function_unit_call`), steps are not retried and every recorded signal is a Real
+output; algebraic loops are solved in C as
 :func:`orchestrator.cosim.loops.solve_loop` solves them (the same arithmetic);
 otherwise :meth:`GaussSeidelKernel.build` returns None and the master keeps the
 Python path. FMUs are called through
 :meth:`~orchestrator.cosim.fmu.FmuUnit.native_handles`.
+
+A function unit's failed evaluation inside the kernel (a non-zero status output, an
+output that is not finite: :meth:`~orchestrator.cosim.function_block.FunctionBlock.failure`)
+ends the run with the error the Python path raises, built from the unit's ``u`` and
+``y`` as the kernel's call left them (:meth:`GaussSeidelKernel.error`).
 """
 
 from __future__ import annotations
@@ -24,14 +30,16 @@ from __future__ import annotations
 import ctypes
 import functools
 from collections.abc import Sequence
-from ctypes import POINTER, byref, c_double, c_int, c_long, c_size_t, c_void_p
+from ctypes import POINTER, byref, c_double, c_int, c_long, c_size_t, c_ssize_t, c_void_p
 from dataclasses import dataclass
 
 import numpy as np
 
 from orchestrator.cosim.fmu import FmuUnit
+from orchestrator.cosim.function_unit import FunctionUnit
 from orchestrator.cosim.loops import LoopState
-from orchestrator.cosim.native import NativeBlock, load_library, writeable_address
+from orchestrator.cosim.native import load_library, writeable_address
+from orchestrator.cosim.native.casadi_native import CasadiBinding, call_failure
 from orchestrator.cosim.native.unit_binding import (
     BUFFER_FIELDS,
     UnitBuffers,
@@ -45,7 +53,8 @@ from orchestrator.errors import LoopError, UnitError
 BUDGET, END, STOP, FAILED = 0, 1, 2, 3
 PHASE_FUNCTIONS = ("fmi2SetRealInputDerivatives", "fmi2DoStep", "fmi2SetReal", "fmi2GetReal")
 _DO_STEP, _LOOP = 1, 4  # KC_GS_DO_STEP, KC_GS_LOOP (PHASE_FUNCTIONS gives the others)
-_FMU, _NATIVE_FUNCTION = 0, 1  # KC_KIND_* in gs_kernel.c
+_FMU, _CASADI = 0, 1  # KC_KIND_* in gs_kernel.c
+_ERROR = 3  # KC_ERROR: a function unit's casadi function returned non-zero
 ACTION_GET, ACTION_SET_GET, ACTION_LOOP = 0, 1, 2  # KC_ACTION_* in gs_kernel.c
 _SINGULAR = 2  # KC_LOOP_SINGULAR
 
@@ -83,11 +92,15 @@ class KcGsUnit(ctypes.Structure):
         ("in_vr", c_void_p),
         ("in_order", c_void_p),
         ("out_vr", c_void_p),
-        ("evaluate", c_void_p),
-        ("context", c_void_p),
+        ("function", c_void_p),
+        ("arg", c_void_p),
+        ("res", c_void_p),
+        ("iw", c_void_p),
+        ("w", c_void_p),
         ("u", c_void_p),
         ("u_index", c_void_p),
         ("y_unit", c_void_p),
+        ("status_index", c_ssize_t),
         *BUFFER_FIELDS,
         ("in_prev", c_void_p),
         ("in_slope", c_void_p),
@@ -198,44 +211,59 @@ class GsSystem:
 
 
 @dataclass(frozen=True, eq=False)
-class NativeFunctionUnit:
-    """A stateless Python unit whose outputs a C function computes, as the kernel calls it.
+class FunctionUnitCall:
+    """A function unit as the kernel calls it.
 
     Attributes
     ----------
-    unit : PythonUnit
+    unit : FunctionUnit
         The unit.
-    native : NativeBlock
-        Its C function and the struct it is called with.
-    u : ndarray
-        The unit's whole input vector.
+    binding : CasadiBinding
+        Its compiled function bound to its own ``u``, parameters, tables and ``y``.
     u_index : ndarray
         Where each connected input goes in ``u``.
-    y : ndarray
-        The unit's outputs, written by the function.
+    status_index : int
+        Position of the block's status output in ``y``; -1 when it has none.
     """
 
-    unit: PythonUnit
-    native: NativeBlock
-    u: np.ndarray
+    unit: FunctionUnit
+    binding: CasadiBinding
     u_index: np.ndarray
-    y: np.ndarray
+    status_index: int
+
+    def error(self, status: int) -> UnitError:
+        """The Python path's error for the kernel's failed evaluation with ``status``
+        (:data:`_ERROR`: the function failed; else the block's failure at ``u``, ``y``),
+        at the unit's time: what :meth:`FunctionUnit.evaluate` raises, wrapped as
+        :meth:`PythonUnit.get_outputs` wraps it."""
+        unit = self.unit
+        try:
+            if status == _ERROR:
+                raise call_failure(self.binding.name)
+            unit.block.raise_failure(unit.name, unit.time, unit.u, unit.y)
+        except UnitError as exc:
+            return exc
+        except Exception as exc:
+            return UnitError(unit.name, "evaluate", "exception", unit.time, repr(exc))
+        raise ValueError(f"unit '{unit.name}': the kernel failed a valid evaluation")  # a bug
 
 
-def native_function_unit(unit: object) -> NativeFunctionUnit | None:
-    """The unit as the kernel calls it, if it is a stateless Python unit with a C function
-    for its outputs and the base class's calls (which the kernel reproduces); else None."""
-    if not isinstance(unit, PythonUnit) or unit.state_attributes:
+def function_unit_call(unit: object) -> FunctionUnitCall | None:
+    """The unit as the kernel calls it, if it is a :class:`FunctionUnit` with native code,
+    no state and the base class's calls (which the kernel reproduces); else None."""
+    if not isinstance(unit, FunctionUnit) or unit.state_attributes:
         return None
     cls = type(unit)
     for method in ("set_inputs", "get_outputs", "do_step", "advance"):
         if getattr(cls, method) is not getattr(PythonUnit, method):
             return None
-    native = unit.native_block()
-    if native is None:
+    binding = unit.native_call()
+    if binding is None:
         return None
     u_index = np.array([unit.inputs.index(n) for n in unit.connected_inputs], dtype=np.intp)
-    return NativeFunctionUnit(unit, native, unit.u, u_index, unit.y)
+    status = unit.block.status
+    status_index = -1 if status is None else unit.block.outputs.index(status)
+    return FunctionUnitCall(unit, binding, u_index, status_index)
 
 
 class GaussSeidelKernel:
@@ -249,15 +277,15 @@ class GaussSeidelKernel:
         The loaded ``gs_kernel`` library.
     system : GsSystem
         The units, buffers, schedule, record and settings.
-    functions : sequence of NativeFunctionUnit or None
-        Per unit of ``system.units``: its C function, or None for an FMU unit.
+    functions : sequence of FunctionUnitCall or None
+        Per unit of ``system.units``: its compiled function, or None for an FMU unit.
     """
 
     def __init__(
         self,
         library: ctypes.CDLL,
         system: GsSystem,
-        functions: Sequence[NativeFunctionUnit | None],
+        functions: Sequence[FunctionUnitCall | None],
     ) -> None:
         self.units = [b.unit for b in system.units]
         self.functions = list(functions)
@@ -279,7 +307,7 @@ class GaussSeidelKernel:
         self._call = functools.partial(function, byref(self._ctx))
 
     def _bind_units(self, system: GsSystem) -> ctypes.Array:
-        """The kernel's unit structs: buffers, and FMU calls or the C function."""
+        """The kernel's unit structs: buffers, and FMU calls or the compiled function."""
         slots = (KcGsUnit * len(self.units))()
         for slot, buffers, function in zip(slots, system.units, self.functions, strict=True):
             bind_buffers(slot, buffers, system.y, self._keep)
@@ -293,16 +321,18 @@ class GaussSeidelKernel:
                     slot.set_derivatives = handles.set_input_derivatives
                     slot.in_order = handles.in_order
                 continue
-            if function.u_index.size != slot.n_in or slot.n_out != function.y.size:
+            unit, binding = function.unit, function.binding
+            if function.u_index.size != slot.n_in or slot.n_out != unit.y.size:
                 raise ValueError(f"unit '{buffers.name}': buffer sizes do not match its interface")
             self._keep += [function.u_index, function]
-            slot.kind = _NATIVE_FUNCTION
+            slot.kind = _CASADI
             slot.stale = 1
-            slot.evaluate = function.native.function
-            slot.context = function.native.block
-            slot.u = writeable_address(function.u, "a unit's input vector")
+            slot.function = binding.function
+            slot.arg, slot.res, slot.iw, slot.w = binding.arg, binding.res, binding.iw, binding.w
+            slot.u = writeable_address(unit.u, "a unit's input vector")
             slot.u_index = function.u_index.ctypes.data
-            slot.y_unit = writeable_address(function.y, "a unit's output vector")
+            slot.y_unit = writeable_address(unit.y, "a unit's output vector")
+            slot.status_index = function.status_index
         return slots
 
     def _bind_loop(
@@ -381,13 +411,13 @@ class GaussSeidelKernel:
     def build(cls, system: GsSystem) -> GaussSeidelKernel | None:
         """The kernel for this system, or None where it does not apply: a unit is
         neither an :class:`FmuUnit` (exactly: a subclass may change the calls) nor a
-        :func:`native_function_unit`, or the library cannot be built."""
-        functions: list[NativeFunctionUnit | None] = []
+        :func:`function_unit_call`, or the library cannot be built."""
+        functions: list[FunctionUnitCall | None] = []
         for buffers in system.units:
             if type(buffers.unit) is FmuUnit:
                 functions.append(None)
                 continue
-            function = native_function_unit(buffers.unit)
+            function = function_unit_call(buffers.unit)
             if function is None:
                 return None
             functions.append(function)
@@ -470,8 +500,7 @@ class GaussSeidelKernel:
         unit = self.units[ctx.failed_unit]
         function = self.functions[ctx.failed_unit]
         if function is not None:
-            message = function.native.message
-            return UnitError(unit.name, "evaluate", "error", unit.time, message)  # type: ignore[attr-defined]
+            return function.error(ctx.status)
         return unit.call_error(PHASE_FUNCTIONS[ctx.phase], ctx.status)  # type: ignore[attr-defined]
 
 
@@ -489,6 +518,6 @@ __all__ = [
     "GsSchedule",
     "GsSettings",
     "GsSystem",
-    "NativeFunctionUnit",
-    "native_function_unit",
+    "FunctionUnitCall",
+    "function_unit_call",
 ]

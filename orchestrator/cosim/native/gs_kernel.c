@@ -1,9 +1,10 @@
 /* gs_kernel.c -- many Gauss-Seidel communication steps of a whole system in one call.
  *
  * The native fast path of the master's default mode (algorithm = "gauss-seidel",
- * no step retries), for systems whose units are all FMUs or native-function units
- * (stateless Python units whose outputs a C function computes: a NativeBlock of
- * orchestrator/cosim/native). Per step it does what the Python algorithm
+ * no step retries), for systems whose units are all FMUs or function units
+ * (stateless Python units whose outputs a casadi Function computes: a FunctionUnit of
+ * orchestrator/cosim/function_unit.py, called here through casadi's C function ABI
+ * on the unit's own arrays). Per step it does what the Python algorithm
  * (orchestrator/cosim/algorithms/gauss_seidel.py) and the run's arrival at the next
  * point (orchestrator/cosim/recording.py) do, with the same calls in the same order
  * on the same buffers, so the results are bit-identical:
@@ -12,7 +13,7 @@
  *      if k > 0: slope = (in_buf - in_prev) / h, fmi2SetRealInputDerivatives;
  *      then in_prev = in_buf                          (phase KC_GS_SLOPES)
  *   2. fmi2DoStep(t, h, fmi2True) of every FMU in the master's order; a
- *      native-function unit is marked stale            (phase KC_GS_DO_STEP)
+ *      function unit is marked stale                  (phase KC_GS_DO_STEP)
  *   3. k = k + 1, t = start + k h, and the point (GaussSeidel.solve_point):
  *      the reads of fresh outputs, the scheduled actions (gather a unit's
  *      inputs from y and set them, then get its outputs into y), the final
@@ -25,18 +26,23 @@
  *   5. the stop conditions, in their order: the first value below its lower
  *      or above its upper bound ends the run.
  *
+ * A function unit's evaluation fails as FunctionBlock.failure defines it: its status
+ * output (if it has one) is not 0, or an output is not finite (status KC_DISCARD); or
+ * the casadi function itself returns non-zero (KC_ERROR). The Python side turns that
+ * into the Python path's error from the unit's u and y, which the call left in place.
+ *
  * kc_gs_run does that up to max_steps times and returns KC_GS_BUDGET (steps
  * left to do), KC_GS_END (k reached n_steps), KC_GS_STOP (stop_hit is the
- * condition) or KC_GS_FAILED (failed_unit, phase, status; for a native-function
- * unit the message is in its context struct; for a loop failed_unit is the loop,
- * status 1 if it did not converge and 2 if its Jacobian is singular). k, rows and
- * the buffers are always left as the Python path leaves them at the same event,
- * so the master carries on (ends, records, reports) in Python.
+ * condition) or KC_GS_FAILED (failed_unit, phase, status; for a loop failed_unit
+ * is the loop, status 1 if it did not converge and 2 if its Jacobian is singular).
+ * k, rows and the buffers are always left as the Python path leaves them at the
+ * same event, so the master carries on (ends, records, reports) in Python.
  *
  * The FMU function pointers and buffers are those of the units loaded by
  * fmpy (orchestrator/cosim/fmu.py); this file only needs the FMI 2 calling
- * convention. C11, warning-free with -Wall -Wextra -Wpedantic. Built at first
- * use by orchestrator/cosim/native.
+ * convention and casadi's function ABI (casadi_int = long long, as
+ * orchestrator/cosim/native/casadi_native.py generates it). C11, warning-free with
+ * -Wall -Wextra -Wpedantic. Built at first use by orchestrator/cosim/native.
  */
 #include <math.h>
 #include <stddef.h>
@@ -46,19 +52,23 @@ typedef int (*kc_get_real_fn)(void *, const unsigned *, size_t, double *);
 typedef int (*kc_do_step_fn)(void *, double, double, int);
 typedef int (*kc_set_derivatives_fn)(void *, const unsigned *, size_t, const int *,
                                      const double *);
-typedef int (*kc_evaluate_fn)(void *context, const double *u, double *y);
+/* casadi's generated functions: int f(const casadi_real **arg, casadi_real **res,
+ * casadi_int *iw, casadi_real *w, int mem) */
+typedef int (*kc_casadi_fn)(const double **arg, double **res, long long *iw, double *w, int mem);
 
 enum { KC_GS_BUDGET = 0, KC_GS_END = 1, KC_GS_STOP = 2, KC_GS_FAILED = 3 };
 enum { KC_GS_SLOPES = 0, KC_GS_DO_STEP = 1, KC_GS_SET = 2, KC_GS_GET = 3, KC_GS_LOOP = 4 };
 enum { KC_LOOP_NOT_CONVERGED = 1, KC_LOOP_SINGULAR = 2 };
 enum { KC_ACTION_GET = 0, KC_ACTION_SET_GET = 1, KC_ACTION_LOOP = 2 };
-enum { KC_KIND_FMU = 0, KC_KIND_NATIVE_FUNCTION = 1 };
-enum { KC_WARNING = 1 }; /* fmi2Warning: the last status that lets the step go on */
+enum { KC_KIND_FMU = 0, KC_KIND_CASADI = 1 };
+/* fmi2Warning: the last status that lets the step go on; fmi2Discard and fmi2Error are
+ * also what a function unit's failed evaluation returns */
+enum { KC_WARNING = 1, KC_DISCARD = 2, KC_ERROR = 3 };
 
 /* Keep in step with KcGsUnit in orchestrator/cosim/native/gauss_seidel.py. */
 typedef struct {
     int kind;
-    int stale; /* native function: inputs set (or stepped) since the last evaluation */
+    int stale; /* function unit: inputs set (or stepped) since the last evaluation */
     /* FMU */
     void *component;
     kc_set_real_fn set_real;
@@ -68,12 +78,17 @@ typedef struct {
     const unsigned *in_vr;
     const int *in_order; /* derivative orders (all 1) */
     const unsigned *out_vr;
-    /* native function */
-    kc_evaluate_fn evaluate;
-    void *context;            /* the struct evaluate is called with */
+    /* function unit: function(arg, res, iw, w, 0) reads the unit's u (and its parameters
+     * and tables) and writes its outputs y_unit */
+    kc_casadi_fn function;
+    const double **arg;
+    double **res;
+    long long *iw;
+    double *w;
     double *u;                /* the unit's whole input vector */
     const ptrdiff_t *u_index; /* where each connected input goes in u */
-    const double *y_unit;     /* the unit's outputs, written by evaluate */
+    const double *y_unit;     /* the unit's outputs, n_out of them */
+    ptrdiff_t status_index;   /* the status output in y_unit, -1: none */
     /* both: the buffers (BUFFER_FIELDS in orchestrator/cosim/native/unit_binding.py) */
     size_t n_in;
     const ptrdiff_t *in_src; /* positions in y of the connected sources */
@@ -158,13 +173,24 @@ static int set_inputs(KcGs *ctx, int i) {
     return 0;
 }
 
+/* A function unit's evaluation is valid (FunctionBlock.failure): status 0, if it has a
+ * status output, and every output finite. */
+static int function_valid(const KcGsUnit *u) {
+    size_t j;
+    if (u->status_index >= 0 && u->y_unit[u->status_index] != 0.0) return 0;
+    for (j = 0; j < u->n_out; j++)
+        if (!isfinite(u->y_unit[j])) return 0;
+    return 1;
+}
+
 /* Unit i's outputs into its slice of y (FmuUnit/PythonUnit.get_outputs). */
 static int get_outputs(KcGs *ctx, int i) {
     KcGsUnit *u = &ctx->units[i];
     size_t j;
     if (u->kind == KC_KIND_FMU) return u->get_real(u->component, u->out_vr, u->n_out, u->out);
     if (u->stale) {
-        if (u->evaluate(u->context, u->u, (double *)u->y_unit)) return 3; /* fmi2Error */
+        if (u->function(u->arg, u->res, u->iw, u->w, 0)) return KC_ERROR;
+        if (!function_valid(u)) return KC_DISCARD;
         u->stale = 0;
     }
     for (j = 0; j < u->n_out; j++) u->out[j] = u->y_unit[j];
@@ -359,7 +385,7 @@ int kc_gs_run(KcGs *ctx, long max_steps) {
         }
         for (a = 0; a < ctx->n_order; a++) {
             KcGsUnit *u = &ctx->units[ctx->order[a]];
-            if (u->kind == KC_KIND_NATIVE_FUNCTION) {
+            if (u->kind == KC_KIND_CASADI) {
                 u->stale = 1;
                 continue;
             }

@@ -436,14 +436,13 @@ def cubic(c0: Any, c1: Any, c2: Any, c3: Any, s: Any) -> Any:
 
     The one evaluation of the per-segment form, for numbers, numpy arrays and casadi
     expressions alike; ``s`` is the offset from the segment's first knot [rad], column
-    ``j`` of the coefficients is in ``1/rad**j``. The C twin of the tracking controller
-    (``orchestrator/dive/native_blocks.c``) has the same operations in the same order.
+    ``j`` of the coefficients is in ``1/rad**j``.
     """
     return c0 + s * (c1 + s * (c2 + s * c3))
 
 
 def cubic_slope(c1: Any, c2: Any, c3: Any, s: Any) -> Any:
-    """``d/ds`` of :func:`cubic`, ``c1 + 2 c2 s + 3 c3 s²`` (Horner, the C twin's order)."""
+    """``d/ds`` of :func:`cubic`, ``c1 + 2 c2 s + 3 c3 s²`` (Horner)."""
     return c1 + s * (2.0 * c2 + 3.0 * c3 * s)
 
 
