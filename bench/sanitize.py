@@ -1,4 +1,4 @@
-"""Sanitizer and memory checks of the plant FMUs.
+"""Sanitizer and memory checks of the plant and block FMUs.
 
     python bench/sanitize.py [--fuzz-calls 10000] [--out build/sanitize]
                              [--skip-native] [--skip-pytest] [--skip-valgrind]
@@ -10,14 +10,15 @@ Exit status 0 only when every step passed and no sanitizer wrote a report.
    (build tree ``<out>/cmake``); ``fmus/`` is left alone.
 2. **Native ASan + LSan**: the plain-C driver ``tests/support/kc_fmu_driver.c``,
    itself compiled with the sanitizers, runs the 20 s open-loop reel-in
-   maneuver of the three sanitized FMUs (state save/serialise/restore, a
-   rollback, input derivatives) and 1000 instantiate/free cycles of each, with
+   maneuver of the three sanitized plant FMUs (state save/serialise/restore, a
+   rollback, input derivatives) and 1000 instantiate/free cycles of each plant
+   and block FMU, with
    ``detect_leaks=1``: any leak or memory error in our code fails the step.
 3. **pytest under the sanitizers**: the FMU tests (conformance, the three
-   units, the fuzz run with ``--fuzz-calls`` calls per FMU, the regressions),
+   units, the block FMUs, the fuzz run with ``--fuzz-calls`` calls per FMU, the regressions),
    the campaign tests (a short Dask campaign), FMU units loaded from several
    threads, and the tests of the master's C kernels (Jacobi and Gauss-Seidel,
-   the native blocks; built sanitized with ``KITECOSIM_NATIVE_SANITIZE=1`` into
+   a block's casadi-generated function called from the kernel; built sanitized with ``KITECOSIM_NATIVE_SANITIZE=1`` into
    ``<out>/native-cache``), with
    ``KITECOSIM_FMU_DIR=<out>/fmus`` and the ASan/UBSan runtimes in
    ``LD_PRELOAD`` (Python is not instrumented, so the runtime must be loaded
@@ -52,10 +53,12 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from support.kc_native import compile_driver, maneuver_command, unzip_fmu  # noqa: E402
 
-from orchestrator.kite.fmus import UNITS, build, ensure_fmus  # noqa: E402
+from orchestrator.dive.block_fmus import BLOCKS, build, ensure_fmus  # noqa: E402
+from orchestrator.kite.fmus import UNITS  # noqa: E402
 
 PYTEST_FILES = [
     "tests/fmus/test_fmu_conformance.py",
+    "tests/fmus/test_block_fmus.py",
     "tests/fmus/test_kite_plant.py",
     "tests/fmus/test_winch_motor.py",
     "tests/fmus/test_dryden_wind.py",
@@ -64,6 +67,7 @@ PYTEST_FILES = [
     "tests/cosim/test_campaign.py",
     "tests/cosim/test_jacobi_kernel.py",
     "tests/cosim/test_gs_kernel.py",
+    "tests/cosim/test_function_unit_kernel.py",
     "tests/cosim/test_fmu_unit.py",
 ]
 
@@ -122,7 +126,7 @@ def native_asan(out: Path, fmus: dict[str, Path], log_dir: Path) -> Step:
     dirs = {name: unzip_fmu(path, out / "unzipped") for name, path in fmus.items()}
     env = _sanitizer_env(log_dir, "native", leaks=True)
     runs = [maneuver_command(driver, dirs)]
-    runs += [[str(driver), "cycle", str(dirs[name]), "1000"] for name in UNITS]
+    runs += [[str(driver), "cycle", str(dirs[name]), "1000"] for name in [*UNITS, *BLOCKS]]
     lines, ok, printed = [], True, 0
     for command in runs:
         result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=900)
@@ -207,7 +211,10 @@ def valgrind(out: Path) -> Step:
     ]
     runs = {
         "maneuver 20 s": maneuver_command(driver, dirs),
-        **{f"{name} x200": [str(driver), "cycle", str(dirs[name]), "200"] for name in UNITS},
+        **{
+            f"{name} x200": [str(driver), "cycle", str(dirs[name]), "200"]
+            for name in [*UNITS, *BLOCKS]
+        },
     }
     ok, lines = True, []
     for label, command in runs.items():

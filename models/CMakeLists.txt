@@ -1,6 +1,11 @@
-# One build for every kitecosim FMU: `add_fmu(<ModelIdentifier> <folder>)` compiles
-# models/common/*.c and models/<folder>/*.c into binaries/linux64/<id>.so and packs
-# it with modelDescription.xml, resources/ and sources/ into fmus/<id>.fmu.
+# One build for every kitecosim FMU: `add_fmu(<ModelIdentifier> <folder> [<file>...])`
+# compiles models/common/*.c, <folder>/*.c and the further .c files given into
+# binaries/linux64/<id>.so and packs it with modelDescription.xml, resources/ and
+# sources/ (every .c and .h of all of them, flat) into fmus/<id>.fmu.
+#
+# KC_EXTRA_FMUS adds FMUs whose folder is generated outside models/ (the block FMUs,
+# orchestrator/cosim/block_fmu.py, written under build/ by orchestrator/dive/block_fmus.py):
+# a list of `<id>|<folder>|<file>|<file>...` entries, one add_fmu() each.
 cmake_minimum_required(VERSION 3.16)
 project(kitecosim_fmus C)
 
@@ -14,6 +19,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(KC_SANITIZE "Build the FMUs with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+set(KC_EXTRA_FMUS "" CACHE STRING "Generated FMUs: <id>|<folder>|<file>|... entries")
 set(KC_FMU_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../fmus" CACHE PATH "Where the .fmu files go")
 set(FMI_HEADERS_DIR "" CACHE PATH "Directory with fmi2Functions.h (fmpy/c-code)")
 
@@ -34,14 +40,25 @@ file(GLOB KC_COMMON_SOURCES CONFIGURE_DEPENDS "${KC_COMMON_DIR}/*.c")
 file(GLOB KC_COMMON_HEADERS CONFIGURE_DEPENDS "${KC_COMMON_DIR}/*.h")
 
 function(add_fmu identifier folder)
-  set(model_dir "${CMAKE_CURRENT_SOURCE_DIR}/${folder}")
+  get_filename_component(model_dir "${folder}" ABSOLUTE BASE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
   file(GLOB model_sources CONFIGURE_DEPENDS "${model_dir}/*.c")
   file(GLOB model_headers CONFIGURE_DEPENDS "${model_dir}/*.h")
   file(GLOB_RECURSE model_resources CONFIGURE_DEPENDS "${model_dir}/resources/*")
-  add_library(${identifier} SHARED ${KC_COMMON_SOURCES} ${model_sources})
+  set(extra_files ${ARGN})
+  set(extra_sources ${extra_files})
+  list(FILTER extra_sources INCLUDE REGEX "\\.c$")
+  set(extra_dirs "")
+  set(extra_args "")
+  foreach(file IN LISTS extra_files)
+    get_filename_component(dir "${file}" DIRECTORY)
+    list(APPEND extra_dirs "${dir}")
+    list(APPEND extra_args --extra-source "${file}")
+  endforeach()
+  list(REMOVE_DUPLICATES extra_dirs)
+  add_library(${identifier} SHARED ${KC_COMMON_SOURCES} ${model_sources} ${extra_sources})
   set_target_properties(${identifier} PROPERTIES PREFIX "" OUTPUT_NAME "${identifier}")
   target_include_directories(${identifier} PRIVATE "${KC_COMMON_DIR}" "${model_dir}"
-                                                   "${FMI_HEADERS_DIR}")
+                                                   ${extra_dirs} "${FMI_HEADERS_DIR}")
   target_compile_options(${identifier} PRIVATE -Wall -Wextra -Wpedantic -Werror)
   target_link_libraries(${identifier} PRIVATE m)
   if(KC_SANITIZE)
@@ -54,9 +71,10 @@ function(add_fmu identifier folder)
     OUTPUT "${fmu_file}"
     COMMAND "${Python3_EXECUTABLE}" "${KC_COMMON_DIR}/package_fmu.py"
             --identifier ${identifier} --binary "$<TARGET_FILE:${identifier}>"
-            --model-dir "${model_dir}" --common-dir "${KC_COMMON_DIR}" --out "${fmu_file}"
+            --model-dir "${model_dir}" --common-dir "${KC_COMMON_DIR}" ${extra_args}
+            --out "${fmu_file}"
     DEPENDS ${identifier} "${model_dir}/modelDescription.xml" ${model_sources} ${model_headers}
-            ${model_resources} ${KC_COMMON_SOURCES} ${KC_COMMON_HEADERS}
+            ${model_resources} ${KC_COMMON_SOURCES} ${KC_COMMON_HEADERS} ${extra_files}
             "${KC_COMMON_DIR}/package_fmu.py"
     COMMENT "Packing ${fmu_file}"
     VERBATIM)
@@ -66,3 +84,9 @@ endfunction()
 add_fmu(KitePlant kite_plant)
 add_fmu(WinchMotor winch_motor)
 add_fmu(DrydenWind dryden_wind)
+
+foreach(entry IN LISTS KC_EXTRA_FMUS)
+  string(REPLACE "|" ";" fields "${entry}")
+  list(POP_FRONT fields identifier folder)
+  add_fmu(${identifier} "${folder}" ${fields})
+endforeach()

@@ -1,4 +1,4 @@
-"""Shared fixtures: the plant FMUs are built once per session (if stale); a KitePlant
+"""Shared fixtures: our FMUs are built once per session (if stale); a KitePlant
 instance; the casadi kite model; a two-worker Dask cluster."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 from support.dask_cluster import local_client
 from support.fmu_harness import LoadedFmu
 
-from orchestrator.kite.fmus import ensure_fmus
+from orchestrator.dive.block_fmus import ensure_fmus
 from orchestrator.kite.fmus import fmu_paths as fmu_paths_in
 
 if TYPE_CHECKING:
@@ -29,7 +29,9 @@ def fmu_paths() -> dict[str, Path]:
     prebuilt = os.environ.get("KITECOSIM_FMU_DIR")
     if prebuilt:
         return fmu_paths_in(Path(prebuilt))
-    return ensure_fmus()
+    plant = fmu_paths_in()
+    # all six FMUs in one build (the block FMUs too: one CMake configuration per session)
+    return {name: path for name, path in ensure_fmus().items() if name in plant}
 
 
 @pytest.fixture

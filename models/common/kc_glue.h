@@ -21,7 +21,8 @@
  * mode resumes in the mode the error interrupted.  Serialised states carry a
  * checksum: corrupted bytes are rejected, never restored.  A Real output that
  * comes out NaN or infinite (an overflow with extreme values) is an fmi2Error
- * naming it, never a value handed out.
+ * naming it, never a value handed out.  A model may also refuse its outputs
+ * for inputs outside its domain (KC_DISCARD, kc_model.h): fmi2Discard.
  *
  * Every function declared here has hidden visibility (CMake's preset): only
  * the fmi2 entry points leave the shared library.
@@ -94,6 +95,9 @@ typedef struct {
     double *input_slope; /* per value reference */
     double *input_base;  /* per value reference */
     int has_slopes;
+    /* the resources were prepared from the data as they are (no value set since):
+     * outputs read in initialisation mode need not prepare them again */
+    int resources_current;
     KcError err;
 } Instance;
 
@@ -126,8 +130,9 @@ const KcVariable *kc_find_variable(const Instance *inst, fmi2ValueReference vr);
 /* The variable of vr if it exists and has `type`; else NULL (error logged). */
 const KcVariable *kc_lookup(Instance *inst, fmi2ValueReference vr, KcType type,
                             const char *function);
-/* Computes stale outputs (when the mode has any); 0 (error logged) on failure. */
-int kc_update_outputs(Instance *inst, const char *function);
+/* Computes stale outputs (when the mode has any): fmi2OK, fmi2Discard (the model's
+ * KC_DISCARD, its message logged; outputs stay stale) or fmi2Error (logged). */
+fmi2Status kc_update_outputs(Instance *inst, const char *function);
 /* `values` is an array of fmi2Real, fmi2Integer, fmi2Boolean or fmi2String for `type`. */
 fmi2Status kc_get_values(Instance *inst, const char *function, KcType type,
                          const fmi2ValueReference vr[], size_t nvr, void *values);

@@ -26,6 +26,7 @@ static void write_defaults(const KcModelSpec *spec, unsigned char *data) {
 static void release_resources(Instance *inst) {
     if (inst->resources && inst->spec->release) inst->spec->release(inst->resources);
     inst->resources = NULL;
+    inst->resources_current = 0;
 }
 
 static int resource_path_from_uri(const char *uri, char *out, size_t size) {
@@ -170,13 +171,18 @@ int kc_prepare_resources(Instance *inst, const char *function) {
         kc_error(inst, function, "%s", inst->err.message);
         return 0;
     }
+    inst->resources_current = 1;
     return 1;
 }
 
 fmi2Status kc_exit_initialization(Instance *inst) {
+    fmi2Status outputs;
     if (!kc_prepare_resources(inst, "fmi2ExitInitializationMode")) return fmi2Error;
     inst->clock.outputs_stale = 1;
-    if (!kc_update_outputs(inst, "fmi2ExitInitializationMode")) return fmi2Error;
+    /* fmi2Discard: the inputs set are outside the model's domain; the instance
+     * stays in initialisation mode, where other inputs may be set */
+    outputs = kc_update_outputs(inst, "fmi2ExitInitializationMode");
+    if (outputs != fmi2OK) return outputs;
     inst->clock.mode = MODE_STEP_COMPLETE;
     return fmi2OK;
 }

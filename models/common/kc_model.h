@@ -25,6 +25,19 @@
  * Every hook returns 0 on success; on failure it writes a message naming the
  * offending variable and value into err and returns non-zero.  The glue then
  * answers fmi2Error and leaves the committed data unchanged.
+ *
+ * compute_outputs may instead return KC_DISCARD: the inputs lie outside the
+ * model's domain (an angle beyond a table), so the outputs are no valid
+ * answer.  The glue logs err's message as it is (status fmi2Discard, category
+ * logStatusDiscard), answers the call that needed the outputs with fmi2Discard
+ * and stays in its mode: a master may set other inputs and ask again.
+ *
+ * An algebraic model (algebraic = 1: no continuous states, no sample update)
+ * has outputs that are a function of its parameters and inputs alone.  The
+ * glue evaluates them whenever they are read after a parameter or input
+ * changed, and in every doStep, which is refused (fmi2Discard, time not
+ * advanced) when they are not valid; it has no solver step (step_offset is
+ * unused) and takes no input derivatives (canInterpolateInputs="false").
  */
 #ifndef KC_MODEL_H
 #define KC_MODEL_H
@@ -35,6 +48,7 @@
 
 #define KC_STRING_MAX 1024 /* longest String value incl. NUL */
 #define KC_ERR_MAX 1024
+#define KC_DISCARD 2 /* compute_outputs: the inputs are outside the model's domain */
 
 typedef struct {
     char message[KC_ERR_MAX];
@@ -107,6 +121,8 @@ typedef struct {
     /* Offset of the double holding the solver step [s] (RK4 sub-step, or the
      * sample time of a discrete unit); the glue reads it to sub-step. */
     size_t step_offset;
+    /* 1: outputs are a function of parameters and inputs alone (see above). */
+    int algebraic;
 
     /* What follows from the start values (initial states, caches, outputs). */
     void (*derive_from_starts)(void *data);

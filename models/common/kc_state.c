@@ -115,6 +115,7 @@ static fmi2Status read_state(Instance *inst, const unsigned char *buffer, const 
         inst->resources = NULL;
     }
     inst->clock.outputs_stale = 1;
+    inst->resources_current = 0; /* the data changed under them */
     return fmi2OK;
 }
 

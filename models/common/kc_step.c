@@ -1,7 +1,8 @@
 /*
  * kc_step.c -- fmi2DoStep: the integer clock, RK4 sub-steps for continuous
- * states, sample updates on the absolute grid for discrete ones, and the
- * first-order input ramps of fmi2SetRealInputDerivatives.
+ * states, sample updates on the absolute grid for discrete ones, the checked
+ * outputs of algebraic ones, and the first-order input ramps of
+ * fmi2SetRealInputDerivatives.
  */
 #include <math.h>
 #include <string.h>
@@ -83,6 +84,13 @@ static fmi2Status plan_step(Instance *inst, double point, double size, StepPlan 
     if (plan->step_ticks < 1)
         return kc_error(inst, "fmi2DoStep",
                         "communicationStepSize = %g is below the time resolution 1e-9 s", size);
+    if (spec->algebraic) { /* no solver step: nothing happens between the points */
+        inst->clock.tick =
+            llround((point - inst->clock.start_time) * (double)KC_TICKS_PER_SECOND);
+        plan->solver_ticks = 0;
+        plan->n_sub = 0;
+        return fmi2OK;
+    }
     solver_step = *kc_data_double(inst->data, spec->step_offset);
     plan->solver_ticks = llround(solver_step * (double)KC_TICKS_PER_SECOND);
     if (plan->solver_ticks < 1)
@@ -134,6 +142,15 @@ static fmi2Status sample(Instance *inst, unsigned char *data, const StepPlan *pl
     return fmi2OK;
 }
 
+/* The step of an algebraic model: its outputs at the end time are those of the
+ * inputs held, evaluated (and checked) now; fmi2Discard does not advance time. */
+static fmi2Status algebraic_step(Instance *inst, const StepPlan *plan) {
+    const fmi2Status outputs = kc_update_outputs(inst, "fmi2DoStep");
+    if (outputs != fmi2OK) return outputs;
+    inst->clock.tick += plan->step_ticks;
+    return fmi2OK;
+}
+
 fmi2Status kc_do_step(Instance *inst, double communication_point, double step_size) {
     const KcModelSpec *spec = inst->spec;
     const double now = kc_current_time(inst);
@@ -141,6 +158,7 @@ fmi2Status kc_do_step(Instance *inst, double communication_point, double step_si
     StepPlan plan = {0, 0, 0};
     size_t i;
     if (plan_step(inst, communication_point, step_size, &plan) != fmi2OK) return fmi2Error;
+    if (spec->algebraic) return algebraic_step(inst, &plan);
     memcpy(work_data, inst->data, spec->data_size);
     /* ramps start from the inputs as set now, whatever the order of fmi2SetReal
      * and fmi2SetRealInputDerivatives */
@@ -180,6 +198,11 @@ fmi2Status kc_set_input_derivatives(Instance *inst, const fmi2ValueReference vr[
         const KcVariable *v = kc_lookup(inst, vr[i], KC_REAL, function);
         if (!v) return fmi2Error;
         if (v->kind != KC_INPUT) return kc_error(inst, function, "%s is not an input", v->name);
+        if (inst->spec->algebraic)
+            return kc_error(inst, function,
+                            "%s: %s is algebraic and takes no input derivatives "
+                            "(canInterpolateInputs is false)",
+                            v->name, inst->spec->identifier);
         if (order[i] != 1)
             return kc_error(inst, function,
                             "%s: derivative order %d not supported (maxInputDerivativeOrder 1)",

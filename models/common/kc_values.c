@@ -68,20 +68,29 @@ static int check_outputs_finite(Instance *inst, const char *function) {
     return 1;
 }
 
-int kc_update_outputs(Instance *inst, const char *function) {
-    if (!inst->clock.outputs_stale || inst->clock.mode == MODE_INSTANTIATED) return 1;
+fmi2Status kc_update_outputs(Instance *inst, const char *function) {
+    int rc;
+    if (!inst->clock.outputs_stale || inst->clock.mode == MODE_INSTANTIATED) return fmi2OK;
     /* in initialisation mode the start values may still change: derive the
-     * initial states and resources afresh before computing outputs */
-    if (inst->clock.mode == MODE_INITIALIZATION && !kc_prepare_resources(inst, function))
-        return 0;
+     * initial states and resources afresh before computing outputs (unless no
+     * value was set since they were) */
+    if (inst->clock.mode == MODE_INITIALIZATION && !inst->resources_current &&
+        !kc_prepare_resources(inst, function))
+        return fmi2Error;
     inst->err.message[0] = '\0';
-    if (inst->spec->compute_outputs(inst->data, inst->resources, &inst->err)) {
-        kc_error(inst, function, "%s (t = %.17g)", inst->err.message, kc_current_time(inst));
-        return 0;
+    rc = inst->spec->compute_outputs(inst->data, inst->resources, &inst->err);
+    if (rc == KC_DISCARD) {
+        /* the model's own text, as it is; the outputs stay stale */
+        kc_log(inst, fmi2Discard, "logStatusDiscard", "%s", inst->err.message);
+        return fmi2Discard;
     }
-    if (!check_outputs_finite(inst, function)) return 0;
+    if (rc) {
+        kc_error(inst, function, "%s (t = %.17g)", inst->err.message, kc_current_time(inst));
+        return fmi2Error;
+    }
+    if (!check_outputs_finite(inst, function)) return fmi2Error;
     inst->clock.outputs_stale = 0;
-    return 1;
+    return fmi2OK;
 }
 
 /* ---- get ------------------------------------------------------------------- */
@@ -90,13 +99,19 @@ fmi2Status kc_get_values(Instance *inst, const char *function, KcType type,
                          const fmi2ValueReference vr[], size_t nvr, void *values) {
     size_t i;
     int reads_output = 0;
+    fmi2Status outputs = fmi2OK;
     if (nvr > 0 && (!vr || !values)) return kc_error(inst, function, "null array argument");
     for (i = 0; i < nvr; i++) {
         const KcVariable *v = kc_lookup(inst, vr[i], type, function);
         if (!v) return fmi2Error;
         if (v->kind == KC_OUTPUT) reads_output = 1;
     }
-    if (reads_output && !kc_update_outputs(inst, function)) return fmi2Error;
+    if (reads_output) {
+        outputs = kc_update_outputs(inst, function);
+        if (outputs == fmi2Error) return fmi2Error;
+    }
+    /* after fmi2Discard too: the values the model computed (its status output
+     * says why they are not valid) */
     for (i = 0; i < nvr; i++) {
         const unsigned char *field = inst->data + kc_find_variable(inst, vr[i])->offset;
         switch (type) {
@@ -108,7 +123,7 @@ fmi2Status kc_get_values(Instance *inst, const char *function, KcType type,
         case KC_STRING: ((fmi2String *)values)[i] = (const char *)field; break;
         }
     }
-    return fmi2OK;
+    return outputs;
 }
 
 /* ---- set ------------------------------------------------------------------- */
@@ -190,7 +205,10 @@ fmi2Status kc_set_values(Instance *inst, const char *function, KcType type,
     }
     for (i = 0; i < nvr; i++)
         store(inst->data + kc_find_variable(inst, vr[i])->offset, type, values, i);
-    if (nvr > 0) inst->clock.outputs_stale = 1;
+    if (nvr > 0) {
+        inst->clock.outputs_stale = 1;
+        inst->resources_current = 0;
+    }
     return fmi2OK;
 }
 

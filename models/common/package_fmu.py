@@ -2,8 +2,9 @@
 
 Layout: modelDescription.xml, binaries/linux64/<id>.so, resources/..., sources/
 (every .c and .h of models/common -- the glue's kc_*.c and kc_glue.h, kc_model.h --
-and of the unit's folder, flat, so that ``fmpy compile`` can rebuild the binary from
-the archive alone; <SourceFiles> of the modelDescription lists the .c files).
+of the unit's folder and the ``--extra-source`` files (a block FMU's glue and table
+loaders), flat, so that ``fmpy compile`` can rebuild the binary from the archive
+alone; <SourceFiles> of the modelDescription lists the .c files).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
 
 FIXED_DATE = (2020, 1, 1, 0, 0, 0)
@@ -23,16 +25,28 @@ def _add(archive: zipfile.ZipFile, name: str, data: bytes, executable: bool = Fa
     archive.writestr(info, data)
 
 
-def package(identifier: str, binary: Path, model_dir: Path, common_dir: Path, out: Path) -> None:
-    """Write ``out`` from the built binary and the unit's folder."""
+def package(
+    identifier: str,
+    binary: Path,
+    model_dir: Path,
+    common_dir: Path,
+    out: Path,
+    extra_sources: Sequence[Path] = (),
+) -> None:
+    """Write ``out`` from the built binary, the unit's folder and further sources."""
     sources = sorted(
         [p for p in common_dir.iterdir() if p.suffix in {".c", ".h"}]
-        + [p for p in model_dir.iterdir() if p.suffix in {".c", ".h"}],
+        + [p for p in model_dir.iterdir() if p.suffix in {".c", ".h"}]
+        + list(extra_sources),
         key=lambda p: p.name,
     )
     names = [p.name for p in sources]
     if len(set(names)) != len(names):
-        sys.exit(f"package_fmu: duplicate source file names in {model_dir} and {common_dir}")
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        sys.exit(
+            f"package_fmu: duplicate source file names {duplicates} in {model_dir}, "
+            f"{common_dir} and the extra sources"
+        )
     resources = sorted(p for p in (model_dir / "resources").rglob("*") if p.is_file())
     library = binary.read_bytes()
     if not library:
@@ -60,8 +74,13 @@ def main() -> None:
     parser.add_argument("--model-dir", type=Path, required=True)
     parser.add_argument("--common-dir", type=Path, required=True)
     parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument(
+        "--extra-source", type=Path, action="append", default=[], help="a further .c/.h file"
+    )
     args = parser.parse_args()
-    package(args.identifier, args.binary, args.model_dir, args.common_dir, args.out)
+    package(
+        args.identifier, args.binary, args.model_dir, args.common_dir, args.out, args.extra_source
+    )
 
 
 if __name__ == "__main__":

@@ -3,6 +3,11 @@
 The FMUs land in ``fmus/``. :func:`ensure_fmus` rebuilds only when an FMU is
 missing or older than any file under ``models/``, so every command can call it
 cheaply before it needs the FMUs.
+
+Every function takes ``extra``: further FMUs whose model folder is generated
+elsewhere (:class:`~orchestrator.cosim.block_fmu.FmuSources`, e.g. the dive's block
+FMUs of :mod:`orchestrator.dive.block_fmus`). They are built by the same CMake
+project (``-DKC_EXTRA_FMUS``), and their folders and sources count for staleness.
 """
 
 from __future__ import annotations
@@ -13,9 +18,10 @@ import os
 import shutil
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from orchestrator.cosim.block_fmu import FmuSources
 from orchestrator.errors import BuildError
 from orchestrator.paths import REPO_ROOT
 
@@ -31,26 +37,39 @@ UNITS: dict[str, str] = {
 }
 
 
-def fmu_paths(fmu_dir: Path = FMU_DIR) -> dict[str, Path]:
-    """Paths of the three plant FMUs (which may not exist yet)."""
-    return {name: fmu_dir / f"{name}.fmu" for name in UNITS}
+def fmu_paths(fmu_dir: Path = FMU_DIR, extra: Sequence[FmuSources] = ()) -> dict[str, Path]:
+    """Paths of the three plant FMUs and of the ``extra`` ones (which may not exist yet)."""
+    names = [*UNITS, *(model.identifier for model in extra)]
+    return {name: fmu_dir / f"{name}.fmu" for name in names}
 
 
-def _newest_source_mtime() -> float:
-    newest = 0.0
-    for path in MODELS_DIR.rglob("*"):
-        if path.is_file() and "__pycache__" not in path.parts:
-            newest = max(newest, path.stat().st_mtime)
-    return newest
+def _newest_source_mtime(extra: Sequence[FmuSources]) -> float:
+    files = [p for p in MODELS_DIR.rglob("*") if "__pycache__" not in p.parts]
+    for model in extra:
+        files += [*model.folder.rglob("*"), *model.sources]
+    return max((p.stat().st_mtime for p in files if p.is_file()), default=0.0)
 
 
-def is_stale(fmu_dir: Path = FMU_DIR) -> bool:
-    """True when an FMU is missing or older than a file under ``models/``."""
-    newest = _newest_source_mtime()
-    for path in fmu_paths(fmu_dir).values():
+def is_stale(fmu_dir: Path = FMU_DIR, extra: Sequence[FmuSources] = ()) -> bool:
+    """True when an FMU is missing or older than a file under ``models/`` (or of an
+    ``extra`` FMU's folder and sources)."""
+    newest = _newest_source_mtime(extra)
+    for path in fmu_paths(fmu_dir, extra).values():
         if not path.exists() or path.stat().st_mtime < newest:
             return True
     return False
+
+
+def _extra_fmus_option(extra: Sequence[FmuSources]) -> str:
+    """``-DKC_EXTRA_FMUS``: one ``id|folder|source|...`` entry per FMU (a CMake list)."""
+    entries = []
+    for model in extra:
+        fields = [model.identifier, str(model.folder.resolve())]
+        fields += [str(Path(p).resolve()) for p in model.sources]
+        if any("|" in f or ";" in f for f in fields):
+            raise BuildError("configure", fields, "a path holds '|' or ';'")
+        entries.append("|".join(fields))
+    return "-DKC_EXTRA_FMUS=" + ";".join(entries)
 
 
 def _run(step: str, command: list[str], verbose: bool) -> None:
@@ -76,6 +95,7 @@ def build(
     sanitize: bool = False,
     clean: bool = False,
     verbose: bool = False,
+    extra: Sequence[FmuSources] = (),
 ) -> dict[str, Path]:
     """Configure and build every FMU with CMake.
 
@@ -95,6 +115,8 @@ def build(
         Remove the build folder first.
     verbose : bool
         Echo the compiler output.
+    extra : sequence of FmuSources
+        Further FMUs built with the plant's (their sources written already).
 
     Returns
     -------
@@ -102,11 +124,16 @@ def build(
         Model identifier to FMU path.
     """
     with _build_lock(build_dir):
-        return _build_locked(fmu_dir, build_dir, sanitize, clean, verbose)
+        return _build_locked(fmu_dir, build_dir, sanitize, clean, verbose, extra)
 
 
 def _build_locked(
-    fmu_dir: Path, build_dir: Path, sanitize: bool, clean: bool, verbose: bool
+    fmu_dir: Path,
+    build_dir: Path,
+    sanitize: bool,
+    clean: bool,
+    verbose: bool,
+    extra: Sequence[FmuSources],
 ) -> dict[str, Path]:
     cmake = shutil.which("cmake")
     if cmake is None:
@@ -125,12 +152,13 @@ def _build_locked(
             f"-DKC_FMU_DIR={fmu_dir}",
             f"-DKC_SANITIZE={'ON' if sanitize else 'OFF'}",
             f"-DPython3_EXECUTABLE={sys.executable}",
+            _extra_fmus_option(extra),
         ],
         verbose,
     )
     jobs = str(os.cpu_count() or 1)
     _run("build", [cmake, "--build", str(build_dir), "--parallel", jobs], verbose)
-    paths = fmu_paths(fmu_dir)
+    paths = fmu_paths(fmu_dir, extra)
     missing = [str(p) for p in paths.values() if not p.exists()]
     if missing:
         raise BuildError("package", ["cmake", "--build", str(build_dir)], f"missing {missing}")
@@ -139,22 +167,25 @@ def _build_locked(
     return paths
 
 
-def ensure_fmus(fmu_dir: Path = FMU_DIR, verbose: bool = False) -> dict[str, Path]:
-    """Build the FMUs if missing or stale; return their paths.
+def ensure_fmus(
+    fmu_dir: Path = FMU_DIR, verbose: bool = False, extra: Sequence[FmuSources] = ()
+) -> dict[str, Path]:
+    """Build the FMUs (the plant's and ``extra``) if missing or stale; return their paths.
 
     Concurrent callers (several test processes, Dask workers) serialise on a
     lock file so that only one of them builds.
     """
-    if not is_stale(fmu_dir):
-        return fmu_paths(fmu_dir)
+    if not is_stale(fmu_dir, extra):
+        return fmu_paths(fmu_dir, extra)
     with _build_lock(BUILD_DIR):
-        if is_stale(fmu_dir):  # unless another process built them meanwhile
-            return _build_locked(fmu_dir, BUILD_DIR, False, False, verbose)
-    return fmu_paths(fmu_dir)
+        if is_stale(fmu_dir, extra):  # unless another process built them meanwhile
+            return _build_locked(fmu_dir, BUILD_DIR, False, False, verbose, extra)
+    return fmu_paths(fmu_dir, extra)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m orchestrator.kite.fmus [--sanitize] [--clean] [--verbose]``."""
+def main(argv: list[str] | None = None, extra: Sequence[FmuSources] = ()) -> int:
+    """``python -m orchestrator.kite.fmus [--sanitize] [--clean] [--verbose]``, building
+    the plant FMUs and ``extra``."""
     import argparse
 
     parser = argparse.ArgumentParser(prog="kitecosim build", description=__doc__)
@@ -163,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--verbose", action="store_true", help="show compiler output")
     args = parser.parse_args(argv)
     try:
-        paths = build(sanitize=args.sanitize, clean=args.clean, verbose=args.verbose)
+        paths = build(sanitize=args.sanitize, clean=args.clean, verbose=args.verbose, extra=extra)
     except BuildError as exc:
         print(f"kitecosim build: {exc}", file=sys.stderr)
         return 1

@@ -1,5 +1,5 @@
-"""Memory of the plant FMUs: repeated instantiate/free does not grow, the plain-C
-reel-in maneuver runs, and the sanitizer/valgrind script finds nothing.
+"""Memory of the plant and block FMUs: repeated instantiate/free does not grow, the
+plain-C reel-in maneuver runs, and the sanitizer/valgrind script finds nothing.
 
 The FMUs are driven from C (tests/support/kc_fmu_driver.c, via dlopen) so that
 the figures are the FMUs' own, without the Python interpreter's allocations.
@@ -13,8 +13,15 @@ import sys
 from pathlib import Path
 
 import pytest
-from support.kc_native import compile_driver, maneuver_command, links_sanitizer, parse_fields, unzip_fmu
+from support.kc_native import (
+    compile_driver,
+    links_sanitizer,
+    maneuver_command,
+    parse_fields,
+    unzip_fmu,
+)
 
+from orchestrator.dive.block_fmus import BLOCKS
 from orchestrator.kite.fmus import UNITS
 from orchestrator.paths import REPO_ROOT
 
@@ -37,12 +44,17 @@ def driver(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def unzipped(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict:
+def unzipped(
+    fmu_paths: dict[str, Path],
+    block_fmu_paths: dict[str, Path],
+    tmp_path_factory: pytest.TempPathFactory,
+) -> dict:
     folder = tmp_path_factory.mktemp("fmus")
-    return {name: unzip_fmu(path, folder) for name, path in fmu_paths.items()}
+    paths = {**fmu_paths, **block_fmu_paths}
+    return {name: unzip_fmu(path, folder) for name, path in paths.items()}
 
 
-@pytest.mark.parametrize("name", list(UNITS))
+@pytest.mark.parametrize("name", [*UNITS, *BLOCKS])
 def test_instantiating_and_freeing_10000_times_does_not_grow_memory(
     driver: Path, unzipped: dict[str, Path], name: str
 ) -> None:

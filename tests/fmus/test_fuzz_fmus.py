@@ -1,6 +1,9 @@
-"""Property-based fuzzing of the three plant FMUs through fmpy (CI-sized run).
+"""Property-based fuzzing of the three plant FMUs and the three block FMUs through fmpy
+(CI-sized run).
 
-Each FMU gets at least ``KITECOSIM_FUZZ_CALLS`` (default 10 000) FMI calls from
+Each plant FMU gets at least ``KITECOSIM_FUZZ_CALLS`` (default 10 000) FMI calls, each
+block FMU a tenth of that (the glue is the plants'; what is the blocks' own -- the
+evaluation, its fmi2Discard, the algebraic step -- is hit within a few hundred calls), from
 random call programs (``fmu_fuzz.cases``: random, extreme, NaN and infinite
 parameters and inputs, call orders the FMI 2.0 state machine forbids, random
 communication points and steps, FMU state get/set/free and (de)serialisation
@@ -24,9 +27,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import seed as hypothesis_seed
 from support.fmu_fuzz import FuzzStats, FuzzWorker, ModelInfo, cases, check_case
 
+from orchestrator.dive.block_fmus import BLOCKS
 from orchestrator.kite.fmus import UNITS
 
 MIN_CALLS = int(os.environ.get("KITECOSIM_FUZZ_CALLS", "10000"))
+#: calls per FMU: the plants' full count, the blocks' a tenth (module docstring)
+CALLS = {**dict.fromkeys(UNITS, MIN_CALLS), **dict.fromkeys(BLOCKS, MIN_CALLS // 10)}
 # The slowest legal call is a doStep of up to 1e6 RK4 sub-steps (the glue's
 # bound): about 0.6 s natively for KitePlant, a few seconds under the
 # sanitizers. 30 s per call is far above that and far below "hangs for ever".
@@ -60,19 +66,20 @@ def _fuzz(path: Path, min_calls: int) -> FuzzStats:
     return stats
 
 
-@pytest.mark.parametrize("name", list(UNITS))
+@pytest.mark.parametrize("name", list(CALLS))
 def test_fuzzed_calls_never_crash_hang_or_answer_wrongly(
-    fmu_paths: dict[str, Path], name: str
+    fmu_paths: dict[str, Path], block_fmu_paths: dict[str, Path], name: str
 ) -> None:
-    stats = _fuzz(fmu_paths[name], MIN_CALLS)
+    calls = CALLS[name]
+    stats = _fuzz({**fmu_paths, **block_fmu_paths}[name], calls)
     statuses = stats.by_status()
     # the run was not vacuous: it went deep (stepping), was hostile (errors),
     # fed corrupted states and never needed a restart of the worker
-    assert stats.calls >= MIN_CALLS
-    assert stats.ok_steps >= MIN_CALLS // 20, stats.ok_steps
-    assert statuses.get("Error", 0) >= MIN_CALLS // 50, statuses
-    assert stats.statuses["fmi2DeSerializeFMUstate:3"] >= MIN_CALLS // 1000, stats.statuses
-    assert stats.statuses["fmi2SetFMUstate:0"] >= MIN_CALLS // 1000, stats.statuses
+    assert stats.calls >= calls
+    assert stats.ok_steps >= calls // 20, stats.ok_steps
+    assert statuses.get("Error", 0) >= calls // 50, statuses
+    assert stats.statuses["fmi2DeSerializeFMUstate:3"] >= calls // 1000, stats.statuses
+    assert stats.statuses["fmi2SetFMUstate:0"] >= calls // 1000, stats.statuses
     assert stats.crashes == 0 and stats.hangs == 0
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import os
 import re
 import shutil
 import subprocess
@@ -417,7 +418,10 @@ def random_case(rng: np.random.Generator) -> tuple[float, float, float, Inputs]:
 # Tests: parity with the reference
 # ---------------------------------------------------------------------------
 
-N_RANDOM = 200
+# 200 random states; under the sanitizers (bench/sanitize.py) 20: they check the C code's
+# memory, which every state drives through the same paths, and the Python reference
+# (DOP853 at rtol 1e-13) is most of this test's minute
+N_RANDOM = 20 if os.environ.get("KITECOSIM_NATIVE_SANITIZE") == "1" else 200
 STEP = 0.05  # communication step [s] of the one-step comparison
 
 

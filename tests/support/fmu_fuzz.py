@@ -19,7 +19,8 @@ Properties checked for every call (:func:`check_case`):
 - **logged rejections**: a status >= fmi2Error (or a NULL instance) comes with
   an error-level log message that names the function and, for get/set calls,
   a variable of the call (or the bad value reference / null argument);
-- **finite outputs**: an fmi2OK ``fmi2GetReal`` returns no NaN or infinity
+- **finite outputs**: an fmi2OK ``fmi2GetReal`` returns no NaN or infinity (a
+  block FMU answers fmi2Discard instead, for inputs outside its domain)
   (after every fmi2OK doStep and exit of initialisation the worker reads every
   Real variable);
 - **forbidden means rejected**: calls that FMI 2.0 forbids in the current
@@ -841,6 +842,8 @@ def _transition(op: str, args: dict[str, Any], record: dict[str, Any], tr: Track
     if status >= 3:
         if f != "fmi2Instantiate":
             tr.state = "error"
+        return
+    if status == 2:  # fmi2Discard: not done (a block refused its outputs); the state stays
         return
     if f == "fmi2EnterInitializationMode":
         tr.state = "init"
