@@ -10,7 +10,10 @@ STAMP := $(VENV)/.installed
 .PHONY: setup run test lint clean
 
 $(STAMP): pyproject.toml
-	@command -v valgrind >/dev/null || (apt-get update -qq && apt-get install -y -qq valgrind)
+	@missing=""; \
+	command -v valgrind >/dev/null || missing="valgrind"; \
+	dpkg -s libtbb12 >/dev/null 2>&1 || missing="$$missing libtbb12"; \
+	[ -z "$$missing" ] || (apt-get update -qq && apt-get install -y -qq $$missing)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test,campaign]"

@@ -36,6 +36,10 @@ Example (``scenarios/open_loop_reel_in.toml``)::
     signals = "all"                        # or a list of "unit.variable"
     every = 1                              # record every n-th communication point
 
+Values the system itself binds (its ``.ssd``'s ParameterBindings) and its
+DefaultExperiment's start and stop time apply first; the scenario's ``[units]``
+parameters and ``[run]`` times override them.
+
 A stop condition's ``status`` is a label of the scenario's own, a short word of letters,
 digits and ``_``; the core has two of its own: ``completed``, a run that reached its stop
 time (a stop condition may give it too), and ``error``, a failed run (no stop condition
@@ -60,6 +64,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestrator.cosim.bundle import FILE_OPTION_SUFFIX, is_file_parameter, verify_bundle
+from orchestrator.cosim.ssp import SystemDescription, read_ssd
 from orchestrator.errors import ScenarioError
 
 #: the status of a run that reached its stop time; a stop condition may give it too (the end
@@ -266,10 +271,15 @@ def parse_scenario(data: dict, path: Path | None = None) -> Scenario:
     if "system" not in data:
         raise c.fail("system", "missing: the system (.ssd) to run")
     system = c.path(data["system"], "system", base)
+    described = read_ssd(system)
     name = c.string(data.get("name", path.stem if path else "scenario"), "name")
     # the tables in the order of the file format: the first bad key found is the one told
-    run = _run_settings(c, data.get("run", {}))
+    run = _run_settings(c, data.get("run", {}), described)
     units = _unit_overrides(c, data.get("units", {}), base)
+    for component, values in described.parameters.items():
+        # the system's ParameterBindings first: the scenario's own values are set after them
+        override = units.setdefault(component, UnitOverride())
+        override.parameters = {**values, **override.parameters}
     python_units = _python_units(c, data.get("python_units", {}), base)
     connections = _connections(c, data.get("connections", []))
     stop = _stop_conditions(c, data.get("stop", []))
@@ -289,11 +299,15 @@ def parse_scenario(data: dict, path: Path | None = None) -> Scenario:
     )
 
 
-def _run_settings(c: _Checker, value: object) -> RunSettings:
-    """The ``[run]`` table."""
+def _run_settings(c: _Checker, value: object, system: SystemDescription) -> RunSettings:
+    """The ``[run]`` table; start and stop time default to the system's DefaultExperiment."""
     run = c.table(value, "run")
     c.only(run, set(RunSettings.__dataclass_fields__), "run")
     settings = RunSettings()
+    if system.start_time is not None:
+        settings.start_time = system.start_time
+    if system.stop_time is not None:
+        settings.stop_time = system.stop_time
     for key in ("start_time", "stop_time", "step", "loop_tolerance"):
         if key in run:
             setattr(settings, key, c.number(run[key], f"run.{key}"))

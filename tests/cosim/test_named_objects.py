@@ -65,7 +65,12 @@ def test_every_old_name_goes_through_the_map() -> None:
 
 def stop_document(status: object, tmp_path: Path) -> dict:
     """A scenario document with one stop condition of ``status``."""
-    (tmp_path / "empty.ssd").write_text("")  # parse_scenario checks that the system exists
+    # parse_scenario reads the system (its components' bound values)
+    (tmp_path / "empty.ssd").write_text(
+        '<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/'
+        'SystemStructureDescription" version="1.0" name="empty">'
+        '<ssd:System name="empty"/></ssd:SystemStructureDescription>'
+    )
     return {
         "system": "empty.ssd",
         "stop": [{"signal": "plant.height", "below": 0.0, "status": status}],

@@ -3,11 +3,13 @@
     python libcosim_run.py CONFIG.json
 
 CONFIG holds ``ssd`` (path of the SystemStructure.ssd, loaded as it is),
-``step_ns`` (fixed step [ns]), ``steps`` (number of steps), ``initial``
+``step_ns`` (fixed step [ns]), ``steps`` (number of steps), optionally ``initial``
 (``{unit: {variable: value}}``, set as libcosim initial values: parameters and
-unconnected inputs), ``signals`` (``["unit.variable", ...]`` Real variables to
-record) and ``out`` (path of the JSON result: ``{"time_ns": [...], "values":
-{signal: [...]}}``, one entry per communication point t_0 .. t_N).
+unconnected inputs; a system with ParameterBindings needs none: libcosim applies
+each component's first parameter set when it loads the file), ``signals``
+(``["unit.variable", ...]`` Real variables to record) and ``out`` (path of the
+JSON result: ``{"time_ns": [...], "values": {signal: [...]}}``, one entry per
+communication point t_0 .. t_N).
 
 Run in a subprocess: libcosim aborts the whole process on some FMU errors
 (an uncaught C++ exception in a worker thread).
@@ -35,7 +37,7 @@ def main(config_path: str) -> int:
         name: {v.name.decode(): (v.reference, v.type) for v in execution.slave_variables(i)}
         for name, i in index.items()
     }
-    for unit, values in cfg["initial"].items():
+    for unit, values in cfg.get("initial", {}).items():
         for name, value in values.items():
             reference, kind = variables[unit][name]
             if kind == CosimVariableType.REAL.value:
@@ -49,7 +51,8 @@ def main(config_path: str) -> int:
             if not ok:
                 print(f"cannot set {unit}.{name} = {value!r}", file=sys.stderr)
                 return 1
-    observer = CosimObserver.create_time_series()
+    # the observer keeps the last buffer_size samples of each series (10 000 by default)
+    observer = CosimObserver.create_time_series(buffer_size=int(cfg["steps"]) + 1)
     execution.add_observer(observer)
     refs = {}
     for signal in cfg["signals"]:
