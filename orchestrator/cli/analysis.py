@@ -15,7 +15,7 @@ import json
 import math
 from pathlib import Path
 
-from orchestrator.cli.campaign import add_store_options
+from orchestrator.cli.campaign import add_set_option, add_store_options, parse_overrides
 from orchestrator.constants import DEG
 from orchestrator.errors import KitecosimError, UsageError
 
@@ -71,6 +71,53 @@ def _add_polar_option(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_plant_option(p: argparse.ArgumentParser, wind: bool) -> None:
+    """``--set`` of a verb that models the kite without a scenario: the plant's parameters."""
+    example = "units.kite.parameters.mass=10"
+    if wind:
+        example += ", units.wind.parameters.wind_nominal=12"
+    add_set_option(
+        p,
+        f"a kite or winch parameter by its scenario key, e.g. {example}; the same values "
+        "as a scenario's (repeatable)",
+    )
+
+
+def _plant(args: argparse.Namespace, wind: bool) -> tuple[object, float | None]:
+    """The kite's parameters (:class:`~orchestrator.kite.model.KiteParameters`) and W_n
+    [m/s] (None when not given) that ``--set`` states, read as a scenario's are
+    (:func:`~orchestrator.kite.scenario_parameters.kite_parameters_from_units`).
+
+    Raises
+    ------
+    UsageError
+        For a key that is not a plant parameter of this verb.
+    """
+    from orchestrator.cosim.campaign import apply_overrides
+    from orchestrator.kite.scenario_parameters import (
+        NOMINAL_WIND_SOURCE,
+        kite_parameter_keys,
+        kite_parameters_from_units,
+        nominal_wind_from_units,
+        scenario_parameter_key,
+    )
+
+    overrides = parse_overrides(args.set)
+    wind_key = scenario_parameter_key(*NOMINAL_WIND_SOURCE)
+    allowed = set(kite_parameter_keys().values()) | ({wind_key} if wind else set())
+    for key, value in overrides.items():
+        if key not in allowed:
+            raise UsageError(
+                "--set",
+                f"--set {key}={value}: {args.command} takes the plant's parameters only "
+                f"({', '.join(sorted(allowed))})",
+                key,
+            )
+    units = apply_overrides({}, overrides, "--set").get("units")
+    params = kite_parameters_from_units(units, "--set")
+    return params, (nominal_wind_from_units(units, "--set") if wind_key in overrides else None)
+
+
 def _add_optimizer_options(p: argparse.ArgumentParser) -> None:
     _add_polar_option(p)
     p.add_argument(
@@ -100,8 +147,9 @@ def _cmd_equilibria(args: argparse.Namespace) -> int:
     step = _positive("--theta-step-deg", args.theta_step_deg)
     if step > 5.0:
         raise UsageError.invalid("--theta-step-deg", step, "must be <= 5")
+    params, _ = _plant(args, wind=False)
     out = _out_dir("--out", args.out)
-    model = KiteModel(_polar("--polar", args.polar))  # type: ignore[arg-type]
+    model = KiteModel(_polar("--polar", args.polar), params)  # type: ignore[arg-type]
     sets = [
         find_equilibria(
             model, dr, tether_length=r, wind=wind, alpha_crit=alpha_crit, theta_step=step * DEG
@@ -173,8 +221,9 @@ def _cmd_maps(args: argparse.Namespace) -> int:
     alpha_crit = _finite("--alpha-crit-deg", args.alpha_crit_deg) * DEG
     r = _positive("--tether-length", args.tether_length)
     wind = _positive("--wind-speed", args.wind_speed)
+    params, _ = _plant(args, wind=False)
     out = _out_dir("--out", args.out)
-    model = KiteModel(_polar("--polar", args.polar))  # type: ignore[arg-type]
+    model = KiteModel(_polar("--polar", args.polar), params)  # type: ignore[arg-type]
     frame = quasi_steady_map(
         model, rates, speeds, tether_length=r, wind=wind, alpha_crit=alpha_crit
     )
@@ -193,6 +242,9 @@ def _cmd_maps(args: argparse.Namespace) -> int:
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from orchestrator.cli.dive_setup import plant_changes
     from orchestrator.dive.optimizer import get_optimizer
 
     alpha_crit = _finite("--alpha-crit-deg", args.alpha_crit_deg)
@@ -204,10 +256,16 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     if args.starts < 1:
         raise UsageError.invalid("--starts", args.starts, "must be >= 1")
     spec = _spec(args)
+    params, wind = _plant(args, wind=True)
+    if wind is not None:
+        spec = dataclasses.replace(spec, nominal_wind=wind)  # type: ignore[type-var]
     _polar("--polar", args.polar)  # a readable polar, or an error naming the option
-    opt = get_optimizer(args.polar, spec)  # type: ignore[arg-type]
+    opt = get_optimizer(args.polar, spec, params)  # type: ignore[arg-type]
     res = opt.optimize(alpha_crit * DEG, sigma_ref * DEG, starts=args.starts)
-    values = res.to_reference_json()
+    values: dict[str, object] = dict(res.to_reference_json())
+    plant = plant_changes(params, spec.nominal_wind)  # type: ignore[attr-defined]
+    if plant:  # the kite it was optimised for: `dive --reference` checks it
+        values["plant"] = plant
     if args.out is not None:
         out = _out_dir("--out", args.out)
         (out / "optimum.json").write_text(json.dumps(values, indent=2) + "\n", encoding="utf-8")
@@ -218,10 +276,11 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         print(json.dumps(values))
         return 0
     v = values
+    plant_text = "".join(f", {k.rpartition('.')[2]} = {v:g}" for k, v in plant.items())
     print(
         f"alpha_crit = {alpha_crit:g} deg, sigma_ref = {sigma_ref:g} deg "
-        f"(eta {spec.efficiency:g}, {spec.efficiency_mode})"
-    )  # type: ignore[attr-defined]
+        f"(eta {spec.efficiency:g}, {spec.efficiency_mode}{plant_text})"  # type: ignore[attr-defined]
+    )
     print(
         f"Omega: gamma_theta = {v['gamma_theta_degps']:.4f} deg/s, mu_theta = "
         f"{v['mu_theta_per_s']:.5f} 1/s, gamma_r = {v['gamma_r_mps']:.4f} m/s, "
@@ -293,7 +352,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             raise UsageError.invalid("--runs", args.runs, "must be >= 1")
         if not 1 <= args.mu_max_pct <= 100:
             raise UsageError.invalid("--mu-max-pct", args.mu_max_pct, "must be within [1, 100]")
-        from orchestrator.kite.fmus import ensure_fmus
+        from orchestrator.dive.block_fmus import ensure_fmus
 
         ensure_fmus()
     solved = solve_table1(rows, polar=polar, spec=spec)  # type: ignore[arg-type]
@@ -320,9 +379,6 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     print((out / "table1.md").read_text(encoding="utf-8"))
     print(f"wrote {out / 'table1.csv'}, {out / 'table1.md'}, {out / 'table1.png'}")
     return 0
-
-
-# -- registration -----------------------------------------------------------------------
 
 
 # -- registration -----------------------------------------------------------------------
@@ -367,6 +423,7 @@ def _register_equilibria(sub: argparse._SubParsersAction) -> None:
         "--theta-step-deg", type=float, default=0.25, help="theta grid step [deg] (default 0.25)"
     )
     _add_polar_option(p)
+    _add_plant_option(p, wind=False)
     p.add_argument("--out", default="results/equilibria", help="output folder")
     p.set_defaults(func=_cmd_equilibria)
 
@@ -384,6 +441,7 @@ def _register_maps(sub: argparse._SubParsersAction) -> None:
     )
     _add_operating_point(p)
     _add_polar_option(p)
+    _add_plant_option(p, wind=False)
     p.add_argument("--out", default="results/maps", help="output folder")
     p.set_defaults(func=_cmd_maps)
 
@@ -405,6 +463,7 @@ def _register_optimize(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default=None, help="also write optimum.json and slots.csv here")
     _add_optimizer_options(p)
+    _add_plant_option(p, wind=True)
     p.set_defaults(func=_cmd_optimize)
 
 

@@ -47,7 +47,9 @@ def check_runs(runs: int) -> None:
         raise UsageError("--runs", f"--runs {runs} must be >= 1", runs)
 
 
-def _parse_assignment(text: str) -> tuple[str, object]:
+def parse_assignment(text: str) -> tuple[str, object]:
+    """``--set KEY=VALUE`` -> (dotted key, value): the value is read as TOML, a bare word
+    as a string."""
     import tomllib
 
     key, sep, value = text.partition("=")
@@ -58,6 +60,25 @@ def _parse_assignment(text: str) -> tuple[str, object]:
     except tomllib.TOMLDecodeError:
         parsed = value.strip()  # a bare word is a string
     return key.strip(), parsed
+
+
+def parse_overrides(texts: list[str] | None) -> dict[str, object]:
+    """Every ``--set`` of a verb, as dotted scenario keys (the last of a key wins)."""
+    return dict(parse_assignment(text) for text in texts or [])
+
+
+def add_set_option(p: argparse.ArgumentParser, help_text: str) -> None:
+    """Add the repeatable ``--set KEY=VALUE`` (read by :func:`parse_overrides`) to a verb."""
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help=help_text)
+
+
+def complete_if_dive(data: dict, path: Path | None) -> dict:
+    """A dive scenario with what it derives from the kite's parameters (the controller's
+    model, the start state: :func:`orchestrator.dive.scenarios.complete_dive_scenario`);
+    any other scenario as it is."""
+    from orchestrator.dive.scenarios import complete_dive_scenario, is_dive_scenario
+
+    return complete_dive_scenario(data, path).document if is_dive_scenario(data) else data
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
@@ -74,15 +95,16 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     )
     from orchestrator.cosim.results import write_table
     from orchestrator.cosim.scenario import parse_scenario, read_scenario_document
-    from orchestrator.kite.fmus import ensure_fmus
+    from orchestrator.dive.block_fmus import ensure_fmus
 
     check_runs(args.runs)
     base, scenario_file = read_scenario_document(args.scenario)
     parse_scenario(base, scenario_file)  # checked once, here, with file-and-key messages
-    overrides = dict(_parse_assignment(a) for a in args.set or [])
+    overrides = parse_overrides(args.set)
     resolve_metrics(args.metrics)  # a bad --metrics: one line before any cluster starts
     ensure_fmus()
     ran = apply_overrides(base, overrides, str(scenario_file))  # what every run starts from
+    ran = complete_if_dive(ran, scenario_file)  # a dive's kite reaches its controller, start
     check_scenario(ran, scenario_file)  # a --set typo: one line here, not on workers
     out = Path(args.out)
     job = campaign_job(
@@ -134,11 +156,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", help="scenario TOML")
     p.add_argument("--runs", type=int, required=True, help="number of runs")
     p.add_argument("--seed", type=int, default=0, help="master seed of the run seeds (default 0)")
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a scenario key for every run, e.g. "
+    add_set_option(
+        p,
+        "override a scenario key for every run, e.g. "
         "units.wind.parameters.intensity_factor=0.1 (repeatable)",
     )
     p.add_argument(

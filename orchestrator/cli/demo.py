@@ -46,7 +46,7 @@ def run_unit_demo(out_dir: Path, plot: bool = True) -> dict[str, dict[str, float
     dict
         Per unit, the summary figures printed.
     """
-    from orchestrator.kite.fmus import ensure_fmus
+    from orchestrator.dive.block_fmus import ensure_fmus
 
     paths = ensure_fmus()
     out_dir.mkdir(parents=True, exist_ok=True)

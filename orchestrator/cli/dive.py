@@ -11,184 +11,70 @@ import math
 import sys
 from pathlib import Path
 
-from orchestrator.cli.campaign import add_store_options, check_runs
+from orchestrator.cli.campaign import add_set_option, add_store_options, check_runs, parse_overrides
+from orchestrator.cli.dive_setup import (
+    describe_dive,
+    finish_dive_result,
+    prepare_dive,
+    print_dive_metrics,
+    reference_for,
+)
 from orchestrator.errors import KitecosimError, UsageError
-
-#: the row of the main job and of every dive verb without options [deg]
-DEFAULT_ROW_DEG = (-2.0, 6.0)
-OMEGA_KEYS = ("gamma_theta_degps", "mu_theta_per_s", "gamma_r_mps", "mu_r_mps_per_deg")
-
-
-def reference_for(
-    alpha_crit_deg: float | None,
-    sigma_ref_deg: float | None,
-    reference_json: str | None,
-    reel_speed_scale: float = 1.0,
-) -> tuple[object, dict[str, float]]:
-    """The eq. (10) reference of a row: from an ``optimize --json`` file or solved now.
-
-    Parameters
-    ----------
-    alpha_crit_deg, sigma_ref_deg : float or None
-        The row [deg] as given on the command line; None where not given. A reference
-        file names its own row (``alpha_crit_deg``, ``sigma_ref_deg``): an option that
-        contradicts it is an error; without a file, a missing option takes
-        :data:`DEFAULT_ROW_DEG`.
-    reference_json : str or None
-        A file of ``kitecosim optimize --json``.
-    reel_speed_scale : float
-        Reel in this many times faster than optimised.
-
-    Returns
-    -------
-    tuple
-        The :class:`~orchestrator.dive.control.Reference` and the optimiser's JSON dict, with
-        ``alpha_crit_deg`` and ``sigma_ref_deg`` of the row (``sigma_ref_deg`` None when a
-        file of an older kitecosim does not say and no option gives it).
-    """
-    from orchestrator.dive.control import Reference
-
-    if reel_speed_scale <= 0:
-        raise UsageError(
-            "--reel-speed-scale",
-            f"--reel-speed-scale {reel_speed_scale} must be positive",
-            reel_speed_scale,
-        )
-    if reference_json:
-        path = Path(reference_json)
-        try:
-            values = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            problem = f"cannot read a JSON object ({exc})"
-            raise UsageError("--reference", f"--reference {path}: {problem}", path) from exc
-        if not isinstance(values, dict):
-            raise UsageError("--reference", f"--reference {path}: not a JSON object", path)
-        missing = [k for k in OMEGA_KEYS if k not in values]
-        if missing:
-            problem = f"missing keys {', '.join(missing)}"
-            raise UsageError("--reference", f"--reference {path}: {problem}", path)
-        values = dict(values)
-        for key, given, default in (
-            ("alpha_crit_deg", alpha_crit_deg, DEFAULT_ROW_DEG[0]),
-            ("sigma_ref_deg", sigma_ref_deg, None),
-        ):
-            stored = values.get(key)
-            option = "--" + key.replace("_", "-")
-            if stored is not None and given is not None and float(stored) != given:
-                raise UsageError(
-                    option,
-                    f"{option} {given:g} contradicts {key} = {stored:g} in --reference {path}",
-                    given,
-                )
-            values[key] = float(stored) if stored is not None else given
-            if values[key] is None:
-                values[key] = default
-    else:
-        from orchestrator.dive.optimizer import optimize
-
-        alpha = DEFAULT_ROW_DEG[0] if alpha_crit_deg is None else alpha_crit_deg
-        sigma = DEFAULT_ROW_DEG[1] if sigma_ref_deg is None else sigma_ref_deg
-        values = optimize(math.radians(alpha), math.radians(sigma)).to_reference_json()
-    return Reference.from_paper_units(values, reel_speed_scale=reel_speed_scale), values
-
-
-def _check_mu(mu_pct: float) -> None:
-    if not 0.0 <= mu_pct <= 100.0:
-        raise UsageError("--mu-pct", f"--mu-pct {mu_pct} must be within [0, 100]", mu_pct)
-
-
-def dive_definition(
-    optimised: dict[str, float], mu_pct: float, seed: int, reel_speed_scale: float, source: str
-) -> dict[str, object]:
-    """What defines a dive, for its summary and plot titles: the row (α∘, σ_ref) [deg],
-    μ [%], the master seed, Ω (paper units) and where the reference came from."""
-    return {
-        "alpha_crit_deg": optimised["alpha_crit_deg"],
-        "sigma_ref_deg": optimised["sigma_ref_deg"],
-        "mu_pct": mu_pct,
-        "seed": seed,
-        "omega": {k: optimised[k] for k in OMEGA_KEYS},
-        "reel_speed_scale": reel_speed_scale,
-        "reference": source,
-    }
-
-
-def describe_dive(definition: dict[str, object]) -> str:
-    """One line naming a dive: ``(α∘, σ_ref) = (-2°, 6°), μ = 11 %, seed 1``."""
-    sigma = definition["sigma_ref_deg"]
-    sigma_text = "?" if sigma is None else f"{sigma:g}°"
-    text = (
-        f"(α∘, σ_ref) = ({definition['alpha_crit_deg']:g}°, {sigma_text}), "
-        f"μ = {definition['mu_pct']:g} %, seed {definition['seed']}"
-    )
-    if definition.get("reel_speed_scale", 1.0) != 1.0:
-        text += f", reel speed ×{definition['reel_speed_scale']:g}"
-    return text
 
 
 def run_dive(
     alpha_crit_deg: float | None,
     sigma_ref_deg: float | None,
     out: Path,
-    mu_pct: float = 0.0,
-    seed: int = 0,
+    mu_pct: float | None = None,
+    seed: int | None = None,
     reference_json: str | None = None,
     plot: bool = True,
-    reel_speed_scale: float = 1.0,
+    reel_speed_scale: float | None = None,
     quiet: bool = False,
-) -> dict[str, float]:
+    export: Path | None = None,
+    scenario: str | None = None,
+    overrides: dict[str, object] | None = None,
+) -> dict[str, float | str]:
     """One closed-loop dive: run it, write results, plots and a summary; return its metrics.
 
-    The run folder is self-contained (:mod:`orchestrator.cosim.bundle`): ``kitecosim run
-    OUT/scenario.toml --out OTHER`` repeats the dive bit for bit.
+    What runs is :func:`prepare_dive` of the options (a user's ``scenario`` and the
+    ``--set`` ``overrides`` included; None: not given, 0 % turbulence and seed 0 without a
+    scenario). The run folder is self-contained (:mod:`orchestrator.cosim.bundle`) and its
+    ``scenario.toml`` states the dive once: ``kitecosim run OUT/scenario.toml --out OTHER``
+    repeats the dive bit for bit. With ``export``, the dive is also written there as an
+    SSP system of FMUs and run from it (:func:`orchestrator.dive.export.export_dive`).
     """
     from orchestrator.cosim.bundle import bundle_scenario
     from orchestrator.cosim.master import Master
-    from orchestrator.cosim.scenario import parse_scenario
-    from orchestrator.dive.scenarios import dive_metrics, dive_scenario_dict
-    from orchestrator.kite.fmus import ensure_fmus
+    from orchestrator.cosim.scenario import COMPLETED, ERROR, parse_scenario
+    from orchestrator.dive.block_fmus import ensure_fmus
 
-    _check_mu(mu_pct)
     ensure_fmus()
-    reference, optimised = reference_for(
-        alpha_crit_deg, sigma_ref_deg, reference_json, reel_speed_scale
+    prepared = prepare_dive(
+        alpha_crit_deg,
+        sigma_ref_deg,
+        reference_json,
+        reel_speed_scale,
+        mu_pct,
+        seed,
+        scenario,
+        overrides,
     )
-    alpha_crit_deg = float(optimised["alpha_crit_deg"])
-    definition = dive_definition(
-        optimised, mu_pct, seed, reel_speed_scale, reference_json or "optimiser"
-    )
-    doc = dive_scenario_dict(
-        reference, math.radians(alpha_crit_deg), intensity_factor=mu_pct / 100.0, seed=seed
-    )
-    with Master(parse_scenario(doc)) as master:
+    definition, optimised = prepared.definition, prepared.optimised
+    doc = prepared.setup.document  # type: ignore[attr-defined]
+    with Master(parse_scenario(doc, prepared.path)) as master:
         result = master.run(progress=None if not quiet else False)
-    metrics = dive_metrics(result)
-    result.metadata["dive"] = definition
-    result.metadata["optimizer"] = optimised
-    result.metadata["dive_metrics"] = metrics
-    result.metadata["files"] = bundle_scenario(doc, None, out).files
+    metrics = finish_dive_result(result, definition, optimised)
+    result.metadata["files"] = bundle_scenario(prepared.source, prepared.path, out).files
     written = result.write(out)
     if plot:
         from orchestrator.cli.plots.dive import plot_dive
 
         written += plot_dive(result, out, definition, describe_dive(definition))
-    reason = "" if result.status == "error" else f" ({result.reason})"  # errors: stderr, once
+    reason = "" if result.status == ERROR else f" ({result.reason})"  # errors: stderr, once
     print(f"dive {describe_dive(definition)}: {result.status}{reason}")
-    rows = [
-        ("P_cyc [kW]", metrics["P_cyc_kW"], optimised.get("P_cyc_kW")),
-        ("dt_p [s]", metrics["dt_p_s"], optimised.get("dt_p_s")),
-        ("theta_end [deg]", metrics["theta_end_deg"], optimised.get("theta_end_deg")),
-        ("sigma_min [deg]", metrics["sigma_min_deg"], optimised.get("sigma_min_deg")),
-    ]
-    print(f"  {'':18s} {'closed loop':>12s} {'optimiser':>10s}")
-    for label, value, planned in rows:
-        planned_text = f"{planned:10.3f}" if planned is not None else f"{'-':>10s}"
-        print(f"  {label:18s} {value:12.3f} {planned_text}")
-    print(
-        f"  max |dtheta - dtheta_ref| = {metrics['dtheta_error_max_degps']:.3f} deg/s, "
-        f"max |dr - dr_ref| = {metrics['dr_error_max_mps']:.3f} m/s, "
-        f"max |W_t| = {metrics['turbulence_max_mps']:.2f} m/s"
-    )
+    print_dive_metrics(metrics, optimised, prepared.setup.notes)  # type: ignore[attr-defined]
     meta = result.metadata
     print(
         f"  {meta['steps_done']} steps in {meta['wall_time_s']:.2f} s wall "
@@ -196,12 +82,44 @@ def run_dive(
     )
     for path in written:
         print(f"  wrote {path}")
-    if result.status == "error":
+    if result.status == ERROR:
         print(f"kitecosim dive: {result.error}", file=sys.stderr)
+    elif not _flew_its_reference(metrics):
+        if math.isfinite(float(metrics["P_cyc_kW"])):
+            what = "the maneuver completed without flying its reference"
+        elif result.status == COMPLETED:
+            what = "the maneuver did not end by run.stop_time: no cycle power"
+        else:
+            what = "the maneuver did not complete: no cycle power"
+        print(f"kitecosim dive: {result.status}: {what}", file=sys.stderr)
+    if export is not None:
+        _export(doc, prepared.path, result, export, definition)
     return metrics
 
 
+def _export(
+    doc: dict, path: Path | None, result: object, folder: Path, definition: dict[str, object]
+) -> None:
+    """``dive --export``: the dive as an SSP system of FMUs in ``folder``, run from there."""
+    from orchestrator.dive.export import export_dive, export_stop_time, system_deviation
+
+    stop_time = export_stop_time(result, float(doc["run"]["step"]))  # type: ignore[arg-type]
+    exported = export_dive(doc, folder, stop_time, definition, path)
+    theirs = exported.result
+    theta, r = system_deviation(result, theirs)  # type: ignore[arg-type]
+    print(
+        f"exported the dive as an SSP system to {folder}: our run of it {theirs.status} at "
+        f"t = {theirs.end_time:g} s; max |dtheta| = {theta:.3g} deg, max |dr| = {r:.3g} m "
+        "from the run above"
+    )
+    if theirs.status == "error":
+        print(f"kitecosim dive --export: {theirs.error}", file=sys.stderr)
+
+
 def _cmd_dive(args: argparse.Namespace) -> int:
+    export = Path(args.export) if args.export else None
+    if export is not None and export.exists() and not export.is_dir():
+        raise UsageError("--export", f"--export {export}: is a file, not a folder", export)
     metrics = run_dive(
         args.alpha_crit_deg,
         args.sigma_ref_deg,
@@ -212,22 +130,42 @@ def _cmd_dive(args: argparse.Namespace) -> int:
         not args.no_plot,
         args.reel_speed_scale,
         args.quiet,
+        export,
+        args.scenario,
+        parse_overrides(args.set),
     )
-    return 0 if math.isfinite(metrics["P_cyc_kW"]) else 1
+    if export is not None and _exported_status(export) == "error":
+        return 1  # the exported system's run failed (told on stderr)
+    # 0 only for a maneuver that flew its reference to the end (a stop of eq. 13, an error,
+    # a flagged completion or the stop time first: 1, told on stderr)
+    return 0 if _flew_its_reference(metrics) else 1
+
+
+def _flew_its_reference(metrics: dict[str, float | str]) -> bool:
+    """The dive reeled in its Δr on its reference: status ``completed`` and a cycle power."""
+    return metrics["status"] == "completed" and math.isfinite(float(metrics["P_cyc_kW"]))
+
+
+def _exported_status(folder: Path) -> str:
+    """The status of the run of an exported system (its ``summary.json``)."""
+    from orchestrator.cosim.results import SUMMARY_FILE
+
+    return str(json.loads((folder / SUMMARY_FILE).read_text()).get("status"))
 
 
 def _cmd_robustness(args: argparse.Namespace) -> int:
     from orchestrator.dive.robustness import MAX_FAILURES, admissible_turbulence
     from orchestrator.dive.scenarios import dive_scenario_dict
-    from orchestrator.kite.fmus import ensure_fmus
+    from orchestrator.dive.block_fmus import ensure_fmus
 
     check_runs(args.runs)
     if not 1 <= args.mu_max_pct <= 100:
         problem = f"--mu-max-pct {args.mu_max_pct} must be within [1, 100]"
         raise UsageError("--mu-max-pct", problem, args.mu_max_pct)
     ensure_fmus()
+    scale = 1.0 if args.reel_speed_scale is None else args.reel_speed_scale
     reference, optimised = reference_for(
-        args.alpha_crit_deg, args.sigma_ref_deg, args.reference, args.reel_speed_scale
+        args.alpha_crit_deg, args.sigma_ref_deg, args.reference, scale
     )
     doc = dive_scenario_dict(reference, math.radians(optimised["alpha_crit_deg"]))
     out = Path(args.out)
@@ -315,13 +253,12 @@ def _add_row(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--reel-speed-scale",
         type=float,
-        default=1.0,
-        help="reel in this many times faster than optimised (paper's workaround)",
+        help="reel in this many times faster than optimised (paper's workaround; default 1)",
     )
 
 
 def _add_turbulence(
-    p: argparse.ArgumentParser, mu_pct: tuple[float, str], seed: tuple[int, str]
+    p: argparse.ArgumentParser, mu_pct: tuple[float | None, str], seed: tuple[int | None, str]
 ) -> None:
     """``--mu-pct`` and ``--seed`` of a turbulent dive, each as (default, help)."""
     p.add_argument("--mu-pct", type=float, default=mu_pct[0], help=mu_pct[1])
@@ -332,14 +269,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the verbs ``dive``, ``robustness`` and ``figure`` to ``sub``."""
     p = sub.add_parser("dive", help="one closed-loop dive maneuver (summary, CSV, plots)")
     _add_row(p)
+    # None where not given: a --scenario file states its own (0 and 0 otherwise)
     _add_turbulence(
         p,
-        (0.0, "turbulence intensity factor μ of eq. (12) [%%] (default 0)"),
-        (0, "master seed (default 0)"),
+        (None, "turbulence intensity factor μ of eq. (12) [%%] (default 0, or the scenario's)"),
+        (None, "master seed (default 0, or the scenario's)"),
+    )
+    p.add_argument(
+        "--scenario",
+        metavar="TOML",
+        help="fly this dive scenario (e.g. scenarios/dive.toml, or a dive's run folder): its "
+        "own reference unless a row option is given, then the row's, optimised for its kite",
+    )
+    add_set_option(
+        p,
+        "override a scenario key, e.g. units.kite.parameters.mass=10: the plant, the "
+        "controller's model, the optimiser and the start state all take it (repeatable)",
     )
     p.add_argument("--out", default="results/dive", help="output folder")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plots")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument(
+        "--export",
+        metavar="DIR",
+        help="also write the dive as an SSP system of FMUs that libcosim and Ecos run "
+        "(DIR/SystemStructure.ssd, fmus/, our run of it in results.csv, README.md)",
+    )
     p.set_defaults(func=_cmd_dive)
 
     p = sub.add_parser("robustness", help="admissible turbulence μ† of one row (Monte Carlo)")

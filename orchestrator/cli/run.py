@@ -1,4 +1,4 @@
-"""The verbs ``build`` (compile the plant FMUs), ``validate`` (check FMUs and scenarios)
+"""The verbs ``build`` (compile the plant and block FMUs), ``validate`` (check FMUs and scenarios)
 and ``run`` (one scenario: results, summary, plots in a self-contained folder)."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from orchestrator.errors import ResultWriteError, UsageError
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from orchestrator.kite import fmus as build
+    from orchestrator.dive import block_fmus as build
 
     argv = []
     if args.sanitize:
@@ -26,7 +26,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    from orchestrator.kite.fmus import ensure_fmus
+    from orchestrator.dive.block_fmus import ensure_fmus
 
     paths = [Path(p) for p in args.fmus] if args.fmus else list(ensure_fmus().values())
     failures = 0
@@ -43,9 +43,12 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         failures += bool(problems)
     for scenario_path in args.scenario or []:
         from orchestrator.cosim.master import Master
-        from orchestrator.cosim.scenario import load_scenario
+        from orchestrator.cosim.scenario import parse_scenario, read_scenario_document
 
-        scenario = load_scenario(scenario_path)
+        data, path = read_scenario_document(scenario_path)
+        parse_scenario(data, path)  # the file's own keys first
+        dive = _dive_setup(data, path)  # a dive's start must exist for its kite
+        scenario = parse_scenario(data if dive is None else dive.document, path)  # type: ignore[attr-defined]
         with Master(scenario) as master:
             groups = ", ".join(
                 "(" + " <-> ".join(g.units) + ")" if g.loop else g.units[0] for g in master.groups
@@ -62,7 +65,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from orchestrator.cosim.master import Master
     from orchestrator.cosim.results import CSV_FILE, SUMMARY_FILE, parquet_engine_problem
     from orchestrator.cosim.scenario import parse_scenario, read_scenario_document
-    from orchestrator.kite.fmus import ensure_fmus
+    from orchestrator.dive.block_fmus import ensure_fmus
 
     if args.parquet and (problem := parquet_engine_problem()):
         raise UsageError("--parquet", f"--parquet: {problem}")
@@ -81,10 +84,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.seed is not None:
         run["seed"] = args.seed
     ensure_fmus()
-    scenario = parse_scenario(data, path)
+    dive = _dive_setup(data, path)  # a dive: its kite reaches the controller and the start
+    scenario = parse_scenario(data if dive is None else dive.document, path)
     with Master(scenario) as master:  # set-up errors name the user's file and key
         result = master.run(progress=None if not args.quiet else False)
     out = Path(args.out)
+    metrics = None
+    if dive is not None:
+        from orchestrator.cli.dive_setup import finish_dive_result, setup_definition
+
+        definition = setup_definition(dive, str(path))
+        metrics = finish_dive_result(result, definition, None)
     # the run folder holds what ran: its scenario, system, FMUs and data files
     result.metadata["files"] = bundle_scenario(data, path, out).files
     write_error = None
@@ -96,6 +106,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from orchestrator.cli.plots.run import plot_run
 
         written += plot_run(result, out, name=scenario.name)
+        if dive is not None:
+            from orchestrator.cli.dive_setup import describe_dive
+            from orchestrator.cli.plots.dive import plot_dive
+
+            written += plot_dive(result, out, definition, describe_dive(definition))
     # an error's text goes to stderr, once, below
     reason = "" if result.status == "error" else f" ({result.reason})"
     print(f"{scenario.name}: {result.status} at t = {result.end_time:.3f} s{reason}")
@@ -104,6 +119,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"  {meta['steps_done']} steps of {meta['step']} s in {meta['wall_time_s']:.2f} s wall"
         f" ({meta['steps_done'] * meta['step'] / max(meta['wall_time_s'], 1e-9):.0f}x real time)"
     )
+    if metrics is not None:
+        from orchestrator.cli.dive_setup import print_dive_metrics
+
+        print_dive_metrics(metrics, None, dive.notes)  # type: ignore[union-attr]
     for name in args.show or []:
         if name in result.end_values:
             print(f"  {name} = {result.end_values[name]:.6g}")
@@ -118,9 +137,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _dive_setup(data: dict, path: Path) -> object | None:
+    """The completed dive (:class:`~orchestrator.dive.scenarios.DiveSetup`) of a dive
+    scenario, None for any other: ``run`` prints and plots a dive as ``dive`` does."""
+    from orchestrator.dive.scenarios import complete_dive_scenario, is_dive_scenario
+
+    return complete_dive_scenario(data, path) if is_dive_scenario(data) else None
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the verbs ``build``, ``validate`` and ``run`` to ``sub``."""
-    p = sub.add_parser("build", help="compile the plant FMUs into fmus/")
+    p = sub.add_parser("build", help="compile the plant and block FMUs into fmus/")
     p.add_argument("--sanitize", action="store_true", help="ASan + UBSan build")
     p.add_argument("--clean", action="store_true", help="remove the build folder first")
     p.add_argument("--verbose", action="store_true", help="show compiler output")
@@ -133,7 +160,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.set_defaults(func=_cmd_validate)
 
-    p = sub.add_parser("run", help="run a scenario: CSV, JSON summary and plots in --out")
+    p = sub.add_parser(
+        "run",
+        help="run a scenario: CSV, JSON summary and plots in --out (a dive scenario: the "
+        "dive's metrics too, and dive.png with --plot)",
+    )
     p.add_argument("scenario", help="scenario TOML file (see scenarios/)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--parquet", action="store_true", help="write results.parquet, not CSV")

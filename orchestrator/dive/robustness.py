@@ -3,7 +3,11 @@
 μ† is the highest intensity factor μ of eq. (12), in 1 % steps, for which ``runs``
 (20) seeded maneuvers complete with at most ``max_failures`` (1) failure of the
 stop conditions (13); ‖W̄_t‖ is the largest turbulence norm seen in the completed
-runs of that level.
+runs of that level. That is the paper's criterion: a completion flagged for its
+tracking or its input limits (``completed_untracked``, ``completed_limited``,
+:mod:`orchestrator.dive.outcome`) counts as completed, and each level reports how many
+of its runs were flagged (``flagged``). A failed run has no cycle power (NaN), so the
+level's figures never average one in.
 
 Search: bisection between a passing and a failing level, assuming that passing is
 monotone in μ (more turbulence never helps on average), and ending only when the
@@ -41,6 +45,7 @@ from orchestrator.cosim.campaign import (
     run_campaign,
     start_client,
 )
+from orchestrator.dive.outcome import COMPLETED_STATUSES
 from orchestrator.errors import CampaignError
 
 METRICS = "orchestrator.dive.scenarios:dive_metrics"
@@ -50,13 +55,20 @@ MAX_FAILURES = 1
 
 @dataclass(frozen=True)
 class LevelResult:
-    """One turbulence level: how many runs, how many failed, did it pass."""
+    """One turbulence level: how many runs, how many failed, did it pass, and how many
+    completed flagged (off their reference, or long on an input limit)."""
 
     mu_pct: int
     runs: int
     failures: int
     passed: bool
     turbulence_max_mps: float  # over the completed runs [m/s]
+    flagged: int = 0
+
+
+def _failed(status: object) -> bool:
+    """A failure of eq. (13) (or an error): the run did not complete its maneuver."""
+    return status not in COMPLETED_STATUSES
 
 
 @dataclass
@@ -241,10 +253,10 @@ def _search(
         ]
         allowed = 0 if mu_pct == 0 else max_failures
         stored = _stored(store, mu_pct)
-        failed_before = int((stored["status"] != "completed").sum()) if len(stored) else 0
+        failed_before = int(stored["status"].map(_failed).sum()) if len(stored) else 0
 
         def decided(finished: list[dict]) -> bool:
-            failed_now = sum(r["status"] != "completed" for r in finished)
+            failed_now = sum(_failed(r["status"]) for r in finished)
             return failed_before + failed_now > allowed
 
         complete = len(stored) > 0 and {s.run_id for s in specs} <= set(stored["run_id"])
@@ -263,10 +275,11 @@ def _search(
                 say_resuming=False,  # said once for the search
             )
         mine = records[records["mu_pct"] == mu_pct] if len(records) else records
-        failures = int((mine["status"] != "completed").sum()) if len(mine) else 0
-        completed = mine[mine["status"] == "completed"] if len(mine) else mine
+        failures = int(mine["status"].map(_failed).sum()) if len(mine) else 0
+        completed = mine[~mine["status"].map(_failed)] if len(mine) else mine
         wt = float(completed["turbulence_max_mps"].max()) if len(completed) else math.nan
-        result = LevelResult(mu_pct, int(len(mine)), failures, failures <= allowed, wt)
+        flagged = int((completed["status"] != COMPLETED_STATUSES[0]).sum()) if len(mine) else 0
+        result = LevelResult(mu_pct, int(len(mine)), failures, failures <= allowed, wt, flagged)
         results[mu_pct] = result
         return result
 

@@ -1,22 +1,61 @@
-"""The closed-loop dive maneuver: scenario builder and per-run metrics.
+"""The closed-loop dive maneuver: its scenario, what the scenario derives, its metrics.
 
 A dive starts on its reference at θ̄ (θ̇ = θ̇_ref(θ̄), ṙ = ṙ_ref(θ̄), α0 holding θ̈ = 0)
 on r̄ = 500 m and ends when Δr = 100 m are reeled in (``completed``), or earlier by
 a stop condition of eq. (13): α ≤ α∘ (``collapsed``), T ≤ 0 (``slack``), θ ≥ 90°
-(``ground``). The cycle power follows eq. (7) with the traction phase of the paper
-(E_t = P̃_t·Δt_t = 750 kJ, Δt_t = 50 s) and the electric energy the winch draws.
+(``ground``), all read from the monitor's ``dive_status``. The cycle power follows
+eq. (7) with the traction phase of the paper (E_t = P̃_t·Δt_t = 750 kJ, Δt_t = 50 s)
+and the electric energy the winch draws.
+
+**Each fact stated once.** A dive scenario (``scenarios/dive.toml``, the ``scenario.toml``
+of a dive's run folder, :func:`dive_source_dict`) states:
+
+- the kite's and winch's parameters where the plant FMUs read them,
+  ``[units.kite.parameters]`` and ``[units.winch.parameters]``
+  (:mod:`orchestrator.kite.scenario_parameters`), the nominal wind W_n as
+  ``units.wind.parameters.wind_nominal`` and r̄ as ``units.winch.parameters.length_start``;
+- Ω and θ̄ in the reference's options, α∘ and r̲ in the monitor's.
+
+:func:`complete_dive_scenario` derives the rest before the dive runs (:data:`DERIVED`):
+the controller's model parameters (the plant's), the start state (θ̄, θ̇_ref(θ̄),
+ṙ_ref(θ̄), the α0 of :func:`~orchestrator.dive.control.quasi_steady_alpha0` for these
+parameters, W_n, r̄ and the controller's polar) and the monitor's W_n. A derived key that
+the scenario states itself is kept (a deliberate perturbed start, or a controller whose
+model differs from the plant) and named in a note when it differs from the derived value.
+``kitecosim dive``, ``run`` and ``campaign`` complete every dive scenario
+(:func:`is_dive_scenario`) they run; :func:`dive_scenario_dict` gives a completed one.
 """
 
 from __future__ import annotations
 
+import copy
 import math
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from orchestrator.constants import DEG
+from orchestrator.cosim.python_unit import python_unit_class
 from orchestrator.cosim.scenario import Scenario, parse_scenario
-from orchestrator.dive.control import Reference, quasi_steady_alpha0
+from orchestrator.dive.blocks import DIVE_STATUS, kite_parameter_values
+from orchestrator.dive.control import (
+    DiveReference,
+    Reference,
+    RobustnessMonitor,
+    TrackingController,
+    quasi_steady_alpha0,
+)
+from orchestrator.dive.outcome import dive_outcome
+from orchestrator.errors import ScenarioError, UnitError
 from orchestrator.kite.aero.polar import DEFAULT_POLAR
+from orchestrator.kite.model import PARAMETER_SOURCES, KiteParameters
+from orchestrator.kite.parameters import real_start
+from orchestrator.kite.scenario_parameters import (
+    PLANT_COMPONENTS,
+    kite_parameters_from_units,
+    nominal_wind_from_units,
+)
 from orchestrator.paths import REPO_ROOT
 
 SYSTEM = REPO_ROOT / "systems" / "kite_plant"
@@ -24,6 +63,24 @@ TRACTION_ENERGY = 750e3  # [J] P̃_t·Δt_t = 15 kW · 50 s
 TRACTION_TIME = 50.0  # [s] Δr_a / ṙ_a,p = 100 m / 2 m/s
 TETHER_START = 500.0  # [m]
 TETHER_END = 400.0  # [m]
+#: the Python units of a dive, by name, and the class each must be (or derive from)
+DIVE_UNITS = {
+    "reference": DiveReference,
+    "controller": TrackingController,
+    "monitor": RobustnessMonitor,
+}
+#: what :func:`complete_dive_scenario` derives: ``units.kite.parameters`` keys,
+#: ``units.winch.parameters.speed_start``, the controller's model parameters (the
+#: fields of :class:`~orchestrator.kite.model.KiteParameters`) and the monitor's W_n
+DERIVED = (
+    "units.kite.parameters.theta_start",
+    "units.kite.parameters.dtheta_start",
+    "units.kite.parameters.alpha0_start",
+    "units.kite.parameters.tether_length",
+    "units.winch.parameters.speed_start",
+    *(f"python_units.controller.options.{name}" for name in PARAMETER_SOURCES),
+    "python_units.monitor.options.wind_nominal",
+)
 
 RECORD = [
     "kite.theta",
@@ -48,30 +105,29 @@ RECORD = [
     "controller.dtheta_error",
     "controller.dr_error",
     "controller.guard",
+    "controller.limited",
     "monitor.sigma",
+    "monitor.dive_status",
 ]
 
 
-def dive_scenario_dict(
-    reference: Reference,
-    alpha_crit: float,
-    intensity_factor: float = 0.0,
-    seed: int = 0,
-    step: float = 0.01,
-    stop_time: float = 200.0,
-    controller: dict[str, float] | None = None,
-) -> dict:
-    """The dive as a scenario document (the TOML structure, SI except *_deg keys)."""
-    alpha0 = quasi_steady_alpha0(reference, TETHER_START)
-    dtheta0, _, dr0, _ = reference.evaluate(reference.theta_start)
-    paper = {
-        "gamma_theta_degps": reference.gamma_theta / DEG,
-        "mu_theta_per_s": reference.mu_theta,
-        "gamma_r_mps": reference.gamma_r,
-        "mu_r_mps_per_deg": reference.mu_r * DEG,
-        "theta_start_deg": reference.theta_start / DEG,
-        "reel_speed_scale": reference.reel_speed_scale,
-    }
+def dive_stop_conditions() -> list[dict[str, object]]:
+    """The stop conditions on the monitor's ``dive_status``: one per code of
+    :data:`~orchestrator.dive.blocks.DIVE_STATUS`, highest first (a condition fires when
+    the status exceeds its code − ½, so the first that fires is the status's own)."""
+    return [
+        {"signal": "monitor.dive_status", "above": code - 0.5, "status": label}
+        for code, label in sorted(DIVE_STATUS.items(), reverse=True)
+    ]
+
+
+#: the recorded signals the dive's metrics, outcome and figure read
+NEEDED_SIGNALS = tuple(s for s in RECORD if s not in ("kite.x", "kite.z"))
+
+
+def dive_connections() -> list[tuple[str, str]]:
+    """The dive's wiring (from, to): the reference and the controller read the plant, the
+    controller drives it, the monitor watches it."""
     links = [("kite.theta", "reference.theta")]
     for var in ("theta", "dtheta", "alpha0"):
         links.append((f"kite.{var}", f"controller.{var}"))
@@ -89,7 +145,67 @@ def dive_scenario_dict(
         ("controller.u_e", "winch.u_e"),
         ("kite.alpha", "monitor.alpha"),
         ("kite.airspeed", "monitor.airspeed"),
+        ("kite.tension", "monitor.tension"),
+        ("kite.theta", "monitor.theta"),
+        ("winch.tether_length", "monitor.tether_length"),
     ]
+    return links
+
+
+def _plant_parameters(params: KiteParameters) -> dict[str, dict[str, float]]:
+    """The plant FMUs' parameters of ``params``: ``{"kite": {"mass": ...}, "winch": ...}``."""
+    tables: dict[str, dict[str, float]] = {}
+    for name, (unit, variable) in PARAMETER_SOURCES.items():
+        tables.setdefault(PLANT_COMPONENTS[unit], {})[variable] = float(getattr(params, name))
+    return tables
+
+
+def dive_source_dict(
+    reference: Reference,
+    alpha_crit: float,
+    intensity_factor: float = 0.0,
+    seed: int = 0,
+    step: float = 0.01,
+    stop_time: float = 200.0,
+    controller: dict[str, float] | None = None,
+    params: KiteParameters | None = None,
+    wind_nominal: float | None = None,
+) -> dict:
+    """The dive as a scenario document that states each fact once (the form of
+    ``scenarios/dive.toml``; SI except *_deg keys). :func:`complete_dive_scenario`
+    derives the rest.
+
+    Parameters
+    ----------
+    reference : Reference
+        Ω and θ̄.
+    alpha_crit : float
+        α∘ [rad].
+    intensity_factor : float
+        μ of eq. (12) [-].
+    seed : int
+        Master seed.
+    step, stop_time : float
+        Communication step and the latest end [s].
+    controller : dict, optional
+        Further controller options (gains, limits).
+    params : KiteParameters, optional
+        The kite and winch (default: the FMUs' defaults).
+    wind_nominal : float, optional
+        W_n [m/s] (default: the DrydenWind FMU's).
+    """
+    params = KiteParameters() if params is None else params
+    if wind_nominal is None:
+        wind_nominal = real_start("DrydenWind", "wind_nominal")
+    plant = _plant_parameters(params)
+    paper = {
+        "gamma_theta_degps": reference.gamma_theta / DEG,
+        "mu_theta_per_s": reference.mu_theta,
+        "gamma_r_mps": reference.gamma_r,
+        "mu_r_mps_per_deg": reference.mu_r * DEG,
+        "theta_start_deg": reference.theta_start / DEG,
+        "reel_speed_scale": reference.reel_speed_scale,
+    }
     return {
         "name": "dive",
         "system": str(SYSTEM),
@@ -98,20 +214,19 @@ def dive_scenario_dict(
         # unit's state at every step costs 12 % of the run
         "run": {"stop_time": stop_time, "step": step, "seed": seed, "max_step_retries": 0},
         "units": {
-            "kite": {
-                "parameters": {
-                    "theta_start": reference.theta_start,
-                    "dtheta_start": dtheta0,
-                    "alpha0_start": alpha0,
-                    "tether_length": TETHER_START,
-                }
-            },
-            "winch": {"parameters": {"length_start": TETHER_START, "speed_start": dr0}},
+            "kite": {"parameters": plant["kite"]},
+            "winch": {"parameters": {"length_start": TETHER_START, **plant["winch"]}},
             # the turbulence filters start at rest, as the paper's Simulink filters do:
             # the kite starts in the steady flight its alpha0 was computed for, and the
             # gusts build up over L/V (a stationary draw at t = 0 would end many runs at
             # t = 0, before the controller acts)
-            "wind": {"parameters": {"intensity_factor": intensity_factor, "initial_state": 1}},
+            "wind": {
+                "parameters": {
+                    "wind_nominal": float(wind_nominal),
+                    "intensity_factor": intensity_factor,
+                    "initial_state": 1,
+                }
+            },
         },
         "python_units": {
             "reference": {
@@ -125,18 +240,20 @@ def dive_scenario_dict(
             },
             "monitor": {
                 "class": "orchestrator.dive.control:RobustnessMonitor",
-                "options": {"alpha_crit_deg": alpha_crit / DEG},
+                "options": {"alpha_crit_deg": alpha_crit / DEG, "tether_end": TETHER_END},
             },
         },
-        "connections": [{"from": a, "to": b} for a, b in links],
-        "stop": [
-            {"signal": "kite.alpha", "below": alpha_crit, "status": "collapsed"},
-            {"signal": "kite.tension", "below": 0.0, "status": "slack"},
-            {"signal": "kite.theta", "above": math.pi / 2, "status": "ground"},
-            {"signal": "winch.tether_length", "below": TETHER_END, "status": "completed"},
-        ],
+        "connections": [{"from": a, "to": b} for a, b in dive_connections()],
+        "stop": dive_stop_conditions(),
         "record": {"signals": list(RECORD)},  # a copy: callers may edit the document
     }
+
+
+def dive_scenario_dict(reference: Reference, alpha_crit: float, **kwargs: object) -> dict:
+    """The dive as a completed scenario document: :func:`dive_source_dict` (same
+    arguments) with what it derives (:func:`complete_dive_scenario`)."""
+    source = dive_source_dict(reference, alpha_crit, **kwargs)  # type: ignore[arg-type]
+    return complete_dive_scenario(source).document
 
 
 def dive_scenario(reference: Reference, alpha_crit: float, **kwargs: object) -> Scenario:
@@ -144,22 +261,188 @@ def dive_scenario(reference: Reference, alpha_crit: float, **kwargs: object) -> 
     return parse_scenario(dive_scenario_dict(reference, alpha_crit, **kwargs))  # type: ignore[arg-type]
 
 
-def dive_metrics(result: object) -> dict[str, float]:
-    """Per-run figures of a dive: P_cyc, Δt_p, θ̲, σ_min, T_min, tracking errors, ‖W_t‖max."""
+def is_dive_scenario(doc: dict) -> bool:
+    """Does a scenario document fly the dive: Python units ``reference``, ``controller``
+    and ``monitor`` of the classes of :data:`DIVE_UNITS` (or classes derived from them)?"""
+    units = doc.get("python_units")
+    if not isinstance(units, dict):
+        return False
+    for name, base in DIVE_UNITS.items():
+        spec = units.get(name)
+        class_name = spec.get("class") if isinstance(spec, dict) else None
+        if not isinstance(class_name, str):
+            return False
+        try:
+            cls = python_unit_class(class_name)
+        except ValueError:
+            return False
+        if not issubclass(cls, base):
+            return False
+    return True
+
+
+@dataclass(frozen=True)
+class DiveSetup:
+    """A completed dive scenario and what it was completed from.
+
+    Attributes
+    ----------
+    document : dict
+        The scenario document with every derived key (:data:`DERIVED`).
+    params : KiteParameters
+        The kite and winch the scenario states.
+    wind_nominal : float
+        W_n [m/s].
+    reference : Reference
+        Ω and θ̄ of the reference's options.
+    alpha_crit : float
+        α∘ [rad] of the monitor's options.
+    notes : tuple of str
+        Derived keys the scenario states with other values, and recorded signals added.
+    """
+
+    document: dict
+    params: KiteParameters
+    wind_nominal: float
+    reference: Reference
+    alpha_crit: float
+    notes: tuple[str, ...]
+
+
+def _options(doc: dict, unit: str, file: str) -> dict:
+    spec = doc["python_units"][unit]
+    options = spec.setdefault("options", {})
+    if not isinstance(options, dict):
+        raise ScenarioError(file, f"python_units.{unit}.options", "must be a table")
+    return options
+
+
+def _configured(cls: type, unit: str, options: dict, file: str) -> object:
+    """A dive unit configured from the scenario's options (their checks, with the key)."""
+    instance = cls(unit)
+    try:
+        instance.configure(dict(options))
+    except UnitError as exc:
+        raise ScenarioError(file, f"python_units.{unit}.options", str(exc)) from exc
+    return instance
+
+
+def _differs(stated: object, derived: float) -> bool:
+    if isinstance(stated, bool) or not isinstance(stated, int | float):
+        return True
+    return not math.isclose(float(stated), derived, rel_tol=1e-12, abs_tol=1e-300)
+
+
+def _polar_file(options: dict, file: str, base: Path) -> Path:
+    polar = Path(str(options.get("polar_file", DEFAULT_POLAR)))
+    polar = polar if polar.is_absolute() else base / polar
+    if not polar.is_file():
+        raise ScenarioError(
+            file, "python_units.controller.options.polar_file", f"{polar}: no such file"
+        )
+    return polar.resolve()
+
+
+def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
+    """Derive a dive scenario's controller model, start state and monitor W_n from what it
+    states (see the module docstring); a copy, ``doc`` is not changed.
+
+    Parameters
+    ----------
+    doc : dict
+        A dive scenario document (:func:`is_dive_scenario`).
+    path : Path, optional
+        Its file: messages name it, and a relative ``polar_file`` is beside it.
+
+    Raises
+    ------
+    ScenarioError
+        A plant parameter or a dive unit's option that is invalid (naming its key).
+    DiveSetupError
+        No angle of attack holds θ at the start for these parameters.
+    """
+    file = str(path) if path else "<scenario>"
+    out = copy.deepcopy(doc)
+    units = out.setdefault("units", {})
+    params = kite_parameters_from_units(units, file)
+    wind = nominal_wind_from_units(units, file)
+    reference = _configured(DiveReference, "reference", _options(out, "reference", file), file)
+    monitor = _configured(RobustnessMonitor, "monitor", _options(out, "monitor", file), file)
+    controller = _options(out, "controller", file)
+    polar = _polar_file(controller, file, path.parent if path else Path.cwd())
+    ref = reference.reference  # type: ignore[attr-defined]
+    kite = units.setdefault("kite", {}).setdefault("parameters", {})
+    winch = units.setdefault("winch", {}).setdefault("parameters", {})
+    start_length = winch.get("length_start", real_start("WinchMotor", "length_start"))
+    start_length = float(start_length)  # type: ignore[arg-type]
+    dtheta0, _, dr0, _ = ref.evaluate(ref.theta_start)
+    alpha0 = quasi_steady_alpha0(ref, start_length, wind, polar, params)
+    derived: list[tuple[str, dict, str, float]] = [
+        ("units.kite.parameters", kite, "theta_start", ref.theta_start),
+        ("units.kite.parameters", kite, "dtheta_start", dtheta0),
+        ("units.kite.parameters", kite, "alpha0_start", alpha0),
+        ("units.kite.parameters", kite, "tether_length", start_length),
+        ("units.winch.parameters", winch, "speed_start", dr0),
+        *(
+            ("python_units.controller.options", controller, name, value)
+            for name, value in kite_parameter_values(params).items()
+        ),
+        ("python_units.monitor.options", _options(out, "monitor", file), "wind_nominal", wind),
+    ]
+    notes = []
+    for where, table, key, value in derived:
+        in_degrees = f"{key}_deg"
+        if in_degrees in table and key not in table:
+            stated, key = math.radians(float(table[in_degrees])), in_degrees
+        elif key in table:
+            stated = table[key]
+        else:
+            table[key] = float(value)
+            continue
+        if _differs(stated, float(value)):
+            notes.append(f"{where}.{key} = {table[key]!r} is kept; derived, it would be {value!r}")
+    record = out.setdefault("record", {})
+    signals = record.get("signals", "all")
+    if isinstance(signals, list):
+        added = [s for s in NEEDED_SIGNALS if s not in signals]
+        if added:
+            record["signals"] = [*signals, *added]
+            notes.append(f"record.signals: added {', '.join(added)} (the dive's metrics read them)")
+    alpha_crit = monitor.parameter("alpha_crit")  # type: ignore[attr-defined]
+    return DiveSetup(out, params, wind, ref, alpha_crit, tuple(notes))
+
+
+def dive_metrics(result: object) -> dict[str, float | str]:
+    """Per-run figures of a dive: P_cyc, Δt_p, θ̲, σ_min, T_min, tracking errors,
+    ‖W_t‖max, the share of the run on an input limit, and the run's ``status``.
+
+    ``status`` is the outcome of :func:`orchestrator.dive.outcome.dive_outcome`: the run's
+    own, or the label of a flagged completion (``completed_untracked``,
+    ``completed_limited``); a campaign's record takes it. A dive that did not complete
+    its maneuver (a stop of eq. 13, an error, or the stop time reached first) has
+    ``P_cyc_kW`` and ``dt_p_s`` NaN: it has no cycle power, and pandas' ``mean`` (which
+    skips NaN) averages only the maneuvers that have one.
+    """
+    outcome = dive_outcome(result)
     d = result.data  # type: ignore[attr-defined]
     t = d["time"].to_numpy()
     power = d["winch.power_electric"].to_numpy()
     energy = float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
     duration = float(t[-1] - t[0])
+    completed = outcome.maneuver_completed
     return {
-        "P_cyc_kW": (TRACTION_ENERGY + energy) / (TRACTION_TIME + duration) / 1e3,
-        "dt_p_s": duration,
+        "P_cyc_kW": (
+            (TRACTION_ENERGY + energy) / (TRACTION_TIME + duration) / 1e3 if completed else math.nan
+        ),
+        "dt_p_s": duration if completed else math.nan,
         "theta_end_deg": math.degrees(float(d["kite.theta"].iloc[-1])),
         "sigma_min_deg": math.degrees(float(d["monitor.sigma"].min())),
         "tension_min_N": float(d["kite.tension"].min()),
         "alpha_min_deg": math.degrees(float(d["kite.alpha"].min())),
-        "dtheta_error_max_degps": math.degrees(float(d["controller.dtheta_error"].abs().max())),
-        "dr_error_max_mps": float(d["controller.dr_error"].abs().max()),
+        "dtheta_error_max_degps": math.degrees(outcome.dtheta_error_max),
+        "dr_error_max_mps": outcome.dr_error_max,
         "turbulence_max_mps": float(d["wind.turbulence_norm"].max()),
         "guard_fraction": float(d["controller.guard"].mean()),
+        "limited_fraction": outcome.limited_fraction,
+        "status": outcome.status,
     }

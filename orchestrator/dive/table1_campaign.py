@@ -168,8 +168,15 @@ def merge_tables(optimizer_frame: pd.DataFrame, campaign_frame: pd.DataFrame) ->
     return optimizer_frame.merge(campaign_frame, on=["alpha_crit_deg", "sigma_ref_deg"], how="left")
 
 
+def _cell(value: float, digits: int) -> str:
+    """A table cell: the value, or ``-`` for NaN (a dive without a cycle power: it did not
+    complete, or the row has no reference)."""
+    return "-" if math.isnan(value) else f"{value:.{digits}f}"
+
+
 def campaign_markdown(frame: pd.DataFrame) -> str:
-    """Markdown of the simulation columns, ours / paper."""
+    """Markdown of the simulation columns, ours / paper. A row whose calm dive did not
+    complete shows ``-`` and its status instead of a cycle power."""
     lines = [
         "| α∘ [deg] | σ_ref [deg] | closed-loop P_cyc [kW] | Δt_p [s] | σ_min [deg] "
         "| μ† [%] ours / paper | ‖W̄_t‖ [m/s] ours / paper |",
@@ -179,11 +186,14 @@ def campaign_markdown(frame: pd.DataFrame) -> str:
         mu = "-" if math.isnan(r["mu_dagger_pct"]) else f"{r['mu_dagger_pct']:.0f}"
         if r.get("mu_capped", False):
             mu = f"≥ {mu}"
+        power = _cell(r["closed_loop_P_cyc_kW"], 2)
+        if r.get("closed_loop_status", "completed") != "completed":
+            power += f" ({r['closed_loop_status']})"
         lines.append(
             f"| {r['alpha_crit_deg']:g} | {r['sigma_ref_deg']:g} | "
-            f"{r['closed_loop_P_cyc_kW']:.2f} | {r['closed_loop_dt_p_s']:.1f} | "
-            f"{r['closed_loop_sigma_min_deg']:.2f} | {mu} / {r['mu_dagger_pct_paper']:g} | "
-            f"{r['Wt_max_mps']:.2f} / {r['Wt_max_mps_paper']:g} |"
+            f"{power} | {_cell(r['closed_loop_dt_p_s'], 1)} | "
+            f"{_cell(r['closed_loop_sigma_min_deg'], 2)} | {mu} / {r['mu_dagger_pct_paper']:g} | "
+            f"{_cell(r['Wt_max_mps'], 2)} / {r['Wt_max_mps_paper']:g} |"
         )
     return "\n".join(lines) + "\n"
 

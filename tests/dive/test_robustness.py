@@ -161,3 +161,27 @@ def test_cli_robustness_on_the_folder_of_another_row_is_one_line_exit_2(
     )
     assert lines[0].endswith("rerun with --force-new to discard them, or choose another --out")
     assert (row_folder / "scenario.toml").read_bytes() == scenario_before
+
+
+def test_a_flagged_completion_passes_its_level_and_is_counted(
+    fmu_paths: dict[str, Path], tmp_path: Path, client_two: object
+) -> None:
+    """μ† keeps the paper's criterion (eq. 13). A pitch input capped at 0.5 V (the law
+    asks up to 1.2 V) sits on its limit for 60-75 % of every run: each run reels in its
+    10 m and ends ``completed_limited``. Those runs pass their level; ``flagged`` counts
+    them, and ‖W̄_t‖ is taken over them."""
+    doc = dive_scenario_dict(
+        Reference.from_paper_units(OMEGA), -2 * DEG, controller={"u_alpha_max": 0.5}
+    )
+    doc["python_units"]["monitor"]["options"]["tether_end"] = 490.0  # 10 m: a fast test
+    result = admissible_turbulence(
+        doc, tmp_path, runs=2, max_failures=0, mu_max_pct=2, master_seed=5,
+        client=client_two, progress=False,
+    )  # fmt: skip
+    assert (result.mu_dagger_pct, result.capped) == (2, True)
+    levels = {lv.mu_pct: lv for lv in result.levels}
+    assert levels[0].flagged == levels[0].runs == 1
+    assert levels[2].flagged == levels[2].runs == 2 and levels[2].failures == 0
+    assert result.wt_max_mps == levels[2].turbulence_max_mps > 0.0
+    frame = result.levels_frame()
+    assert list(frame["flagged"]) == [1, 2]

@@ -172,3 +172,45 @@ def test_cli_table1_refuses_a_row_store_of_another_job_before_writing(
     assert lines[0].startswith(f"kitecosim table1: {store}: holds the runs of another job (")
     assert "runs: 20 -> 10" in lines[0] and "--force-new" in lines[0]
     assert not (tmp_path / "table1.csv").exists()  # refused before anything was written
+
+
+def test_a_row_whose_calm_dive_did_not_complete_shows_no_cycle_power() -> None:
+    """The closed-loop columns of a row whose dive stopped (eq. 13) are NaN, and the table
+    shows ``-`` with the status, never a cycle power of a maneuver that did not end."""
+    import math
+
+    from orchestrator.dive.table1_campaign import campaign_markdown
+
+    base = {
+        "alpha_crit_deg": -2.0,
+        "mu_dagger_pct_paper": 11.0,
+        "Wt_max_mps_paper": 6.1,
+        "mu_capped": False,
+    }
+    frame = pd.DataFrame(
+        [
+            {
+                **base,
+                "sigma_ref_deg": 6.0,
+                "closed_loop_P_cyc_kW": 6.1,
+                "closed_loop_dt_p_s": 35.9,
+                "closed_loop_sigma_min_deg": 5.83,
+                "closed_loop_status": "completed",
+                "mu_dagger_pct": 12.0,
+                "Wt_max_mps": 3.8,
+            },
+            {
+                **base,
+                "sigma_ref_deg": 7.0,
+                "closed_loop_P_cyc_kW": math.nan,
+                "closed_loop_dt_p_s": math.nan,
+                "closed_loop_sigma_min_deg": -0.05,
+                "closed_loop_status": "collapsed",
+                "mu_dagger_pct": math.nan,
+                "Wt_max_mps": math.nan,
+            },
+        ]
+    )
+    rows = campaign_markdown(frame).splitlines()[2:]
+    assert rows[0] == "| -2 | 6 | 6.10 | 35.9 | 5.83 | 12 / 11 | 3.80 / 6.1 |"
+    assert rows[1] == "| -2 | 7 | - (collapsed) | - | -0.05 | - / 11 | - / 6.1 |"

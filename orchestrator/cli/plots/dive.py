@@ -73,10 +73,14 @@ def plot_dive(result: RunResult, out_dir: Path, definition: dict, description: s
     for a in axes[-1]:
         a.set_xlabel("t [s]")
     metrics = result.metadata.get("dive_metrics", {})
+    power, duration = metrics.get("P_cyc_kW"), metrics.get("dt_p_s")  # None: no cycle
+    cycle = (
+        f"P_cyc = {power:.2f} kW, Δt_p = {duration:.1f} s"
+        if power is not None and duration is not None
+        else "no cycle power (the maneuver did not complete)"
+    )
     fig.suptitle(
-        f"Dive {description}: {result.status}; "
-        f"P_cyc = {metrics.get('P_cyc_kW', float('nan')):.2f} kW, "
-        f"Δt_p = {metrics.get('dt_p_s', float('nan')):.1f} s\n"
+        f"Dive {description}: {result.status}; {cycle}\n"
         f"Ω = (γ_θ {omega['gamma_theta_degps']:.4g} °/s, μ_θ {omega['mu_theta_per_s']:.4g} 1/s, "
         f"γ_r {omega['gamma_r_mps']:.4g} m/s, μ_r {omega['mu_r_mps_per_deg']:.4g} m/s/°)",
         fontsize=10,
