@@ -18,8 +18,8 @@ Exit status 0 only when every step passed and no sanitizer wrote a report.
    units, the block FMUs, the fuzz run with ``--fuzz-calls`` calls per FMU, the regressions),
    the campaign tests (a short Dask campaign), FMU units loaded from several
    threads, and the tests of the master's C kernels (Jacobi and Gauss-Seidel,
-   a block's casadi-generated function called from the kernel; built sanitized with ``KITECOSIM_NATIVE_SANITIZE=1`` into
-   ``<out>/native-cache``), with
+   a block's casadi-generated function called from the kernel; built sanitized
+   with ``KITECOSIM_NATIVE_SANITIZE=1`` into ``<out>/native-cache``), with
    ``KITECOSIM_FMU_DIR=<out>/fmus`` and the ASan/UBSan runtimes in
    ``LD_PRELOAD`` (Python is not instrumented, so the runtime must be loaded
    first). Leak detection is OFF here (``ASAN_OPTIONS=detect_leaks=0``):

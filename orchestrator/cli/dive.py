@@ -154,9 +154,9 @@ def _exported_status(folder: Path) -> str:
 
 
 def _cmd_robustness(args: argparse.Namespace) -> int:
+    from orchestrator.dive.block_fmus import ensure_fmus
     from orchestrator.dive.robustness import MAX_FAILURES, admissible_turbulence
     from orchestrator.dive.scenarios import dive_scenario_dict
-    from orchestrator.dive.block_fmus import ensure_fmus
 
     check_runs(args.runs)
     if not 1 <= args.mu_max_pct <= 100:

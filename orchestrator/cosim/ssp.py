@@ -14,6 +14,7 @@ enumeration or binary value) is an error, never ignored.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -64,8 +65,30 @@ class SystemDescription:
     stop_time: float | None = None
 
 
+#: resolved .ssd path -> (versions of the files it was read from, the description): a
+#: campaign worker reads its system three times per run (scenario, units, master)
+_READ: dict[Path, tuple[tuple[tuple[str, int, int], ...], SystemDescription]] = {}
+
+
+def _version(path: Path) -> tuple[str, int, int]:
+    stat = path.stat()
+    return str(path), stat.st_mtime_ns, stat.st_size
+
+
+def _copy(desc: SystemDescription) -> SystemDescription:
+    return dataclasses.replace(
+        desc,
+        components=dict(desc.components),
+        connections=list(desc.connections),
+        parameters={name: dict(values) for name, values in desc.parameters.items()},
+    )
+
+
 def read_ssd(path: Path) -> SystemDescription:
     """Read an SSP 1.0 SystemStructure.ssd (a file, or a folder holding one).
+
+    A file read before and unchanged since (neither the .ssd nor an .ssv it binds) is
+    not parsed again; every call returns a description of its own.
 
     Raises
     ------
@@ -77,6 +100,21 @@ def read_ssd(path: Path) -> SystemDescription:
         path = path / "SystemStructure.ssd"
     if not path.exists():
         raise ScenarioError(str(path), "", "no such system file")
+    key = path.resolve()
+    cached = _READ.get(key)
+    if cached is not None:
+        try:
+            if all(_version(Path(version[0])) == version for version in cached[0]):
+                return _copy(cached[1])
+        except OSError:
+            pass
+    files = [path]
+    desc = _read_ssd(path, files)
+    _READ[key] = (tuple(_version(f) for f in files), desc)
+    return _copy(desc)
+
+
+def _read_ssd(path: Path, files: list[Path]) -> SystemDescription:
     root = _parse_xml(path)
     system = root.find("ssd:System", _NS)
     if root.tag != f"{{{SSD_NS}}}SystemStructureDescription" or system is None:
@@ -95,7 +133,7 @@ def read_ssd(path: Path) -> SystemDescription:
         if name in desc.components:
             raise ScenarioError(str(path), f"Component {name}", "duplicate component name")
         desc.components[name] = (path.parent / source).resolve()
-        values = _bound_values(path, name, comp)
+        values = _bound_values(path, name, comp, files)
         if values:
             desc.parameters[name] = values
     for conn in system.findall("ssd:Connections/ssd:Connection", _NS):
@@ -137,8 +175,11 @@ def _number(path: Path, element: str, attribute: str, text: str) -> float:
     return value
 
 
-def _bound_values(path: Path, component: str, element: ET.Element) -> dict[str, object]:
-    """{variable: value} of a component's ParameterBindings, later bindings winning."""
+def _bound_values(
+    path: Path, component: str, element: ET.Element, files: list[Path]
+) -> dict[str, object]:
+    """{variable: value} of a component's ParameterBindings, later bindings winning (the
+    .ssv files read are added to ``files``)."""
     values: dict[str, object] = {}
     for i, binding in enumerate(element.findall("ssd:ParameterBindings/ssd:ParameterBinding", _NS)):
         where = f"Component {component} ParameterBinding[{i}]"
@@ -156,6 +197,7 @@ def _bound_values(path: Path, component: str, element: ET.Element) -> dict[str, 
             values_file = (path.parent / source).resolve()
             if not values_file.is_file():
                 raise ScenarioError(str(path), where, f"no such parameter file: {values_file}")
+            files.append(values_file)
             parameter_set = _parse_xml(values_file)
             if parameter_set.tag != f"{{{SSV_NS}}}ParameterSet":
                 parameter_set = None

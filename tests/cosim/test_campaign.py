@@ -18,6 +18,7 @@ from orchestrator.cosim.campaign import (
     CampaignError,
     RunSpec,
     RunStore,
+    cluster,
     draw_seeds,
     run_campaign,
 )
@@ -160,7 +161,11 @@ def test_a_run_with_bad_input_stops_the_campaign_naming_run_and_key(
     kept.close()
 
 
-def test_unreachable_scheduler_is_a_clear_error(tmp_path: Path) -> None:
+def test_unreachable_scheduler_is_a_clear_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # nothing listens on port 9: a second of retries shows what ten would
+    monkeypatch.setattr(cluster, "SCHEDULER_TIMEOUT", 1.0)
     with pytest.raises(CampaignError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"):
         run_campaign(
             TURBULENT,

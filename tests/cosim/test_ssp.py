@@ -83,6 +83,12 @@ def test_values_from_an_ssv_file_and_later_bindings_win(tmp_path: Path) -> None:
     )
     path.write_text(text)
     assert read_ssd(path).parameters["a"] == {"gain": 2.5, "seed": 3}
+    # a description read again is the caller's own, and an edited .ssv is read afresh
+    read_ssd(path).parameters["a"]["gain"] = -1.0
+    assert read_ssd(path).parameters["a"]["gain"] == 2.5
+    ssv = tmp_path / "more.ssv"
+    ssv.write_text(ssv.read_text().replace('value="2.5"', 'value="4.25"'))
+    assert read_ssd(path).parameters["a"] == {"gain": 4.25, "seed": 3}
 
 
 def test_scenario_takes_the_system_values_under_its_own(tmp_path: Path) -> None:

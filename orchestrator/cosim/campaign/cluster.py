@@ -53,6 +53,11 @@ def _dask_silenced() -> Iterator[None]:
         yield
 
 
+#: how long a client waits for a scheduler it is given [s] (Dask retries refused
+#: connections until then)
+SCHEDULER_TIMEOUT = 10.0
+
+
 def start_client(workers: int, scheduler: str | None) -> object:
     """A Dask client: on the scheduler at ``scheduler``, else on a new local cluster of
     ``workers`` processes with one thread each. Close it with :func:`close_client`.
@@ -69,7 +74,7 @@ def start_client(workers: int, scheduler: str | None) -> object:
         ) from exc
     if scheduler:
         try:
-            return Client(scheduler, timeout="10s")
+            return Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT}s")
         except (OSError, TimeoutError) as exc:
             raise CampaignError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from exc
     if workers < 1:
