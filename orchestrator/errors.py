@@ -105,7 +105,8 @@ class UnitError(KitecosimError, RuntimeError):
     function : str
         The FMI function (or Python method) that failed.
     status : str
-        ``error``, ``discard``, ``fatal`` or ``exception``.
+        ``error``, ``discard``, ``fatal`` or ``exception``; ``ok`` for a call that
+        returned values that are not admissible (a NaN or infinite output).
     time : float
         Simulation time of the call [s].
     detail : str
@@ -121,6 +122,29 @@ class UnitError(KitecosimError, RuntimeError):
         self.time = time
         self.detail = detail
         text = f"unit '{unit}': {function} returned {status} at t = {time:.6g} s"
+        super().__init__(f"{text}: {detail}" if detail else text)
+
+
+class UnitTerminated(KitecosimError):  # noqa: N818 - a request, not a failure
+    """A unit asked to end the simulation (FMI 2: ``fmi2DoStep`` returned ``fmi2Discard``
+    and ``fmi2GetBooleanStatus(fmi2Terminated)`` is true). Not a failure: the master ends
+    the run with status ``terminated`` at the last consistent point, without retrying.
+
+    Parameters
+    ----------
+    unit : str
+        Instance name of the unit.
+    time : float
+        The communication point the refused step began at [s].
+    detail : str
+        The unit's log lines.
+    """
+
+    def __init__(self, unit: str, time: float, detail: str = "") -> None:
+        self.unit = unit
+        self.time = time
+        self.detail = detail
+        text = f"unit '{unit}' requested termination at t = {time:.6g} s"
         super().__init__(f"{text}: {detail}" if detail else text)
 
 

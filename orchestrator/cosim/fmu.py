@@ -20,6 +20,7 @@ from collections import deque
 from collections.abc import Callable
 from ctypes import POINTER, addressof, byref, c_double, c_int, c_size_t, c_uint, c_void_p, cast
 from dataclasses import dataclass
+from math import isfinite
 from pathlib import Path
 
 import numpy as np
@@ -37,9 +38,11 @@ from fmpy.fmi2 import free as _free
 from fmpy.logging import addLoggerProxy
 
 from orchestrator.cosim.units import Unit, UnitInterface, Variable
-from orchestrator.errors import UnitError
+from orchestrator.errors import UnitError, UnitTerminated
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+_DISCARD = 2
+_TERMINATED = c_int(3)  # fmi2StatusKind fmi2Terminated
 _DOUBLE_P = POINTER(c_double)
 _POINTER_CACHE_SIZE = 32  # value arrays whose pointer an instance remembers
 
@@ -231,6 +234,7 @@ class FmuUnit(Unit):
         self._set_state_c = self._raw("fmi2SetFMUstate")
         self._free_state_c = self._raw("fmi2FreeFMUstate")
         self._set_input_derivatives_c = self._raw("fmi2SetRealInputDerivatives")
+        self._get_boolean_status_c = self._raw("fmi2GetBooleanStatus")
         for function, handle in (
             ("fmi2SetReal", self._set_real_c),
             ("fmi2GetReal", self._get_real_c),
@@ -249,6 +253,7 @@ class FmuUnit(Unit):
             self.model_description.coSimulation.canInterpolateInputs
             and self._set_input_derivatives_c is not None
         )
+        self.can_save_state = bool(self.model_description.coSimulation.canGetAndSetFMUstate)
         self.select_inputs(self.interface.input_names)
         n_out = len(self.interface.output_names)
         self._out_vr = (c_uint * n_out)(*[self._vr[n] for n in self.interface.output_names])
@@ -276,6 +281,40 @@ class FmuUnit(Unit):
         log = " | ".join(self.messages)
         text = "; ".join(t for t in (detail, log) if t)
         return UnitError(self.name, function, _STATUS.get(status, str(status)), self.time, text)
+
+    def step_error(self, status: int) -> UnitError | UnitTerminated:
+        """What a ``fmi2DoStep`` that returned ``status`` (> fmi2Warning) means: the FMU's
+        request to end the simulation (``fmi2Discard`` and ``fmi2Terminated`` true, asked of
+        the FMU now), or the failure (also for steps a native kernel made)."""
+        if status == _DISCARD and self.requested_termination():
+            return UnitTerminated(self.name, self.time, " | ".join(self.messages))
+        return self.call_error("fmi2DoStep", status)
+
+    def requested_termination(self) -> bool:
+        """True when ``fmi2GetBooleanStatus(fmi2Terminated)`` answers fmi2True with a status
+        of at most fmi2Warning (an FMU without the function, or refusing the inquiry: False)."""
+        if self._get_boolean_status_c is None:
+            return False
+        logged = list(self.messages)
+        value = c_int(0)
+        status = self._get_boolean_status_c(self._cp, _TERMINATED, byref(value))
+        if status > 1:  # an FMU that cannot answer: its complaint is not the step's log
+            self.messages.clear()
+            self.messages.extend(logged)
+            return False
+        return value.value != 0
+
+    def output_error(self, out: np.ndarray) -> UnitError | None:
+        """The error of Real outputs ``out`` (``interface.output_names`` order) read with a
+        status of at most fmi2Warning when one is NaN or infinite, naming the first; else
+        None."""
+        bad = np.flatnonzero(~np.isfinite(out))
+        if not bad.size:
+            return None
+        name, value = self.interface.output_names[bad[0]], float(out.flat[bad[0]])
+        return UnitError(
+            self.name, "fmi2GetReal", "ok", self.time, f"output '{name}' = {value} is not finite"
+        )
 
     def _raw(self, function: str) -> object | None:
         """A private handle of ``function`` in the FMU's library, or None if absent.
@@ -444,6 +483,11 @@ class FmuUnit(Unit):
             raise self.call_error("fmi2GetReal", status)
         if target is not out:  # out could not be written directly: copy back
             out[...] = target.reshape(np.shape(out))
+        # a float sum (no numpy warnings) is finite unless an output is not, or it overflows
+        if not isfinite(sum(target.ravel().tolist())):
+            error = self.output_error(target)
+            if error is not None:
+                raise error
 
     def set_input_slopes(self, slopes: np.ndarray) -> None:
         if not self.can_interpolate_inputs or not self._n_in:
@@ -465,7 +509,7 @@ class FmuUnit(Unit):
         # past the current point (rollback restores the state saved at it)
         status = self._do_step_c(self._cp, c_double(time), c_double(step), 1)
         if status > 1:
-            raise self.call_error("fmi2DoStep", status)
+            raise self.step_error(status)
         self.time = time + step
 
     def get_value(self, name: str) -> object:

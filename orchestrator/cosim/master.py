@@ -35,8 +35,10 @@ kernels) and :mod:`~orchestrator.cosim.recording` (record rows, stop conditions)
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time as wallclock
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,12 +54,12 @@ from orchestrator.cosim.assembly import (
 from orchestrator.cosim.loops import LoopState
 from orchestrator.cosim.recording import RunState
 from orchestrator.cosim.results import RunResult
-from orchestrator.cosim.scenario import Scenario
+from orchestrator.cosim.scenario import RunSettings, Scenario
 from orchestrator.cosim.schedule import Group, Plan, make_plan, strongly_connected_components
 from orchestrator.cosim.ssp import read_ssd
 from orchestrator.cosim.state import SystemState
 from orchestrator.cosim.units import Unit
-from orchestrator.errors import LoopError, UnitError
+from orchestrator.errors import LoopError, UnitError, UnitTerminated
 
 
 @dataclass
@@ -149,7 +151,7 @@ class Master:
         (units and master) at a point, and :meth:`result` collects the run.
         A unit that fails ends the run with status ``error`` (no exception).
         """
-        sc, settings = self.scenario, self.scenario.run
+        sc, settings = self.scenario, self.without_impossible_retries(self.scenario.run)
         self._run = RunState.start(sc, self.plan.signal_index, self.units, self.y, self.order)
         self.algorithm: Algorithm = python_algorithm(self.state, settings)
         native_wanted = (
@@ -160,8 +162,24 @@ class Master:
             self._run.arrive(self.algorithm.solve_point)
             if native_wanted:
                 self.algorithm = self.algorithm.native(self._run) or self.algorithm
+        except UnitTerminated as request:
+            self._run.terminated(request)
         except (UnitError, LoopError) as exc:
             self._run.fail(exc)
+
+    def without_impossible_retries(self, settings: RunSettings) -> RunSettings:
+        """``settings`` with ``max_step_retries = 0`` when a unit cannot save its state
+        (a retry restores every unit), with one warning naming those units."""
+        cannot = [n for n, u in self.units.items() if not getattr(u, "can_save_state", True)]
+        if settings.max_step_retries == 0 or not cannot:
+            return settings
+        warnings.warn(
+            f"unit {', '.join(repr(n) for n in cannot)} cannot save its state: steps are not "
+            f"retried (max_step_retries = {settings.max_step_retries} ignored)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return dataclasses.replace(settings, max_step_retries=0)
 
     @property
     def running(self) -> bool:
@@ -184,6 +202,8 @@ class Master:
         """Up to ``max_steps`` steps; a failing unit or loop ends the run with its error."""
         try:
             self.algorithm.advance(self._run, max_steps)
+        except UnitTerminated as request:
+            self._run.terminated(request)
         except (UnitError, LoopError) as exc:
             self._run.fail(exc)
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from orchestrator.compat import import_named_module, moved_name
 from orchestrator.cosim.units import Unit, UnitInterface, Variable
-from orchestrator.errors import UnitError
+from orchestrator.errors import UnitError, UnitTerminated
 
 
 class PythonUnit(Unit):
@@ -112,7 +112,7 @@ class PythonUnit(Unit):
     def do_step(self, time: float, step: float) -> None:
         try:
             self.advance(time, step)
-        except UnitError:
+        except (UnitError, UnitTerminated):  # a refusal, or a request to end the run
             raise
         except Exception as exc:
             raise UnitError(self.name, "advance", "exception", time, repr(exc)) from exc

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from orchestrator.cosim.results import RunResult
-from orchestrator.cosim.scenario import COMPLETED, ERROR, Scenario, StopCondition
+from orchestrator.cosim.scenario import COMPLETED, ERROR, TERMINATED, Scenario, StopCondition
 from orchestrator.cosim.units import Unit
-from orchestrator.errors import ScenarioError
+from orchestrator.errors import ScenarioError, UnitTerminated
 
 
 @dataclass(eq=False)
@@ -32,7 +32,8 @@ class RunState:
     rows : int
         Rows recorded (``times[:rows]``, ``rec[:rows]``, ``rec_other[:rows]``).
     status, reason, error : str
-        How the run ended (``completed`` / a stop condition's status / ``error``).
+        How the run ended (``completed`` / a stop condition's status / ``terminated``, a
+        unit's own request / ``error``).
     ended : bool
         The run is over (units terminated, last point recorded).
     """
@@ -147,6 +148,12 @@ class RunState:
         for name in self.order:
             self.units[name].terminate()
         self.ended = True
+
+    def terminated(self, request: UnitTerminated) -> None:
+        """End the run at the current point, the last consistent one, because a unit
+        asked to (status ``terminated``); recorded and terminated as at the stop time."""
+        self.status, self.reason = TERMINATED, str(request)
+        self.end()
 
     def fail(self, exc: Exception) -> None:
         """End the run with status ``error`` (units are not terminated)."""

@@ -72,6 +72,8 @@ from orchestrator.errors import ScenarioError
 COMPLETED = "completed"
 #: the status of a run that failed (a unit, or a campaign's metrics); no stop condition gives it
 ERROR = "error"
+#: the status of a run that a unit ended by its own request (FMI 2 ``fmi2Terminated``)
+TERMINATED = "terminated"
 #: the most characters of a stop condition's status
 STATUS_MAX_LENGTH = 32
 #: a stop condition's status: a word of letters, digits and ``_`` (``collapsed``)

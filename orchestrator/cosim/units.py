@@ -76,6 +76,9 @@ class Unit(ABC):
     #: outputs are meaningful right after initialisation, before any input is set
     #: (true for FMUs: FMI computes them from the start values)
     outputs_valid_at_start: bool = True
+    #: ``get_state`` / ``set_state`` work (an FMU may declare that they do not); without,
+    #: the master does not retry rejected steps
+    can_save_state: bool = True
 
     def select_inputs(self, names: list[str]) -> None:
         """Fix which inputs ``set_inputs`` receives, and in which order."""

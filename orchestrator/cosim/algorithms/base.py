@@ -16,7 +16,7 @@ from typing import Protocol
 from orchestrator.cosim.recording import RunState
 from orchestrator.cosim.scenario import RunSettings
 from orchestrator.cosim.state import SystemState
-from orchestrator.errors import UnitError
+from orchestrator.errors import UnitError, UnitTerminated
 
 
 class Algorithm(Protocol):
@@ -122,13 +122,21 @@ class SteppedAlgorithm(ABC):
         self, states: dict[str, object], time: float, step: float, retries: int
     ) -> None:
         """Roll every unit back to ``states`` (saved at ``time``) and redo the interval
-        in two halves; the caller frees the states."""
+        in two halves; the caller frees the states.
+
+        A unit that asks to terminate in a half ends the run at ``time``: the signal
+        vector is given back its values there (the last consistent point)."""
         units = self.state.units
         for name, token in states.items():
             units[name].set_state(token)
-        for start in (time, time + step / 2):
-            self.prepare_interval(start)
-            self.step_all(start, step / 2, retries - 1)
+        at_time = self.state.y.copy()
+        try:
+            for start in (time, time + step / 2):
+                self.prepare_interval(start)
+                self.step_all(start, step / 2, retries - 1)
+        except UnitTerminated:
+            self.state.y[:] = at_time
+            raise
         self.state.retried_steps += 1
 
 

@@ -31,6 +31,7 @@ from orchestrator.cosim.native.unit_binding import UnitBuffers
 from orchestrator.cosim.recording import RunState
 from orchestrator.cosim.scenario import RunSettings
 from orchestrator.cosim.state import SystemState
+from orchestrator.errors import UnitTerminated
 
 
 class NativeJacobi(Jacobi):
@@ -66,9 +67,13 @@ class NativeJacobi(Jacobi):
             return
         error = kernel.error(time)
         saved = kernel.take_states(time)  # saved at time, if the failure was in the step
+        units = self.state.units
+        if isinstance(error, UnitTerminated):  # a request, not a failure: no retry
+            for name, token in saved.items():
+                units[name].free_state(token)
+            raise error
         if not saved:
             raise error
-        units = self.state.units
         states = {name: saved[name] for name in units}
         try:
             self.retry_in_halves(states, time, step, self.settings.max_step_retries)

@@ -47,7 +47,7 @@ from orchestrator.cosim.native.unit_binding import (
     bind_fmu,
 )
 from orchestrator.cosim.python_unit import PythonUnit
-from orchestrator.errors import LoopError, UnitError
+from orchestrator.errors import LoopError, UnitError, UnitTerminated
 
 # return values and phases of kc_gs_run (gs_kernel.c)
 BUDGET, END, STOP, FAILED = 0, 1, 2, 3
@@ -57,6 +57,7 @@ _FMU, _CASADI = 0, 1  # KC_KIND_* in gs_kernel.c
 _ERROR = 3  # KC_ERROR: a function unit's casadi function returned non-zero
 ACTION_GET, ACTION_SET_GET, ACTION_LOOP = 0, 1, 2  # KC_ACTION_* in gs_kernel.c
 _SINGULAR = 2  # KC_LOOP_SINGULAR
+NONFINITE = 16  # KC_NONFINITE: an FMU output read with fmi2OK is NaN or infinite
 
 
 class KcLoop(ctypes.Structure):
@@ -288,6 +289,7 @@ class GaussSeidelKernel:
         functions: Sequence[FunctionUnitCall | None],
     ) -> None:
         self.units = [b.unit for b in system.units]
+        self._outputs = [b.out for b in system.units]  # each unit's slice of y
         self.functions = list(functions)
         self.loops = list(system.loops)
         self.start_time = float(system.settings.start_time)
@@ -490,8 +492,9 @@ class GaussSeidelKernel:
         """Index of the stop condition that ended the last :meth:`run`."""
         return self._ctx.stop_hit
 
-    def error(self, time: float) -> UnitError | LoopError:
-        """The failure of the last :meth:`run` (at ``time`` [s]) as the Python path raises it."""
+    def error(self, time: float) -> UnitError | LoopError | UnitTerminated:
+        """The failure of the last :meth:`run` (at ``time`` [s]) as the Python path raises it
+        (a refused step by a unit that asked to terminate: its request)."""
         ctx = self._ctx
         if ctx.phase == _LOOP:
             slot = self._loops[ctx.failed_unit]
@@ -501,6 +504,10 @@ class GaussSeidelKernel:
         function = self.functions[ctx.failed_unit]
         if function is not None:
             return function.error(ctx.status)
+        if ctx.phase == _DO_STEP:
+            return unit.step_error(ctx.status)  # type: ignore[attr-defined]
+        if ctx.status == NONFINITE:
+            return unit.output_error(self._outputs[ctx.failed_unit])  # type: ignore[attr-defined]
         return unit.call_error(PHASE_FUNCTIONS[ctx.phase], ctx.status)  # type: ignore[attr-defined]
 
 

@@ -64,6 +64,7 @@ enum { KC_KIND_FMU = 0, KC_KIND_CASADI = 1 };
 /* fmi2Warning: the last status that lets the step go on; fmi2Discard and fmi2Error are
  * also what a function unit's failed evaluation returns */
 enum { KC_WARNING = 1, KC_DISCARD = 2, KC_ERROR = 3 };
+enum { KC_NONFINITE = 16 }; /* not an FMI status: an FMU output read with OK is NaN or infinite */
 
 /* Keep in step with KcGsUnit in orchestrator/cosim/native/gauss_seidel.py. */
 typedef struct {
@@ -187,7 +188,13 @@ static int function_valid(const KcGsUnit *u) {
 static int get_outputs(KcGs *ctx, int i) {
     KcGsUnit *u = &ctx->units[i];
     size_t j;
-    if (u->kind == KC_KIND_FMU) return u->get_real(u->component, u->out_vr, u->n_out, u->out);
+    if (u->kind == KC_KIND_FMU) {
+        const int status = u->get_real(u->component, u->out_vr, u->n_out, u->out);
+        if (status > KC_WARNING) return status;
+        for (j = 0; j < u->n_out; j++)
+            if (!isfinite(u->out[j])) return KC_NONFINITE; /* FmuUnit.get_outputs raises */
+        return status;
+    }
     if (u->stale) {
         if (u->function(u->arg, u->res, u->iw, u->w, 0)) return KC_ERROR;
         if (!function_valid(u)) return KC_DISCARD;

@@ -32,7 +32,7 @@ from orchestrator.cosim.native.unit_binding import (
     bind_buffers,
     bind_fmu,
 )
-from orchestrator.errors import UnitError
+from orchestrator.errors import UnitError, UnitTerminated
 
 # the kernel's phases (KC_SET ... KC_GET in jacobi_kernel.c) and their FMI functions
 PHASE_FUNCTIONS = (
@@ -43,6 +43,7 @@ PHASE_FUNCTIONS = (
     "fmi2GetReal",
 )
 _DO_STEP = PHASE_FUNCTIONS.index("fmi2DoStep")
+NONFINITE = 16  # KC_NONFINITE: an output read with fmi2OK is NaN or infinite
 
 
 class KcUnit(ctypes.Structure):
@@ -112,6 +113,7 @@ class JacobiKernel:
         self.step_size = float(step)
         self.save_states = bool(save_states)
         self._keep: list[object] = [y]  # everything the C side points into
+        self._outputs = [b.out for b in units]
         self._units = (KcUnit * len(self.units))()
         for slot, buffers in zip(self._units, units, strict=True):
             handles = buffers.unit.native_handles()  # type: ignore[attr-defined]
@@ -169,7 +171,7 @@ class JacobiKernel:
             unit.time = t_next
         return True
 
-    def error(self, t: float) -> UnitError:
+    def error(self, t: float) -> UnitError | UnitTerminated:
         """The failure of the last :meth:`step` (at ``t``) as the Python path raises it.
 
         Sets the units' ``time`` as the Python path leaves it (units stepped
@@ -183,7 +185,12 @@ class JacobiKernel:
         for i, unit in enumerate(self.units):
             stepped = phase > _DO_STEP or (phase == _DO_STEP and i < index)
             unit.time = t_next if stepped else t
-        return self.units[index].call_error(PHASE_FUNCTIONS[phase], ctx.status)
+        unit = self.units[index]
+        if phase == _DO_STEP:
+            return unit.step_error(ctx.status)  # the FMU's request to terminate, or the failure
+        if ctx.status == NONFINITE:
+            return unit.output_error(self._outputs[index])  # type: ignore[return-value]
+        return unit.call_error(PHASE_FUNCTIONS[phase], ctx.status)
 
     def take_states(self, t: float) -> dict[str, object]:
         """The states saved at ``t`` by a step whose ``fmi2DoStep`` failed, by unit name.

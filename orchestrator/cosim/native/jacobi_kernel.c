@@ -14,7 +14,9 @@
  *      every unit                                         (phase KC_DO_STEP)
  *   4. if save_states: fmi2FreeFMUstate of every saved state
  *                                                         (phase KC_FREE_STATE)
- *   5. fmi2GetReal(out_vr) of every unit into its slice of y  (phase KC_GET)
+ *   5. fmi2GetReal(out_vr) of every unit into its slice of y  (phase KC_GET);
+ *      an output that is NaN or infinite after it stops the step as a failure of
+ *      phase KC_GET with status KC_NONFINITE (FmuUnit.get_outputs raises then)
  *
  * A status above fmi2Warning stops the step: kc_jacobi_step returns 1 and
  * fills failed_unit, phase and status. After a failed fmi2DoStep the saved
@@ -26,6 +28,7 @@
  * needs the FMI 2 calling convention, not its headers. C11, warning-free with
  * -Wall -Wextra -Wpedantic. Built at first use by orchestrator/cosim/native.
  */
+#include <math.h>
 #include <stddef.h>
 
 typedef int (*kc_set_real_fn)(void *, const unsigned *, size_t, const double *);
@@ -37,6 +40,7 @@ typedef int (*kc_free_state_fn)(void *, void **);
 enum { KC_SET = 0, KC_GET_STATE = 1, KC_DO_STEP = 2, KC_FREE_STATE = 3, KC_GET = 4 };
 
 enum { KC_WARNING = 1 }; /* fmi2Warning: the last status that lets the step go on */
+enum { KC_NONFINITE = 16 }; /* not an FMI status: an output read with OK is NaN or infinite */
 
 /* Keep in step with KcUnit in orchestrator/cosim/native/jacobi.py. */
 typedef struct {
@@ -132,6 +136,8 @@ int kc_jacobi_step(KcJacobi *ctx, double t) {
         KcUnit *u = &units[i];
         status = u->get_real(u->component, u->out_vr, u->n_out, u->out);
         if (status > KC_WARNING) return kc_fail(ctx, i, KC_GET, status);
+        for (j = 0; j < u->n_out; j++)
+            if (!isfinite(u->out[j])) return kc_fail(ctx, i, KC_GET, KC_NONFINITE);
     }
     return 0;
 }
