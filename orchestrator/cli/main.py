@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import _thread
 import argparse
+import contextlib
 import sys
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 from orchestrator.cli import analysis, campaign, demo, dive, run
@@ -110,6 +113,21 @@ class _CtrlC:
         self._previous(unraisable)  # type: ignore[arg-type]
 
 
+@contextlib.contextmanager
+def one_line_warnings(command: str) -> Iterator[None]:
+    """While in the block, show every warning as one line on stderr:
+    ``kitecosim VERB: warning: message``."""
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+        print(f"kitecosim {command}: warning: {message}", file=file or sys.stderr)
+
+    previous, warnings.showwarning = warnings.showwarning, show
+    try:
+        yield
+    finally:
+        warnings.showwarning = previous
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``kitecosim`` console script."""
     parser = make_parser()
@@ -117,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(join_dash_values(argv, parser))
     try:
         _check_out_option(args)
-        with _CtrlC() as ctrl_c:
+        with _CtrlC() as ctrl_c, one_line_warnings(args.command):
             code = int(args.func(args))
         if ctrl_c.seen:  # interrupted where it could not be raised again in time
             raise KeyboardInterrupt

@@ -41,9 +41,9 @@ DefaultExperiment's start and stop time apply first; the scenario's ``[units]``
 parameters and ``[run]`` times override them.
 
 A stop condition's ``status`` is a label of the scenario's own, a short word of letters,
-digits and ``_``; the core has two of its own: ``completed``, a run that reached its stop
-time (a stop condition may give it too), and ``error``, a failed run (no stop condition
-gives it).
+digits and ``_``; the core has three of its own: ``completed``, a run that reached its stop
+time (a stop condition may give it too), ``terminated``, a run a unit asked to end (FMI 2
+``fmi2Terminated``), and ``error``, a failed run (no stop condition gives it).
 
 Every path is relative to the scenario file: ``system``, ``units.<u>.fmu``, Python
 unit options whose name ends in ``_file``, and String parameters written as

@@ -171,6 +171,25 @@ def test_kitecosim_run_exits_0_on_a_requested_termination(
     assert len((out / "results.csv").read_text().strip().splitlines()) == 1 + 6
 
 
+def test_kitecosim_run_warns_once_in_one_line_for_a_unit_without_state(
+    fmus: dict[str, Path], tmp_path: Path
+) -> None:
+    """The default max_step_retries = 2 with an FMU that cannot save its state: one
+    warning line on stderr naming the unit, and the run completes (exit 0)."""
+    path = scenario(tmp_path, fmus["stateless"], "gauss-seidel", 2)
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli", "run", str(path), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines() == [
+        "kitecosim run: warning: unit 'u' cannot save its state: steps are not retried "
+        "(max_step_retries = 2 ignored)"
+    ]
+
+
 # ---------------------------------------------------------------- in a retried step
 
 
