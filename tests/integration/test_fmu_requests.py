@@ -47,6 +47,7 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return {
         "state": request_fmu.build(dest, "RequestUnit"),
         "stateless": request_fmu.build(dest, "StatelessUnit", can_save_state=False),
+        "mute": request_fmu.build(dest, "MuteUnit", inquiry=False),
     }
 
 
@@ -108,6 +109,27 @@ def test_a_requested_termination_ends_the_run_with_every_row_as_fmpy(
     np.testing.assert_array_equal(result.data["time"].to_numpy(), reference["time"])
     for name in ("counter", "x"):
         np.testing.assert_array_equal(result.data[f"u.{name}"].to_numpy(), reference[name])
+
+
+@pytest.mark.parametrize(("algorithm", "retries", "kernel"), PATHS, ids=IDS)
+@pytest.mark.parametrize("fmu", ["state", "mute"])
+def test_a_refused_step_without_termination_is_still_retried_and_an_error(
+    fmus: dict[str, Path], tmp_path: Path, algorithm: str, retries: int, kernel: bool, fmu: str
+) -> None:
+    """fmi2Discard with fmi2Terminated false (or an FMU that cannot answer the inquiry, as
+    pythonfmu 0.7): the step is retried in halves while retries are left, then the run
+    ends ``error`` at the step's start with the FMU's own log line, not the complaint
+    about the inquiry."""
+    path = scenario(tmp_path, fmus[fmu], algorithm, retries, reject_at=0.5)
+    result, _ = run(path, kernel)
+    assert result.status == "error"
+    assert "fmi2DoStep returned discard at t = 0.5 s" in result.reason
+    assert "step refused: reject_at reached" in result.reason
+    assert "fmi2GetBooleanStatus" not in result.reason
+    # each retry's first half starts at 0.5 s too and is refused again; retried_steps
+    # counts the retries that succeeded
+    assert result.metadata["retried_steps"] == 0
+    np.testing.assert_array_equal(result.data["u.counter"].to_numpy(), np.arange(6.0))
 
 
 @pytest.mark.parametrize(("algorithm", "retries", "kernel"), PATHS, ids=IDS)

@@ -8,7 +8,10 @@
  *                                   refused with fmi2Discard and fmi2Terminated = fmi2True
  *   3 nan_at        parameter Real  from this time [s] on, counter reads NaN (with fmi2OK)
  *   4 inf_out       parameter Real  non-zero: the bad output is +Inf instead of NaN
- * A parameter's default 1e300 means never.  fmi2GetFMUstate / fmi2SetFMUstate work (one
+ *   5 reject_at     parameter Real  from this point [s] on, doStep is refused with fmi2Discard
+ *                                   and fmi2Terminated stays false (a plain rejection)
+ * A time parameter's default 1e300 means never.  With -DKC_NO_STATUS_INQUIRY,
+ * fmi2GetBooleanStatus answers fmi2Error with a log line (as pythonfmu 0.7 does).  fmi2GetFMUstate / fmi2SetFMUstate work (one
  * copy of the data); the packer can declare canGetAndSetFMUstate="false" anyway, and with
  * -DKC_NO_STATE they refuse with fmi2Error, as an FMU without the capability may.
  * Decisions compare against the step counter so that no rounding decides them.
@@ -20,7 +23,7 @@
 #include "fmi2Functions.h"
 
 typedef struct {
-    double counter, x, terminate_at, nan_at, inf_out;
+    double counter, x, terminate_at, nan_at, inf_out, reject_at;
     int terminated;
 } Data;
 
@@ -30,7 +33,7 @@ typedef struct {
     fmi2String name;
 } Instance;
 
-#define NVARS 5
+#define NVARS 6
 static double *slot(Data *d, fmi2ValueReference vr) {
     switch (vr) {
     case 0: return &d->counter;
@@ -38,6 +41,7 @@ static double *slot(Data *d, fmi2ValueReference vr) {
     case 2: return &d->terminate_at;
     case 3: return &d->nan_at;
     case 4: return &d->inf_out;
+    case 5: return &d->reject_at;
     default: return NULL;
     }
 }
@@ -56,6 +60,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     inst->name = name;
     inst->d.terminate_at = 1e300;
     inst->d.nan_at = 1e300;
+    inst->d.reject_at = 1e300;
     return inst;
 }
 void fmi2FreeInstance(fmi2Component c) { free(c); }
@@ -78,6 +83,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
     memset(d, 0, sizeof *d);
     d->terminate_at = 1e300;
     d->nan_at = 1e300;
+    d->reject_at = 1e300;
     return fmi2OK;
 }
 
@@ -119,6 +125,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         say(inst, fmi2Discard, "the model ends here: terminate_at reached");
         return fmi2Discard;
     }
+    if (t >= d->reject_at) {
+        say(inst, fmi2Discard, "step refused: reject_at reached");
+        return fmi2Discard;
+    }
     d->counter += 1.0;
     d->x = t + h;
     return fmi2OK;
@@ -137,6 +147,11 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
     (void)c; (void)s; (void)v; return fmi2Discard;
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
+#ifdef KC_NO_STATUS_INQUIRY
+    say((Instance *)c, fmi2Error, "FMI function not supported: fmi2GetBooleanStatus");
+    (void)s; (void)v;
+    return fmi2Error;
+#endif
     if (s != fmi2Terminated) return fmi2Discard;
     *v = ((Instance *)c)->d.terminated ? fmi2True : fmi2False;
     return fmi2OK;

@@ -4,8 +4,9 @@
 headers and packs an ``.fmu`` with its modelDescription (``counter`` and ``x`` outputs,
 ``terminate_at``, ``nan_at`` and ``inf_out`` parameters, see the C file). Variants:
 ``can_save_state=False`` declares ``canGetAndSetFMUstate="false"`` and compiles the FMU
-so that ``fmi2GetFMUstate`` fails (an FMU without the capability). Built at test time,
-never committed.
+so that ``fmi2GetFMUstate`` fails (an FMU without the capability); ``inquiry=False``
+makes ``fmi2GetBooleanStatus`` fail. ``reject_at`` refuses steps without terminating.
+Built at test time, never committed.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ _XML = """<?xml version="1.0" encoding="UTF-8"?>
       variability="fixed"><Real start="1e300" unit="s"/></ScalarVariable>
     <ScalarVariable name="inf_out" valueReference="4" causality="parameter"
       variability="fixed"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="reject_at" valueReference="5" causality="parameter"
+      variability="fixed"><Real start="1e300" unit="s"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -51,8 +54,11 @@ _XML = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def build(dest: Path, name: str = "RequestUnit", can_save_state: bool = True) -> Path:
-    """Compile and pack ``dest/<name>.fmu``; returns its path."""
+def build(
+    dest: Path, name: str = "RequestUnit", can_save_state: bool = True, inquiry: bool = True
+) -> Path:
+    """Compile and pack ``dest/<name>.fmu``; returns its path. ``inquiry=False``: its
+    ``fmi2GetBooleanStatus`` fails (``-DKC_NO_STATUS_INQUIRY``)."""
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise RuntimeError("no C compiler")
@@ -63,6 +69,8 @@ def build(dest: Path, name: str = "RequestUnit", can_save_state: bool = True) ->
     command += [f"-I{FMI_HEADERS}", str(SOURCE), "-o", str(library), "-lm"]
     if not can_save_state:
         command.insert(1, "-DKC_NO_STATE")
+    if not inquiry:
+        command.insert(1, "-DKC_NO_STATUS_INQUIRY")
     subprocess.run(command, check=True, capture_output=True, text=True)
     fmu = dest / f"{name}.fmu"
     xml = _XML.format(name=name, guid=GUID, state="true" if can_save_state else "false")
