@@ -114,9 +114,10 @@ class FunctionUnit(PythonUnit):
         return float(self.p[self.block.parameter_names.index(name)])
 
     def start(self, time: float) -> None:
-        # buffers of this unit's own: units may run in several threads (a Dask worker
-        # with more than one thread), and the native kernel calls them without the GIL
-        self._function = _compiled(self.block).copy()
+        # the compiled code is shared; each binding has work arrays of its own: units may
+        # run in several threads (a Dask worker with more than one thread), and the native
+        # kernel calls them without the GIL
+        self._function = _compiled(self.block)
         self._evaluate = self._function.bound_call([self.u, self.p, *self.tables], [self.y])
         self._status_index = self.block.status_index
 

@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.validation import validate_fmu
 from support.fmu_harness import LoadedFmu
 from support.tools import interpreter_tool
 
@@ -142,26 +141,7 @@ DOMAIN = {
 # ---- standard checks -----------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", BLOCKS)
-def test_fmpy_validate_finds_no_problem(block_fmu_paths: dict[str, Path], name: str) -> None:
-    problems = validate_fmu(str(block_fmu_paths[name]))
-    assert problems == [], problems
-
-
-@pytest.mark.parametrize("name", BLOCKS)
-def test_fmutool_check_passes(block_fmu_paths: dict[str, Path], name: str) -> None:
-    fmutool = interpreter_tool("fmutool", "fmu-manipulation-toolbox")
-    result = subprocess.run(
-        [str(fmutool), "-input", str(block_fmu_paths[name]), "-check"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    output = result.stdout + result.stderr
-    assert result.returncode == 0, output
-    assert "compliant with FMI-2.0" in output, output
-    assert "No semantic error" in output, output
-    assert "ERROR" not in output.replace("logStatusError", ""), output
+# fmpy validate and fmutool -check: tests/fmus/test_fmu_conformance.py (all six FMUs)
 
 
 @pytest.mark.parametrize("name", BLOCKS)

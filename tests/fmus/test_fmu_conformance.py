@@ -19,9 +19,12 @@ from fmpy.validation import validate_fmu
 from support.fmu_harness import LoadedFmu
 from support.tools import interpreter_tool
 
+from orchestrator.dive.block_fmus import BLOCKS
 from orchestrator.kite.fmus import MODELS_DIR, UNITS
 
 UNIT_NAMES = list(UNITS)
+#: the plant's FMUs and the dive's block FMUs: the standard checks apply to all six
+ALL_FMUS = [*UNIT_NAMES, *BLOCKS]
 
 # Operating points away from zero so that every declared dependency shows up
 # numerically (e.g. T*reel_speed does not move with T while reel_speed = 0).
@@ -43,17 +46,22 @@ def _xml_path(name: str) -> Path:
     return MODELS_DIR / UNITS[name] / "modelDescription.xml"
 
 
-@pytest.mark.parametrize("name", UNIT_NAMES)
-def test_fmpy_validate_finds_no_problem(fmu_paths: dict[str, Path], name: str) -> None:
-    problems = validate_fmu(str(fmu_paths[name]))
+@pytest.fixture(scope="module")
+def all_fmu_paths(fmu_paths: dict[str, Path], block_fmu_paths: dict[str, Path]) -> dict[str, Path]:
+    return {**fmu_paths, **block_fmu_paths}
+
+
+@pytest.mark.parametrize("name", ALL_FMUS)
+def test_fmpy_validate_finds_no_problem(all_fmu_paths: dict[str, Path], name: str) -> None:
+    problems = validate_fmu(str(all_fmu_paths[name]))
     assert problems == [], problems
 
 
-@pytest.mark.parametrize("name", UNIT_NAMES)
-def test_fmutool_check_passes(fmu_paths: dict[str, Path], name: str) -> None:
+@pytest.mark.parametrize("name", ALL_FMUS)
+def test_fmutool_check_passes(all_fmu_paths: dict[str, Path], name: str) -> None:
     fmutool = interpreter_tool("fmutool", "fmu-manipulation-toolbox")
     result = subprocess.run(
-        [str(fmutool), "-input", str(fmu_paths[name]), "-check"],
+        [str(fmutool), "-input", str(all_fmu_paths[name]), "-check"],
         capture_output=True,
         text=True,
         timeout=120,

@@ -5,8 +5,8 @@ controller evaluated at every 10 ms communication point cannot afford that.
 :func:`native` generates C for a :class:`casadi.Function` (casadi's own code
 generator), compiles it once with the C compiler into the one cache of native code
 (:func:`orchestrator.cosim.native.compile_library`: keyed by a hash of the source and
-the flags, so a changed function gets a new library) and calls it
-with preallocated buffers: about a microsecond per call. Without a working
+the flags, so a changed function gets a new library) and calls it on the caller's
+arrays, in place: about a microsecond per call. Without a working
 compiler the casadi function itself is used, with the same interface.
 """
 
@@ -87,38 +87,22 @@ class CasadiBinding:
 
 
 class NativeFunction:
-    """A casadi Function callable with numpy arrays at native speed.
+    """A casadi Function compiled to native code, called on the caller's arrays.
 
-    Call ``f(a, b, ...)`` with one 1-D array (or sequence) per input; it returns
-    views of its internal output buffers (copy them to keep them past the next call).
-    The buffers belong to this object: callers in different threads each need their
-    own, from :meth:`copy` (which shares the compiled code).
+    :meth:`bind` gives the compiled function bound to arrays for calls from C,
+    :meth:`bound_call` a Python call of it in place. Each binding has work arrays of its
+    own, so one NativeFunction serves callers in several threads. Without a working
+    compiler (one warning) :meth:`bind` gives None and :meth:`bound_call` evaluates with
+    casadi itself.
     """
 
     def __init__(self, function: ca.Function) -> None:
         self.function = function
         self.name = function.name()
         self.n_in, self.n_out = function.n_in(), function.n_out()
-        self._fn = None
-        self._allocate()
-        self._call = self._load()
+        self._fn = self._load()
 
-    def _allocate(self) -> None:
-        function = self.function
-        self._in = [np.zeros(function.nnz_in(i)) for i in range(self.n_in)]
-        self._out = [np.zeros(function.nnz_out(i)) for i in range(self.n_out)]
-
-    def copy(self) -> NativeFunction:
-        """The same compiled function with buffers of its own."""
-        twin = object.__new__(NativeFunction)
-        twin.function, twin.name = self.function, self.name
-        twin.n_in, twin.n_out = self.n_in, self.n_out
-        twin._fn = self._fn
-        twin._allocate()
-        twin._call = twin._bind() if self._fn is not None else twin._python_call()
-        return twin
-
-    def _load(self):  # noqa: ANN202 - returns a bound call
+    def _load(self):  # noqa: ANN202 - a ctypes function, or None
         generator = ca.CodeGenerator(
             f"{self.name}.c", {"with_header": False, "main": False, "casadi_int": "long long int"}
         )
@@ -128,52 +112,16 @@ class NativeFunction:
             self.name, text.encode(), CASADI_FLAGS, libraries=("-lm",)
         )
         if library is None:
-            return self._fallback(problem)
-        lib = ctypes.CDLL(str(library))
-        fn = getattr(lib, self.name)
+            warnings.warn(
+                f"casadi function {self.name} runs without native code ({problem})",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            return None
+        self._lib = ctypes.CDLL(str(library))
+        fn = getattr(self._lib, self.name)
         fn.restype = ctypes.c_int
-        self._lib = lib
-        self._fn = fn
-        return self._bind()
-
-    def _bind(self):  # noqa: ANN202 - returns a bound call
-        """Work arrays and argument pointers into this object's buffers, and the call."""
-        fn = self._fn
-        sz_arg, sz_res, sz_iw, sz_w = (
-            self.function.sz_arg(),
-            self.function.sz_res(),
-            self.function.sz_iw(),
-            self.function.sz_w(),
-        )
-        dbl_p = ctypes.POINTER(ctypes.c_double)
-        self._arg = (dbl_p * max(sz_arg, 1))(*[a.ctypes.data_as(dbl_p) for a in self._in])
-        self._res = (dbl_p * max(sz_res, 1))(*[r.ctypes.data_as(dbl_p) for r in self._out])
-        self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
-        self._w = (ctypes.c_double * max(sz_w, 1))()
-        arg, res, iw, w = self._arg, self._res, self._iw, self._w
-
-        def call() -> int:
-            return fn(arg, res, iw, w, 0)
-
-        return call
-
-    def _fallback(self, why: str):  # noqa: ANN202
-        warnings.warn(
-            f"casadi function {self.name} runs without native code ({why})",
-            RuntimeWarning,
-            stacklevel=3,
-        )
-        return self._python_call()
-
-    def _python_call(self):  # noqa: ANN202
-        def call() -> int:
-            outs = self.function(*[ca.DM(a) for a in self._in])
-            outs = outs if isinstance(outs, tuple | list) else [outs]
-            for buf, value in zip(self._out, outs, strict=True):
-                buf[:] = np.asarray(value).ravel(order="F")
-            return 0
-
-        return call
+        return fn
 
     def bind(
         self, inputs: Sequence[np.ndarray], outputs: Sequence[np.ndarray]
@@ -238,13 +186,6 @@ class NativeFunction:
 
         evaluate_natively.binding = binding  # type: ignore[attr-defined]  # keeps it alive
         return evaluate_natively
-
-    def __call__(self, *inputs: object) -> list[np.ndarray]:
-        for buf, value in zip(self._in, inputs, strict=True):
-            buf[:] = value
-        if self._call() != 0:
-            raise call_failure(self.name)
-        return self._out
 
 
 def call_failure(name: str) -> RuntimeError:
