@@ -107,6 +107,7 @@ int main(int argc, char **argv) {
     FILE *f;
     char word[64];
     long steps, k;
+    long long step_ns;
     double h;
     struct timespec t0, t1;
     int i, j;
@@ -193,13 +194,17 @@ int main(int argc, char **argv) {
     }
     transfer();
 
+    /* times from an integer nanosecond clock, as libcosim (and kitecosim's master) pass
+     * them: t_k = k h_ns / 1e9, each step t_{k+1} - t_k */
+    step_ns = (long long)(h * 1e9 + 0.5); /* h > 0: rounded to the nearest ns */
     clock_gettime(CLOCK_MONOTONIC, &t0);
     for (k = 0; k < steps; k++) {
-        const double t = (double)k * h;
+        const double t = (double)(k * step_ns) / 1e9;
+        const double h_k = (double)((k + 1) * step_ns) / 1e9 - t;
         for (i = 0; i < n_units; i++) {
             Unit *u = &units[i];
             CHECK(set_inputs(u), "fmi2SetReal");
-            CHECK(u->do_step(u->c, t, h, fmi2True), "fmi2DoStep");
+            CHECK(u->do_step(u->c, t, h_k, fmi2True), "fmi2DoStep");
             CHECK(get_outputs(u), "fmi2GetReal");
         }
         transfer();

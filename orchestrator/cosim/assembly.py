@@ -16,11 +16,18 @@ import numpy as np
 from orchestrator.cosim.python_unit import python_unit_class
 from orchestrator.cosim.scenario import Scenario
 from orchestrator.cosim.ssp import Connection, SystemDescription
-from orchestrator.cosim.units import Unit
+from orchestrator.cosim.units import NUMERIC_KINDS, Unit, Variable
 from orchestrator.errors import ScenarioError, UnitError
 
-#: the Python types a value of each FMI type may have in a scenario
-_VALUE_TYPES = {"Real": (int, float), "Integer": (int,), "Boolean": (bool,), "String": (str,)}
+#: the TOML types a value of each kind of variable may have in a scenario (an Enumeration
+#: also takes an item's name; a Binary a hexadecimal string)
+_VALUE_TYPES = {
+    "real": (int, float),
+    "integer": (int,),
+    "boolean": (bool,),
+    "string": (str,),
+    "binary": (str,),
+}
 
 
 def derive_seed(master_seed: int, unit_name: str) -> int:
@@ -58,9 +65,14 @@ def build_units(
         path = override.fmu if override and override.fmu else fmu_path
         if not path.exists():
             raise ScenarioError(file, f"units.{name}.fmu", f"FMU not found: {path}")
-        from orchestrator.cosim.fmu import FmuUnit
+        from orchestrator.cosim.fmu import open_fmu
 
-        units[name] = FmuUnit(name, path)
+        try:
+            units[name] = open_fmu(name, path, strict=scenario.run.strict)
+        except UnitError as exc:
+            raise ScenarioError(file, f"units.{name}.fmu", exc.detail or str(exc)) from exc
+        except ScenarioError as exc:  # the FMU file itself: named with the scenario's key
+            raise ScenarioError(file, f"units.{name}.fmu", str(exc)) from exc
         owned.append(name)
     for name in scenario.units:
         if name not in units:
@@ -137,19 +149,86 @@ def _typed_value(file: str, name: str, unit: Unit, key: str, value: object) -> t
         raise ScenarioError(file, where, f"unit '{name}' has no variable '{var_name}'")
     if var.causality not in ("parameter", "input"):
         raise ScenarioError(file, where, f"{var_name} is an {var.causality}, not settable")
-    ok = isinstance(value_si, _VALUE_TYPES[var.type]) and (
-        var.type == "Boolean" or not isinstance(value_si, bool)
+    if var.variability == "constant":
+        raise ScenarioError(file, where, f"{var_name} is a constant, not settable")
+    if var.initial == "calculated":
+        raise ScenarioError(
+            file, where, f'{var_name} has initial="calculated": the FMU computes it, not settable'
+        )
+    if var.shape:
+        raise ScenarioError(
+            file, where, f"{var_name} is an array {var.type}{list(var.shape)}: not settable"
+        )
+    if var.type == "Enumeration" and isinstance(value_si, str):
+        return var_name, _enumeration_value(file, where, var, value_si)
+    accepted = _VALUE_TYPES.get(var.kind)
+    if accepted is None:
+        raise ScenarioError(file, where, f"{var_name} is {var.type}: not settable")
+    ok = isinstance(value_si, accepted) and (
+        var.kind == "boolean" or not isinstance(value_si, bool)
     )
     if not ok:
         raise ScenarioError(file, where, f"{var_name} is {var.type}, got {value_si!r}")
+    if var.type == "Enumeration" and var.items and value_si not in dict(var.items).values():
+        raise ScenarioError(
+            file, where, f"{var_name} = {value_si} is no item of its Enumeration ({_items(var)})"
+        )
     return var_name, value_si
+
+
+def _items(var: Variable) -> str:
+    """An Enumeration's items as ``name=value, ...``."""
+    return ", ".join(f"{name}={value}" for name, value in var.items)
+
+
+def _enumeration_value(file: str, where: str, var: Variable, item: str) -> int:
+    """The value of Enumeration ``var``'s item named ``item``."""
+    values = dict(var.items)
+    if item not in values:
+        raise ScenarioError(
+            file, where, f"{var.name} has no item '{item}' (its items: {_items(var) or 'none'})"
+        )
+    return values[item]
+
+
+#: the kinds connected outside the signal vector (:func:`text_connections`)
+TEXT_KINDS = frozenset({"string", "binary"})
+
+
+def connectable(source: Variable, target: Variable) -> str | None:
+    """Why an output ``source`` cannot feed an input ``target``, or None when it can:
+    scalars of the same type, or an integer (Integer, Enumeration, Int<b>) into a
+    Real/Float (exact up to 2**53, as SSP's implicit Integer-to-Real conversion)."""
+    for var in (source, target):
+        if var.shape:
+            return f"{var.name} is an array: arrays are not connected"
+        if var.kind not in NUMERIC_KINDS | TEXT_KINDS:
+            return f"{var.name} is {var.type}: not connectable"
+    if source.type == target.type:
+        return None
+    if source.kind == "integer" and target.kind == "real":
+        return None
+    return f"type mismatch: {source.type} -> {target.type}"
+
+
+def text_connections(
+    connections: list[Connection], units: dict[str, Unit]
+) -> tuple[list[Connection], list[Connection]]:
+    """The checked connections split into (signals, texts): String and Binary ones are not
+    in the signal vector; the master passes them by name (``get_value`` / ``set_value``)."""
+    signals, texts = [], []
+    for c in connections:
+        kind = units[c.source_unit].interface.variables[c.source_var].kind
+        (texts if kind in TEXT_KINDS else signals).append(c)
+    return signals, texts
 
 
 def collect_connections(
     scenario: Scenario, units: dict[str, Unit], from_system: list[Connection]
 ) -> list[Connection]:
     """The system's connections and the scenario's, checked: known units and
-    variables, output to input, both Real, every input fed once."""
+    variables, output to input, types that connect (:func:`connectable`), every input
+    fed once."""
     file = scenario.file
     conns = list(from_system)
     for src, dst in scenario.connections:
@@ -176,10 +255,9 @@ def collect_connections(
             raise ScenarioError(file, key, f"{c.source_unit}.{c.source_var} is not an output")
         if dv.causality != "input":
             raise ScenarioError(file, key, f"{c.target_unit}.{c.target_var} is not an input")
-        if sv.type != dv.type:
-            raise ScenarioError(file, key, f"type mismatch in {c}: {sv.type} -> {dv.type}")
-        if sv.type != "Real":
-            raise ScenarioError(file, key, f"only Real signals can be connected ({c} is {sv.type})")
+        problem = connectable(sv, dv)
+        if problem:
+            raise ScenarioError(file, key, f"{c}: {problem}")
         if (c.target_unit, c.target_var) in targets:
             fed_by = targets[(c.target_unit, c.target_var)]
             raise ScenarioError(
@@ -189,4 +267,11 @@ def collect_connections(
     return conns
 
 
-__all__ = ["apply_parameters", "build_units", "collect_connections", "derive_seed"]
+__all__ = [
+    "apply_parameters",
+    "build_units",
+    "collect_connections",
+    "connectable",
+    "derive_seed",
+    "text_connections",
+]

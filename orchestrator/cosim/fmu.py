@@ -1,6 +1,20 @@
-"""FMI 2.0 co-simulation FMUs as master units, on fmpy.
+"""FMI 2.0 co-simulation FMUs as master units, on fmpy (FMI 3.0: :mod:`.fmu3`).
 
-This is the only module of kitecosim where FMI names appear. The stepping loop
+This module and :mod:`.fmu3` are the only ones of kitecosim where FMI names appear.
+:func:`open_fmu` reads an FMU's modelDescription (fmpy's XML validation: a warning by
+default, an error with ``strict``), refuses what kitecosim cannot run by name (FMI 1.0,
+model exchange or scheduled execution only) and opens an :class:`FmuUnit` (FMI 2.0) or an
+:class:`~orchestrator.cosim.fmu3.Fmu3Unit`.
+
+Variables of every type are read and written with their own FMI function: the numeric
+ones (Real, Integer, Enumeration, Boolean) are the unit's signals, carried as float64
+(:mod:`~orchestrator.cosim.units`); Strings are read by name. Values are set in the phase
+the standard allows: the scenario's values once right after instantiation (so that a
+refused value fails before the run starts), again after ``fmi2SetupExperiment``, and
+those with ``initial="exact"`` and the inputs once more in initialisation mode (some FMUs
+only take values from one of those phases on).
+
+The stepping loop
 uses a fast path: private handles of the FMU's C functions without ctypes
 argument conversion (``argtypes`` unset; every argument is passed as a ready
 ctypes value: the component pointer, ``size_t`` counts, preallocated value
@@ -15,16 +29,13 @@ from __future__ import annotations
 import itertools
 import os
 import shutil
-import threading
 from collections import deque
 from collections.abc import Callable
-from ctypes import POINTER, addressof, byref, c_double, c_int, c_size_t, c_uint, c_void_p, cast
-from dataclasses import dataclass
-from math import isfinite
+from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -37,28 +48,29 @@ from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
 from fmpy.logging import addLoggerProxy
 
-from orchestrator.cosim.units import Unit, UnitInterface, Variable
+from orchestrator.cosim.fmi_description import (
+    LOAD_LOCK,
+    load_description,
+    read_description,
+    read_interface,
+    refusal,
+    validation_warning,
+)
+from orchestrator.cosim.fmi_values import FmuHandles, NamedAccess, SignalAccess, TypedBlock
+from orchestrator.cosim.units import Unit, Variable
 from orchestrator.errors import UnitError, UnitTerminated
 
-_STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
-_DISCARD = 2
+#: the names of FMI's status codes (fmi2Status, fmi3Status)
+STATUS_NAMES = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+DISCARD = 2
+FATAL = 4
 _TERMINATED = c_int(3)  # fmi2StatusKind fmi2Terminated
-_DOUBLE_P = POINTER(c_double)
-_POINTER_CACHE_SIZE = 32  # value arrays whose pointer an instance remembers
 
 # fmpy's native logger proxy (needed to format the variadic FMI 2 log call) keeps one
 # Python callback for the whole process, so every instance logs through one dispatcher
 # that routes by the componentEnvironment pointer, a key of _LOG_SINKS.
 _LOG_SINKS: dict[int, Callable[[int, str], None]] = {}
 _next_sink = itertools.count(1)
-
-# Loading an FMU with fmpy is not thread-safe: the library is loaded after an
-# os.chdir into its folder and a chdir back (the working directory is the process's:
-# two threads loading at once leave each other in the wrong folder, or in one already
-# deleted), and the model description is validated by lxml's XML Schema parser, which
-# fails spuriously when two threads parse at once. Units of one process (a Dask worker
-# with several threads) are therefore loaded one at a time; stepping is not serialised.
-_LOAD_LOCK = threading.Lock()
 
 
 def _dispatch(env, instance, status, category, message) -> None:  # noqa: ANN001
@@ -70,13 +82,16 @@ def _dispatch(env, instance, status, category, message) -> None:  # noqa: ANN001
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
 
 
-def _load_slave(model_description: object, unzip_dir: str, name: str) -> FMU2Slave:
-    """fmpy's FMU2Slave, loaded under the process's load lock; the working directory,
-    which fmpy leaves in the library's folder when loading fails, is restored."""
-    with _LOAD_LOCK:
+def load_slave(
+    model_description: object, unzip_dir: str, name: str, slave_class: type = FMU2Slave
+) -> object:
+    """fmpy's ``slave_class`` (FMU2Slave, FMU3Slave), loaded under the process's load lock;
+    the working directory, which fmpy leaves in the library's folder when loading fails,
+    is restored."""
+    with LOAD_LOCK:
         work_dir = os.getcwd()
         try:
-            return FMU2Slave(
+            return slave_class(
                 guid=model_description.guid,  # type: ignore[attr-defined]
                 unzipDirectory=unzip_dir,
                 modelIdentifier=model_description.coSimulation.modelIdentifier,  # type: ignore[attr-defined]
@@ -108,81 +123,12 @@ def release_callbacks(key: int) -> None:
     _LOG_SINKS.pop(key, None)
 
 
-def read_interface(model_description: object) -> UnitInterface:
-    """Variables, inputs, outputs and direct feedthrough of an fmpy model description."""
-    md = model_description
-    variables: dict[str, Variable] = {}
-    for v in md.modelVariables:
-        variables[v.name] = Variable(
-            name=v.name,
-            causality=v.causality,
-            type=v.type,
-            unit=(v.unit or (v.declaredType.unit if v.declaredType else None) or ""),
-            start=v.start,
-        )
-    inputs = [v.name for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
-    outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
-    feedthrough: dict[str, set[str]] = {}
-    for unknown in md.outputs:
-        name = unknown.variable.name
-        if unknown.dependencies is None:  # attribute missing: depends on every input
-            feedthrough[name] = set(inputs)
-        else:
-            feedthrough[name] = {d.name for d in unknown.dependencies if d.causality == "input"}
-    return UnitInterface(variables, inputs, outputs, feedthrough)
+#: FMUs declaring canBeInstantiatedOnlyOncePerProcess, instantiated now: (identifier,
+#: token) -> the unit's name
+_ONCE_PER_PROCESS: dict[tuple[str, str], str] = {}
 
 
-@dataclass(frozen=True)
-class FmuHandles:
-    """What a native kernel needs to call one FMU instance directly.
-
-    Addresses of the instance's FMI functions (``int`` or None for an FMU that does
-    not export one) and of its value-reference arrays. Valid while the unit lives and
-    its connected inputs stay as selected (:meth:`FmuUnit.native_handles` after
-    ``select_inputs``); ``keep`` holds what the addresses point into.
-
-    Attributes
-    ----------
-    component : int
-        The ``fmi2Component``.
-    set_real, get_real, do_step : int
-        ``fmi2SetReal``, ``fmi2GetReal``, ``fmi2DoStep``.
-    get_state, set_state, free_state : int or None
-        ``fmi2GetFMUstate``, ``fmi2SetFMUstate``, ``fmi2FreeFMUstate``.
-    set_input_derivatives : int or None
-        ``fmi2SetRealInputDerivatives``; None also when the FMU cannot interpolate inputs.
-    in_vr, out_vr : int
-        ``unsigned int[n_in]`` of the connected inputs, ``[n_out]`` of every Real output.
-    in_order : int
-        ``int[n_in]`` of derivative orders (all 1).
-    n_in, n_out : int
-        Connected inputs, Real outputs.
-    keep : tuple
-        The ctypes arrays behind ``in_vr``, ``out_vr``, ``in_order``.
-    """
-
-    component: int
-    set_real: int
-    get_real: int
-    do_step: int
-    get_state: int | None
-    set_state: int | None
-    free_state: int | None
-    set_input_derivatives: int | None
-    in_vr: int
-    out_vr: int
-    in_order: int
-    n_in: int
-    n_out: int
-    keep: tuple
-
-
-def _address(handle: object) -> int | None:
-    """Address of a ctypes function handle (None: absent)."""
-    return None if handle is None else cast(handle, c_void_p).value
-
-
-class FmuUnit(Unit):
+class FmuUnit(SignalAccess, NamedAccess, Unit):
     """One instance of an FMI 2.0 co-simulation FMU.
 
     Parameters
@@ -193,40 +139,136 @@ class FmuUnit(Unit):
         The ``.fmu`` file.
     log_size : int
         How many log lines to keep for error messages.
+    strict : bool
+        Refuse an FMU whose modelDescription fails fmpy's validation (else one warning).
+    model_description : object, optional
+        The FMU's fmpy model description, if already read (:func:`open_fmu`).
     """
 
-    def __init__(self, name: str, path: Path, log_size: int = 50) -> None:
+    #: the FMI function prefix
+    PREFIX = "fmi2"
+    #: the FMI function suffix of each variable type (fmi2GetInteger for an Enumeration)
+    SUFFIX: dict[str, str] = {
+        "Real": "Real",
+        "Integer": "Integer",
+        "Enumeration": "Integer",
+        "Boolean": "Boolean",
+        "String": "String",
+    }
+    #: the C type of each numeric suffix's values
+    CTYPE: dict[str, type] = {"Real": c_double, "Integer": c_int, "Boolean": c_int}
+    #: the one type read and written through the fast path (double* straight to the FMU)
+    FAST_TYPE = "Real"
+    #: how the FMU-state functions spell "state" (fmi2GetFMUstate, fmi3GetFMUState)
+    STATE = "state"
+
+    def __init__(
+        self,
+        name: str,
+        path: Path,
+        log_size: int = 50,
+        strict: bool = False,
+        model_description: object | None = None,
+    ) -> None:
         self.name = name
         self.path = Path(path)
         self._log_key = 0
-        self._unzip_dir: str | None = extract(str(self.path))
+        self._once_key: tuple[str, str] | None = None
+        self._unzip_dir: str | None = None
         self.messages: deque[str] = deque(maxlen=log_size)
         self.time = 0.0
+        self._start_values: dict[str, object] = {}
+        #: the FMU answered fmi2Fatal: it is neither terminated nor freed (FMI forbids any
+        #: further call), only its folder is removed on close
+        self.fatal = False
+        md = model_description or load_description(self.path, strict)
+        problem = refusal(md, self.path)
+        if problem:
+            raise UnitError(name, "load", "error", 0.0, problem)
+        self.model_description = md
+        self._claim_once_per_process()
+        self._unzip_dir = extract(str(self.path))
         try:
-            with _LOAD_LOCK:
-                self.model_description = read_model_description(self._unzip_dir)
-            if self.model_description.coSimulation is None:
-                raise UnitError(
-                    name, "load", "error", 0.0, f"{self.path} is not a co-simulation FMU"
-                )
-            self.interface = read_interface(self.model_description)
-            self._vr = {v.name: v.valueReference for v in self.model_description.modelVariables}
-            self._type = {v.name: v.type for v in self.model_description.modelVariables}
-            self.slave = _load_slave(self.model_description, self._unzip_dir, name)
-
-            def _log(status: int, text: str) -> None:
-                self.messages.append(f"[{_STATUS.get(status, status)}] {text}")
-
-            self._callbacks, self._log_key = make_callbacks(_log)
-            self.slave.instantiate(callbacks=self._callbacks, loggingOn=False)
+            self.interface = read_interface(md)
+            self._vr = {v.name: v.valueReference for v in md.modelVariables}
+            self._type = {v.name: v.type for v in md.modelVariables}
+            self._instantiate()
         except UnitError:
             self._cleanup_dir()
             raise
         except Exception as exc:
             self._cleanup_dir()
-            raise UnitError(name, "fmi2Instantiate", "error", 0.0, f"{self.path}: {exc}") from exc
+            raise UnitError(
+                name, f"{self.PREFIX}Instantiate", "error", 0.0, f"{self.path}: {exc}"
+            ) from exc
         self._component = self.slave.component
         self._cp = c_void_p(self._component)  # the component as a ready ctypes argument
+        self._bind_functions()
+        # per direction, id(array) -> double* to its data; _keep holds the arrays,
+        # so that their ids and memory stay valid while their entries live
+        self._in_ptrs: dict[int, object] = {}
+        self._out_ptrs: dict[int, object] = {}
+        self._slope_ptrs: dict[int, object] = {}
+        self._keep: dict[int, np.ndarray] = {}
+        cs = md.coSimulation
+        self.can_interpolate_inputs = bool(
+            getattr(cs, "canInterpolateInputs", False) and self._set_input_derivatives_c is not None
+        )
+        self.can_save_state = bool(
+            getattr(cs, "canGetAndSetFMUstate", None) or getattr(cs, "canGetAndSetFMUState", None)
+        )
+        self.can_vary_step = bool(cs.canHandleVariableCommunicationStepSize)
+        self.select_inputs(self.interface.input_names)
+        # the outputs by FMI function, Real ones first (one fmi2GetReal straight into the
+        # signal vector; the kernels read them so too, kc_fmu_outputs.h)
+        suffixes = list(dict.fromkeys(self.SUFFIX.values()))
+        outputs = sorted(
+            self.interface.output_names, key=lambda n: suffixes.index(self.SUFFIX[self._type[n]])
+        )
+        self.interface.output_names = outputs
+        self._out_blocks = self.typed_blocks(outputs, "Get")
+        real = [n for n in outputs if self._type[n] == self.FAST_TYPE]
+        self._tail_blocks = [b for b in self._out_blocks if b.kind != "real"]
+        self._mixed_out = bool(self._tail_blocks)
+        self._out_vr = (c_uint * len(real))(*[self._vr[n] for n in real])
+        self._n_out = len(outputs)
+        self._n_real_out_c = c_size_t(len(real))
+
+    # -- loading (FMI 2; fmu3.Fmu3Unit has its own) -----------------------------------
+
+    def _claim_once_per_process(self) -> None:
+        """Refuse a second live instance of an FMU that declares
+        ``canBeInstantiatedOnlyOncePerProcess``."""
+        cs = self.model_description.coSimulation  # type: ignore[attr-defined]
+        if not getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False):
+            return
+        md = self.model_description
+        key = (cs.modelIdentifier, str(getattr(md, "guid", None) or ""))
+        other = _ONCE_PER_PROCESS.get(key)
+        if other is not None:
+            raise UnitError(
+                self.name,
+                "load",
+                "error",
+                0.0,
+                f"{self.path} declares canBeInstantiatedOnlyOncePerProcess and is already "
+                f"instantiated in this process as unit '{other}'",
+            )
+        _ONCE_PER_PROCESS[key] = self.name
+        self._once_key = key
+
+    def _instantiate(self) -> None:
+        """Load the library and instantiate (``self.slave``), logging to ``messages``."""
+        self.slave = load_slave(self.model_description, self._unzip_dir, self.name)
+
+        def _log(status: int, text: str) -> None:
+            self.messages.append(f"[{STATUS_NAMES.get(status, status)}] {text}")
+
+        self._callbacks, self._log_key = make_callbacks(_log)
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=False)
+
+    def _bind_functions(self) -> None:
+        """The raw handles of the FMI functions the stepping calls."""
         self._set_real_c = self._raw("fmi2SetReal")
         self._get_real_c = self._raw("fmi2GetReal")
         self._do_step_c = self._raw("fmi2DoStep")
@@ -242,28 +284,15 @@ class FmuUnit(Unit):
         ):
             if handle is None:
                 self.close()
-                raise UnitError(name, "load", "error", 0.0, f"{self.path} lacks {function}")
-        # per direction, id(array) -> double* to its data; _keep holds the arrays,
-        # so that their ids and memory stay valid while their entries live
-        self._in_ptrs: dict[int, object] = {}
-        self._out_ptrs: dict[int, object] = {}
-        self._slope_ptrs: dict[int, object] = {}
-        self._keep: dict[int, np.ndarray] = {}
-        self.can_interpolate_inputs = bool(
-            self.model_description.coSimulation.canInterpolateInputs
-            and self._set_input_derivatives_c is not None
-        )
-        self.can_save_state = bool(self.model_description.coSimulation.canGetAndSetFMUstate)
-        self.select_inputs(self.interface.input_names)
-        n_out = len(self.interface.output_names)
-        self._out_vr = (c_uint * n_out)(*[self._vr[n] for n in self.interface.output_names])
-        self._n_out = n_out
-        self._n_out_c = c_size_t(n_out)
+                raise UnitError(self.name, "load", "error", 0.0, f"{self.path} lacks {function}")
 
     # -- helpers --------------------------------------------------------------
 
     def _cleanup_dir(self) -> None:
         release_callbacks(getattr(self, "_log_key", 0))
+        if getattr(self, "_once_key", None) is not None:
+            _ONCE_PER_PROCESS.pop(self._once_key, None)  # type: ignore[arg-type]
+            self._once_key = None
         if self._unzip_dir:
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
             self._unzip_dir = None
@@ -272,23 +301,27 @@ class FmuUnit(Unit):
         """The UnitError of an fmpy call that raised: an FMI status from fmpy is reported
         once, as the status, with the FMU's log; any other exception by its text."""
         if isinstance(exc, FMICallException):
-            return self.call_error(function, exc.status, what)
+            return self.call_error(function, getattr(exc, "status", 3), what)
         return self.call_error(function, 3, f"{what}: {exc}" if what else str(exc))
 
     def call_error(self, function: str, status: int | str, detail: str = "") -> UnitError:
         """The UnitError of a failed call of ``function`` with FMI ``status`` at the unit's
         time: ``detail`` and the FMU's log lines (also for calls a native kernel made)."""
+        if status == FATAL:  # FMI: no further call may be made to the FMU, not even free
+            self.fatal = True
         log = " | ".join(self.messages)
         text = "; ".join(t for t in (detail, log) if t)
-        return UnitError(self.name, function, _STATUS.get(status, str(status)), self.time, text)
+        return UnitError(
+            self.name, function, STATUS_NAMES.get(status, str(status)), self.time, text
+        )
 
     def step_error(self, status: int) -> UnitError | UnitTerminated:
         """What a ``fmi2DoStep`` that returned ``status`` (> fmi2Warning) means: the FMU's
         request to end the simulation (``fmi2Discard`` and ``fmi2Terminated`` true, asked of
         the FMU now), or the failure (also for steps a native kernel made)."""
-        if status == _DISCARD and self.requested_termination():
+        if status == DISCARD and self.requested_termination():
             return UnitTerminated(self.name, self.time, " | ".join(self.messages))
-        return self.call_error("fmi2DoStep", status)
+        return self.call_error(f"{self.PREFIX}DoStep", status)
 
     def requested_termination(self) -> bool:
         """True when ``fmi2GetBooleanStatus(fmi2Terminated)`` answers fmi2True with a status
@@ -303,18 +336,6 @@ class FmuUnit(Unit):
             self.messages.extend(logged)
             return False
         return value.value != 0
-
-    def output_error(self, out: np.ndarray) -> UnitError | None:
-        """The error of Real outputs ``out`` (``interface.output_names`` order) read with a
-        status of at most fmi2Warning when one is NaN or infinite, naming the first; else
-        None."""
-        bad = np.flatnonzero(~np.isfinite(out))
-        if not bad.size:
-            return None
-        name, value = self.interface.output_names[bad[0]], float(out.flat[bad[0]])
-        return UnitError(
-            self.name, "fmi2GetReal", "ok", self.time, f"output '{name}' = {value} is not finite"
-        )
 
     def _raw(self, function: str) -> object | None:
         """A private handle of ``function`` in the FMU's library, or None if absent.
@@ -333,45 +354,6 @@ class FmuUnit(Unit):
         handle.argtypes = None
         return handle
 
-    def _pointer(
-        self, cache: dict[int, object], values: np.ndarray, size: int, function: str, out: bool
-    ) -> tuple[object, np.ndarray]:
-        """``double*`` to the data of ``values``, cached if it can be used as it is.
-
-        Returns the pointer and the array it points into: ``values`` itself
-        (then remembered, so the next call with the same array is a look-up),
-        or, for an array that is not C-contiguous float64 (writeable, for
-        ``out``), a contiguous copy the caller must keep alive for the call.
-        The cache is bounded: callers passing a new array at every call (tests,
-        one-off scripts) only cost the pointer's construction.
-        """
-        if np.size(values) != size:
-            raise UnitError(
-                self.name,
-                function,
-                "error",
-                self.time,
-                f"{np.size(values)} values given, {size} expected",
-            )
-        usable = (
-            isinstance(values, np.ndarray)
-            and values.dtype == np.float64
-            and values.flags.c_contiguous
-            and (values.flags.writeable or not out)
-        )
-        if not usable:
-            copy = np.ascontiguousarray(values, dtype=np.float64).copy()
-            return cast(copy.ctypes.data, _DOUBLE_P), copy
-        ptr = cast(values.ctypes.data, _DOUBLE_P)
-        if len(self._keep) >= _POINTER_CACHE_SIZE:
-            self._in_ptrs.clear()
-            self._out_ptrs.clear()
-            self._slope_ptrs.clear()
-            self._keep.clear()
-        cache[id(values)] = ptr
-        self._keep[id(values)] = values
-        return ptr, values
-
     def variable(self, name: str) -> Variable:
         """The variable ``name``; UnitError if the FMU has none of that name."""
         try:
@@ -381,127 +363,37 @@ class FmuUnit(Unit):
                 self.name, "lookup", "error", self.time, f"no variable '{name}'"
             ) from None
 
-    def native_handles(self) -> FmuHandles:
-        """The instance's FMI functions and value-reference arrays for a native kernel."""
-        return FmuHandles(
-            component=self._cp.value,  # type: ignore[arg-type]
-            set_real=_address(self._set_real_c),  # type: ignore[arg-type]
-            get_real=_address(self._get_real_c),  # type: ignore[arg-type]
-            do_step=_address(self._do_step_c),  # type: ignore[arg-type]
-            get_state=_address(self._get_state_c),
-            set_state=_address(self._set_state_c),
-            free_state=_address(self._free_state_c),
-            set_input_derivatives=(
-                _address(self._set_input_derivatives_c) if self.can_interpolate_inputs else None
-            ),
-            in_vr=addressof(self._in_vr),
-            out_vr=addressof(self._out_vr),
-            in_order=addressof(self._in_order),
-            n_in=self._n_in,
-            n_out=self._n_out,
-            keep=(self._in_vr, self._out_vr, self._in_order),
-        )
-
     # -- Unit contract ----------------------------------------------------------
-
-    def select_inputs(self, names: list[str]) -> None:
-        for n in names:
-            if self.variable(n).causality != "input" or self._type[n] != "Real":
-                raise UnitError(
-                    self.name, "connect", "error", self.time, f"'{n}' is not a Real input"
-                )
-        self.connected_inputs = list(names)
-        self._in_vr = (c_uint * len(names))(*[self._vr[n] for n in names])
-        self._n_in = len(names)
-        self._in_order = (c_int * len(names))(*([1] * len(names)))
-        self._n_in_c = c_size_t(len(names))
-        # cached input pointers were checked against the previous input count
-        getattr(self, "_in_ptrs", {}).clear()
-        getattr(self, "_slope_ptrs", {}).clear()
-
-    def set_parameters(self, values: dict[str, object]) -> None:
-        for name, value in values.items():
-            self._set_one(name, value)
-
-    def _set_one(self, name: str, value: object) -> None:
-        var = self.variable(name)
-        vr = [self._vr[name]]
-        try:
-            if var.type == "Real":
-                self.slave.setReal(vr, [float(value)])
-            elif var.type == "Integer":
-                self.slave.setInteger(vr, [int(value)])
-            elif var.type == "Boolean":
-                self.slave.setBoolean(vr, [bool(value)])
-            else:
-                self.slave.setString(vr, [str(value)])
-        except Exception as exc:
-            raise self._failed_call(f"fmi2Set{var.type}", exc, f"{name} = {value!r}") from exc
 
     def initialize(self, start_time: float) -> None:
         self.enter_initialization(start_time)
         self.exit_initialization()
 
     def enter_initialization(self, start_time: float) -> None:
-        """Set up the experiment at ``start_time`` [s] and enter initialisation mode.
+        """Set up the experiment at ``start_time`` [s] and enter initialisation mode,
+        setting the start values in each phase (see :meth:`set_parameters`).
 
         Inputs may then be set and outputs read (the initial values) before
         :meth:`exit_initialization`; :meth:`initialize` does both at once.
         """
         self.time = start_time
-        for function, call in (
-            ("fmi2SetupExperiment", lambda: self.slave.setupExperiment(startTime=start_time)),
-            ("fmi2EnterInitializationMode", self.slave.enterInitializationMode),
-        ):
-            try:
-                call()
-            except Exception as exc:
-                raise self._failed_call(function, exc) from exc
+        try:
+            self.slave.setupExperiment(startTime=start_time)
+        except Exception as exc:
+            raise self._failed_call("fmi2SetupExperiment", exc) from exc
+        self._replay_start_values(in_initialization=False)
+        try:
+            self.slave.enterInitializationMode()
+        except Exception as exc:
+            raise self._failed_call("fmi2EnterInitializationMode", exc) from exc
+        self._replay_start_values(in_initialization=True)
 
     def exit_initialization(self) -> None:
         """Leave initialisation mode (after :meth:`enter_initialization`)."""
         try:
             self.slave.exitInitializationMode()
         except Exception as exc:
-            raise self._failed_call("fmi2ExitInitializationMode", exc) from exc
-
-    def set_inputs(self, values: np.ndarray) -> None:
-        ptr = self._in_ptrs.get(id(values))
-        if ptr is None:
-            ptr, values = self._pointer(self._in_ptrs, values, self._n_in, "fmi2SetReal", False)
-        status = self._set_real_c(self._cp, self._in_vr, self._n_in_c, ptr)
-        if status > 1:
-            raise self.call_error("fmi2SetReal", status)
-
-    def get_outputs(self, out: np.ndarray) -> None:
-        ptr = self._out_ptrs.get(id(out))
-        target = out
-        if ptr is None:
-            ptr, target = self._pointer(self._out_ptrs, out, self._n_out, "fmi2GetReal", True)
-        status = self._get_real_c(self._cp, self._out_vr, self._n_out_c, ptr)
-        if status > 1:
-            raise self.call_error("fmi2GetReal", status)
-        if target is not out:  # out could not be written directly: copy back
-            out[...] = target.reshape(np.shape(out))
-        # a float sum (no numpy warnings) is finite unless an output is not, or it overflows
-        if not isfinite(sum(target.ravel().tolist())):
-            error = self.output_error(target)
-            if error is not None:
-                raise error
-
-    def set_input_slopes(self, slopes: np.ndarray) -> None:
-        if not self.can_interpolate_inputs or not self._n_in:
-            return
-        ptr = self._slope_ptrs.get(id(slopes))
-        if ptr is None:
-            ptr, slopes = self._pointer(
-                self._slope_ptrs, slopes, self._n_in, "fmi2SetRealInputDerivatives", False
-            )
-        status = self._set_input_derivatives_c(
-            self._cp, self._in_vr, self._n_in_c, self._in_order, ptr
-        )
-        if status > 1:
-            raise self.call_error("fmi2SetRealInputDerivatives", status)
+            raise self._failed_call(f"{self.PREFIX}ExitInitializationMode", exc) from exc
 
     def do_step(self, time: float, step: float) -> None:
         self.time = time
@@ -512,36 +404,39 @@ class FmuUnit(Unit):
             raise self.step_error(status)
         self.time = time + step
 
-    def get_value(self, name: str) -> object:
-        var = self.variable(name)
-        vr = [self._vr[name]]
-        try:
-            if var.type == "Real":
-                return self.slave.getReal(vr)[0]
-            if var.type == "Integer":
-                return self.slave.getInteger(vr)[0]
-            if var.type == "Boolean":
-                return bool(self.slave.getBoolean(vr)[0])
-            return self.slave.getString(vr)[0].decode()
-        except Exception as exc:
-            raise self._failed_call(f"fmi2Get{var.type}", exc, name) from exc
+    def _refuse_after_fatal(self, function: str) -> None:
+        """An FMU that answered fmi2Fatal takes no further call: UnitError instead."""
+        if self.fatal:
+            raise UnitError(
+                self.name, function, "fatal", self.time, "not called: the FMU answered fatal"
+            )
 
     def get_state(self) -> object:
+        self._refuse_after_fatal(f"{self.PREFIX}GetFMU{self.STATE}")
         if self._get_state_c is None:
-            raise self.call_error("fmi2GetFMUstate", 3, "the FMU does not export fmi2GetFMUstate")
+            raise self.call_error(
+                f"{self.PREFIX}GetFMU{self.STATE}",
+                3,
+                f"the FMU does not export {self.PREFIX}GetFMU{self.STATE}",
+            )
         state = c_void_p()  # NULL: the FMU allocates (no buffer reuse: not every FMU frees)
         status = self._get_state_c(self._cp, byref(state))
         if status > 1:
-            raise self.call_error("fmi2GetFMUstate", status)
+            raise self.call_error(f"{self.PREFIX}GetFMU{self.STATE}", status)
         return (state, self.time)
 
     def set_state(self, token: object) -> None:
         state, time = token  # type: ignore[misc]
+        self._refuse_after_fatal(f"{self.PREFIX}SetFMU{self.STATE}")
         if self._set_state_c is None:
-            raise self.call_error("fmi2SetFMUstate", 3, "the FMU does not export fmi2SetFMUstate")
+            raise self.call_error(
+                f"{self.PREFIX}SetFMU{self.STATE}",
+                3,
+                f"the FMU does not export {self.PREFIX}SetFMU{self.STATE}",
+            )
         status = self._set_state_c(self._cp, state)
         if status > 1:
-            raise self.call_error("fmi2SetFMUstate", status)
+            raise self.call_error(f"{self.PREFIX}SetFMU{self.STATE}", status)
         self.time = time
         # what the FMU logged after that state belongs to a step now undone: a retried step
         # that fails again reports its own log, not every attempt's
@@ -549,34 +444,86 @@ class FmuUnit(Unit):
 
     def free_state(self, token: object) -> None:
         state, _ = token  # type: ignore[misc]
+        if self.fatal:  # its memory is the FMU's, which takes no call any more
+            return
         if self._free_state_c is None:
-            raise self.call_error("fmi2FreeFMUstate", 3, "the FMU does not export fmi2FreeFMUstate")
+            raise self.call_error(
+                f"{self.PREFIX}FreeFMU{self.STATE}",
+                3,
+                f"the FMU does not export {self.PREFIX}FreeFMU{self.STATE}",
+            )
         status = self._free_state_c(self._cp, byref(state))
         if status > 1:
-            raise self.call_error("fmi2FreeFMUstate", status)
+            raise self.call_error(f"{self.PREFIX}FreeFMU{self.STATE}", status)
 
     def reset(self) -> None:
         """Back to the instantiated state with default values (reuse between runs)."""
+        self._refuse_after_fatal(f"{self.PREFIX}Reset")
         try:
             self.slave.reset()
         except Exception as exc:
-            raise self._failed_call("fmi2Reset", exc) from exc
+            raise self._failed_call(f"{self.PREFIX}Reset", exc) from exc
         self.messages.clear()
+        self._start_values.clear()
         self.time = 0.0
 
     def terminate(self) -> None:
+        if self.fatal:
+            return
         try:
             self.slave.terminate()
         except Exception as exc:
-            raise self._failed_call("fmi2Terminate", exc) from exc
+            raise self._failed_call(f"{self.PREFIX}Terminate", exc) from exc
 
     def close(self) -> None:
+        if getattr(self, "fatal", False):
+            self._cleanup_dir()  # the library stays loaded: freeing a fatal FMU may crash
+            self.slave = None
+            return
         if getattr(self, "slave", None) is not None and self._unzip_dir is not None:
             try:
                 self.slave.freeInstance()
             finally:
                 self._cleanup_dir()
+        else:
+            self._cleanup_dir()
         self.slave = None
 
 
-__all__ = ["FmuUnit", "read_interface"]
+def open_fmu(name: str, path: Path, strict: bool = False, log_size: int = 50) -> FmuUnit:
+    """The unit of an FMI 2.0 or 3.0 co-simulation FMU (:class:`FmuUnit` or
+    :class:`~orchestrator.cosim.fmu3.Fmu3Unit`, by the modelDescription's fmiVersion).
+
+    Raises
+    ------
+    ScenarioError
+        The FMU cannot be read, or (``strict``) its description fails validation, naming
+        the file (:func:`read_description`).
+    UnitError
+        The FMU is refused by name (FMI 1.0, no co-simulation) or fails to instantiate.
+    """
+    md = load_description(path, strict)
+    problem = refusal(md, path)
+    if problem:
+        raise UnitError(name, "load", "error", 0.0, problem)
+    if str(md.fmiVersion).startswith("3."):  # type: ignore[attr-defined]
+        from orchestrator.cosim.fmu3 import Fmu3Unit
+
+        return Fmu3Unit(name, path, log_size=log_size, model_description=md)
+    return FmuUnit(name, path, log_size=log_size, model_description=md)
+
+
+__all__ = [
+    "DISCARD",
+    "FATAL",
+    "STATUS_NAMES",
+    "FmuHandles",
+    "FmuUnit",
+    "TypedBlock",
+    "load_description",
+    "open_fmu",
+    "read_description",
+    "read_interface",
+    "refusal",
+    "validation_warning",
+]

@@ -50,6 +50,7 @@ from orchestrator.cosim.assembly import (
     build_units,
     collect_connections,
     derive_seed,
+    text_connections,
 )
 from orchestrator.cosim.loops import LoopState
 from orchestrator.cosim.recording import RunState
@@ -58,7 +59,7 @@ from orchestrator.cosim.scenario import RunSettings, Scenario
 from orchestrator.cosim.schedule import Group, Plan, make_plan, strongly_connected_components
 from orchestrator.cosim.ssp import read_ssd
 from orchestrator.cosim.state import SystemState
-from orchestrator.cosim.units import Unit
+from orchestrator.cosim.units import Unit, Variable, typed_value
 from orchestrator.errors import LoopError, UnitError, UnitTerminated
 
 
@@ -102,14 +103,15 @@ class Master:
             build_units(scenario, self.system, self.units, self._owned)
             self.seeds = apply_parameters(scenario, self.units)
             self.connections = collect_connections(scenario, self.units, self.system.connections)
+            signal_connections, texts = text_connections(self.connections, self.units)
             extrapolating = {
                 n for n, u in self.units.items() if getattr(u, "can_interpolate_inputs", False)
             }
             interfaces = {n: u.interface for n, u in self.units.items()}
-            self.plan: Plan = make_plan(interfaces, self.connections, extrapolating)
+            self.plan: Plan = make_plan(interfaces, signal_connections, extrapolating)
             for name, unit in self.units.items():
                 unit.select_inputs(self.plan.inputs[name])
-            self.state = SystemState.build(self.units, self.plan)
+            self.state = SystemState.build(self.units, self.plan, texts)
         except BaseException:
             self.close()
             raise
@@ -169,13 +171,24 @@ class Master:
 
     def without_impossible_retries(self, settings: RunSettings) -> RunSettings:
         """``settings`` with ``max_step_retries = 0`` when a unit cannot save its state
-        (a retry restores every unit), with one warning naming those units."""
-        cannot = [n for n, u in self.units.items() if not getattr(u, "can_save_state", True)]
-        if settings.max_step_retries == 0 or not cannot:
+        (a retry restores every unit) or cannot take a varying step (a retry halves it:
+        FMI's ``canHandleVariableCommunicationStepSize``), with one warning naming those
+        units."""
+        if settings.max_step_retries == 0:
+            return settings
+        reasons = []
+        for attribute, why in (
+            ("can_save_state", "cannot save its state"),
+            ("can_vary_step", "cannot take a varying communication step"),
+        ):
+            cannot = [n for n, u in self.units.items() if not getattr(u, attribute, True)]
+            if cannot:
+                reasons.append(f"unit {', '.join(repr(n) for n in cannot)} {why}")
+        if not reasons:
             return settings
         warnings.warn(
-            f"unit {', '.join(repr(n) for n in cannot)} cannot save its state: steps are not "
-            f"retried (max_step_retries = {settings.max_step_retries} ignored)",
+            f"{'; '.join(reasons)}: steps are not retried "
+            f"(max_step_retries = {settings.max_step_retries} ignored)",
             RuntimeWarning,
             stacklevel=3,
         )
@@ -281,9 +294,14 @@ class Master:
             ],
             "order": self.order,
         }
-        end_values = {name: float(self.y[i]) for name, i in self.plan.signal_index.items()}
-        units = {s: self._unit_of_signal(s) for s in st.rec_names + st.other_names}
-        return st.result(end_values, units, metadata)
+        end_values = {
+            name: typed_value(self._variable_of_signal(name).kind, self.y[i])
+            for name, i in self.plan.signal_index.items()
+        }
+        recorded = st.rec_names + st.other_names
+        units = {s: self._variable_of_signal(s).unit for s in recorded}
+        types = {s: self._variable_of_signal(s).type for s in recorded}
+        return st.result(end_values, units, metadata, types)
 
     def run(self, progress: bool | None = None) -> RunResult:
         """Initialise, step to the stop time or a stop condition, and return the result.
@@ -316,10 +334,10 @@ class Master:
             sys.stderr.write("\n")
         return self.result()
 
-    def _unit_of_signal(self, signal: str) -> str:
-        """The SI unit of ``unit.variable``."""
+    def _variable_of_signal(self, signal: str) -> Variable:
+        """The variable of ``unit.variable``."""
         unit, _, var = signal.partition(".")
-        return self.units[unit].interface.variables[var].unit
+        return self.units[unit].interface.variables[var]
 
     def close(self) -> None:
         """Free the units this master created."""

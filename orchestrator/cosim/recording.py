@@ -10,14 +10,22 @@ kernels write its record buffers and counters directly.
 from __future__ import annotations
 
 import time as wallclock
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from orchestrator.cosim.results import RunResult
-from orchestrator.cosim.scenario import COMPLETED, ERROR, TERMINATED, Scenario, StopCondition
-from orchestrator.cosim.units import Unit
+from orchestrator.cosim.scenario import (
+    COMPLETED,
+    ERROR,
+    TERMINATED,
+    RunSettings,
+    Scenario,
+    StopCondition,
+)
+from orchestrator.cosim.units import NUMERIC_KINDS, Unit
 from orchestrator.errors import ScenarioError, UnitTerminated
 
 
@@ -28,7 +36,8 @@ class RunState:
     Attributes
     ----------
     k : int
-        The current point; its time ``t = start_time + k * step`` [s].
+        The current point; its time ``t`` [s] is :meth:`time_of` ``(k)``, from the integer
+        nanosecond clock.
     rows : int
         Rows recorded (``times[:rows]``, ``rec[:rows]``, ``rec_other[:rows]``).
     status, reason, error : str
@@ -41,6 +50,7 @@ class RunState:
     n_steps: int
     start_time: float
     step: float
+    clock: RunSettings
     record_every: int
     stops: list[StopCondition]
     stop_idx: np.ndarray
@@ -81,7 +91,7 @@ class RunState:
             A stop signal is not a Real output, or a recorded signal is unknown.
         """
         run = scenario.run
-        n_steps = int(round((run.stop_time - run.start_time) / run.step))
+        n_steps = run.n_steps
         stop_idx, stop_below, stop_above = _stop_arrays(scenario, signal_index)
         rec_names, rec_idx, other_names = _record_plan(scenario, signal_index, units)
         n_rows = n_steps // scenario.record_every + 2
@@ -89,6 +99,7 @@ class RunState:
             n_steps=n_steps,
             start_time=run.start_time,
             step=run.step,
+            clock=run,
             record_every=scenario.record_every,
             stops=list(scenario.stop),
             stop_idx=stop_idx,
@@ -108,7 +119,7 @@ class RunState:
 
     def arrive(self, solve_point: Callable[[float], None]) -> None:
         """At point k: solve it, record it, test the stop conditions, end at the stop time."""
-        self.t = self.start_time + self.k * self.step
+        self.t = self.clock.point_time(self.k)
         solve_point(self.t)
         if self.k % self.record_every == 0 or self.k == self.n_steps:
             self.record_row()
@@ -120,6 +131,10 @@ class RunState:
                 return
         if self.k >= self.n_steps:
             self.end()
+
+    def time_of(self, k: int) -> float:
+        """Time of point ``k`` [s] (:meth:`~orchestrator.cosim.scenario.RunSettings.point_time`)."""
+        return self.clock.point_time(k)
 
     def record_row(self) -> None:
         """Record the current point."""
@@ -161,12 +176,17 @@ class RunState:
         self.ended = True
 
     def result(
-        self, end_values: dict[str, float], units: dict[str, str], metadata: dict[str, object]
+        self,
+        end_values: dict[str, object],
+        units: dict[str, str],
+        metadata: dict[str, object],
+        types: dict[str, str] | None = None,
     ) -> RunResult:
         """The run so far: the recorded rows, how it ended, and the master's ``metadata``.
 
-        ``units`` gives the SI unit of every recorded signal."""
+        ``units`` gives the SI unit of every recorded signal, ``types`` its FMI type."""
         return RunResult.build(
+            types=types or {},
             times=self.times[: self.rows].copy(),
             values=self.rec[: self.rows].copy(),
             names=self.rec_names,
@@ -207,7 +227,7 @@ def _stop_arrays(
     for i, s in enumerate(scenario.stop):
         if s.signal not in signal_index:
             raise ScenarioError(
-                scenario.file, f"stop[{i}].signal", f"'{s.signal}' is not a Real output"
+                scenario.file, f"stop[{i}].signal", f"'{s.signal}' is not a numeric output"
             )
         idx.append(signal_index[s.signal])
         below.append(s.below if s.below is not None else -np.inf)
@@ -218,8 +238,31 @@ def _stop_arrays(
 def _record_plan(
     scenario: Scenario, signal_index: dict[str, int], units: dict[str, Unit]
 ) -> tuple[list[str], np.ndarray, list[str]]:
-    """The recorded Real outputs, their positions, and the other recorded variables."""
-    names = list(signal_index) if scenario.record == "all" else list(scenario.record)
+    """The recorded numeric outputs, their positions, and the other recorded variables.
+
+    ``"all"`` is every numeric output (the signal vector) and every scalar String or
+    Binary output; array outputs, which are not recorded, are named in one warning.
+    """
+    if scenario.record == "all":
+        names = list(signal_index)
+        arrays = []
+        for unit_name, unit in units.items():
+            for var in unit.interface.variables.values():
+                if var.causality != "output" or var.kind in NUMERIC_KINDS:
+                    continue
+                if var.shape:
+                    arrays.append(f"{unit_name}.{var.name}")
+                elif var.kind in ("string", "binary"):
+                    names.append(f"{unit_name}.{var.name}")
+        if arrays:
+            warnings.warn(
+                f"record = \"all\" leaves out the array outputs {', '.join(arrays)} "
+                "(array variables are not recorded)",
+                RuntimeWarning,
+                stacklevel=4,
+            )
+    else:
+        names = list(scenario.record)
     real, other = [], []
     for i, sig in enumerate(names):
         if sig in signal_index:

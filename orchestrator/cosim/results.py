@@ -5,6 +5,11 @@ to the same double (Python's ``repr``), so ``read_results`` of a run folder give
 same numbers as the run. The SI unit of each column is kept in ``summary.json``
 (``units``) and, for Parquet, in the file's own metadata; :func:`read_results` puts
 it in ``frame.attrs["units"]``.
+
+Columns have the dtype of their variable's kind: float64 for Real/Float, int64 for
+Integer, Enumeration and FMI 3's Int/UInt types, bool for Boolean, str for String (and
+FMI 3 Binary, as hexadecimal text). The FMI type of each column is kept beside its unit
+(``types``), and :func:`read_results` gives every column its dtype back.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from orchestrator.cosim.units import kind_of
 from orchestrator.errors import ResultWriteError
 
 SUMMARY_FILE = "summary.json"
@@ -108,16 +114,20 @@ class RunResult:
         other: list[list[object]],
         other_names: list[str],
         units: dict[str, str],
+        types: dict[str, str] | None = None,
         **kwargs: object,
     ) -> RunResult:
-        """Assemble a result from the master's record arrays."""
-        columns = {"time": times}
+        """Assemble a result from the master's record arrays; ``types`` gives the FMI type
+        of the recorded columns (default Real), which sets each column's dtype."""
+        types = types or {}
+        columns: dict[str, object] = {"time": times}
         for j, name in enumerate(names):
             columns[name] = values[:, j]
         for j, name in enumerate(other_names):
             columns[name] = [row[j] for row in other]
-        frame = pd.DataFrame(columns)
+        frame = typed_frame(pd.DataFrame(columns), types)
         frame.attrs["units"] = {"time": "s", **{n: units_of(n, units) for n in names + other_names}}
+        frame.attrs["types"] = {n: types.get(n, "Real") for n in names + other_names}
         metadata = dict(kwargs.pop("metadata", {}))  # type: ignore[arg-type]
         metadata["versions"] = versions()
         return cls(data=frame, metadata=metadata, **kwargs)  # type: ignore[arg-type]
@@ -132,6 +142,7 @@ class RunResult:
             "end_values": {k: _json_number(v) for k, v in self.end_values.items()},
             "rows": int(len(self.data)),
             "units": self.data.attrs.get("units", {}),
+            "types": self.data.attrs.get("types", {}),
             **self.metadata,
         }
 
@@ -192,14 +203,35 @@ def read_results(folder: Path) -> pd.DataFrame:
         raise ResultWriteError(csv, f"no {CSV_FILE} or {PARQUET_FILE} in {folder}")
     summary = folder / SUMMARY_FILE
     if summary.exists():
-        units = json.loads(summary.read_text()).get("units")
+        written = json.loads(summary.read_text())
+        units, types = written.get("units"), written.get("types")
+        if isinstance(types, dict):
+            frame = typed_frame(frame, types)
+            frame.attrs["types"] = types
         if isinstance(units, dict):
             frame.attrs["units"] = units
     return frame
 
 
-def _json_number(value: float) -> float | None:
-    return value if math.isfinite(value) else None
+#: the dtype of a column of each kind of variable
+_KIND_DTYPES = {"integer": "int64", "boolean": "bool", "string": "str", "binary": "str"}
+
+
+def typed_frame(frame: pd.DataFrame, types: dict[str, str]) -> pd.DataFrame:
+    """``frame`` with each column of ``types`` (column -> FMI type) in its kind's dtype
+    (float64 columns stay as they are)."""
+    casts = {}
+    for column, type_name in types.items():
+        dtype = _KIND_DTYPES.get(kind_of(type_name))
+        if dtype is not None and column in frame.columns:
+            casts[column] = dtype
+    return frame.astype(casts) if casts else frame
+
+
+def _json_number(value: object) -> object:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def units_of(column: str, units: dict[str, str]) -> str:

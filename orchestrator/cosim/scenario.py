@@ -38,7 +38,11 @@ Example (``scenarios/open_loop_reel_in.toml``)::
 
 Values the system itself binds (its ``.ssd``'s ParameterBindings) and its
 DefaultExperiment's start and stop time apply first; the scenario's ``[units]``
-parameters and ``[run]`` times override them.
+parameters and ``[run]`` times override them. A start time, stop time or step that
+neither gives is taken from the FMUs' own DefaultExperiments when those that declare one
+agree (when they differ, the scenario must set it). Times are whole nanoseconds (the
+master's clock, :meth:`RunSettings.point_time`). ``[run] strict = true`` refuses an FMU
+whose modelDescription fails fmpy's validation (by default: one warning, and it runs).
 
 A stop condition's ``status`` is a label of the scenario's own, a short word of letters,
 digits and ``_``; the core has three of its own: ``completed``, a run that reached its stop
@@ -93,6 +97,8 @@ TOP_KEYS = frozenset(
         "record",
     }
 )
+#: the master's clock: communication times are integer nanoseconds
+NANOSECONDS = 1_000_000_000
 #: the bounds of a ``[[stop]]`` table (SI, or degrees converted to rad)
 STOP_BOUNDS = ("below", "above", "below_deg", "above_deg")
 
@@ -111,6 +117,28 @@ class RunSettings:
     max_step_retries: int = 2
     input_extrapolation: bool = True
     seed: int = 0
+    #: refuse an FMU whose modelDescription fails fmpy's validation (default: one warning)
+    strict: bool = False
+
+    @property
+    def start_ns(self) -> int:
+        """The start time in integer nanoseconds."""
+        return round(self.start_time * NANOSECONDS)
+
+    @property
+    def step_ns(self) -> int:
+        """The communication step in integer nanoseconds."""
+        return round(self.step * NANOSECONDS)
+
+    @property
+    def n_steps(self) -> int:
+        """Communication steps from the start to the stop time."""
+        return round((round(self.stop_time * NANOSECONDS) - self.start_ns) / self.step_ns)
+
+    def point_time(self, k: int) -> float:
+        """Time of communication point ``k`` [s]: ``(start_ns + k * step_ns) / 1e9``, the
+        integer-nanosecond clock libcosim uses too (the step from t_k is t_{k+1} - t_k)."""
+        return (self.start_ns + k * self.step_ns) / NANOSECONDS
 
 
 @dataclass
@@ -278,6 +306,8 @@ def parse_scenario(data: dict, path: Path | None = None) -> Scenario:
     # the tables in the order of the file format: the first bad key found is the one told
     run = _run_settings(c, data.get("run", {}), described)
     units = _unit_overrides(c, data.get("units", {}), base)
+    _fmu_default_experiment(c, run, data.get("run", {}), described, units)
+    _check_run_settings(c, run)
     for component, values in described.parameters.items():
         # the system's ParameterBindings first: the scenario's own values are set after them
         override = units.setdefault(component, UnitOverride())
@@ -316,7 +346,7 @@ def _run_settings(c: _Checker, value: object, system: SystemDescription) -> RunS
     for key in ("loop_max_iterations", "max_step_retries", "seed"):
         if key in run:
             setattr(settings, key, c.integer(run[key], f"run.{key}"))
-    for key in ("solve_loops", "input_extrapolation"):
+    for key in ("solve_loops", "input_extrapolation", "strict"):
         if key in run:
             setattr(settings, key, c.boolean(run[key], f"run.{key}"))
     if "algorithm" in run:
@@ -325,8 +355,21 @@ def _run_settings(c: _Checker, value: object, system: SystemDescription) -> RunS
             raise c.fail(
                 "run.algorithm", f"'{settings.algorithm}' is not one of {', '.join(ALGORITHMS)}"
             )
+    return settings
+
+
+def _check_run_settings(c: _Checker, settings: RunSettings) -> RunSettings:
+    """The ``[run]`` settings' ranges, once every default is in."""
     if settings.step <= 0:
         raise c.fail("run.step", f"must be positive, got {settings.step!r}")
+    for key in ("start_time", "step"):
+        value = getattr(settings, key)
+        if abs(value * NANOSECONDS - round(value * NANOSECONDS)) > 1e-3:
+            raise c.fail(
+                f"run.{key}",
+                f"{value!r} s is not a whole number of nanoseconds (the master's clock counts "
+                "integer nanoseconds)",
+            )
     if settings.stop_time <= settings.start_time:
         raise c.fail(
             "run.stop_time",
@@ -341,6 +384,70 @@ def _run_settings(c: _Checker, value: object, system: SystemDescription) -> RunS
     if (settings.stop_time - settings.start_time) / settings.step > 1e8:
         raise c.fail("run.step", f"{settings.step!r} s gives more than 1e8 communication steps")
     return settings
+
+
+#: RunSettings field -> the DefaultExperiment attribute of an FMU's modelDescription
+_DEFAULT_EXPERIMENT = {"start_time": "startTime", "stop_time": "stopTime", "step": "stepSize"}
+
+
+def _fmu_default_experiment(
+    c: _Checker,
+    settings: RunSettings,
+    run: dict,
+    system: SystemDescription,
+    units: dict[str, UnitOverride],
+) -> None:
+    """Take start, stop time and step that neither ``[run]`` nor the system's
+    DefaultExperiment gives from the FMUs' DefaultExperiments, when those that declare one
+    agree; when they differ the scenario must say (an error naming the key)."""
+    given = {"start_time": system.start_time, "stop_time": system.stop_time, "step": None}
+    missing = [key for key in _DEFAULT_EXPERIMENT if key not in run and given[key] is None]
+    if not missing:
+        return
+    declared: dict[str, dict[str, float]] = {key: {} for key in missing}
+    for name, fmu in system.components.items():
+        override = units.get(name)
+        experiment = _default_experiment(override.fmu if override and override.fmu else fmu)
+        for key in missing:
+            if experiment.get(key) is not None:
+                declared[key][name] = experiment[key]
+    for key in missing:
+        values = set(declared[key].values())
+        if len(values) == 1:
+            setattr(settings, key, values.pop())
+        elif len(values) > 1:
+            listing = ", ".join(f"{n}: {v!r}" for n, v in sorted(declared[key].items()))
+            raise c.fail(
+                f"run.{key}", f"not given, and the FMUs' DefaultExperiments differ ({listing})"
+            )
+
+
+_EXPERIMENTS: dict[tuple[str, float], dict[str, float | None]] = {}
+
+
+def _default_experiment(fmu: Path) -> dict[str, float | None]:
+    """An FMU's DefaultExperiment (start_time, stop_time, step; None where not declared),
+    read once per file version; an unreadable FMU declares none (loading it reports why)."""
+    try:
+        key = (str(fmu), fmu.stat().st_mtime)
+    except OSError:
+        return {}
+    if key not in _EXPERIMENTS:
+        from fmpy import read_model_description
+
+        try:
+            experiment = read_model_description(str(fmu), validate=False).defaultExperiment
+        except Exception:  # noqa: BLE001 - the FMU's own load names the problem
+            experiment = None
+        _EXPERIMENTS[key] = {
+            field_name: (
+                float(getattr(experiment, attribute))
+                if experiment is not None and getattr(experiment, attribute) is not None
+                else None
+            )
+            for field_name, attribute in _DEFAULT_EXPERIMENT.items()
+        }
+    return _EXPERIMENTS[key]
 
 
 def _unit_overrides(c: _Checker, value: object, base: Path) -> dict[str, UnitOverride]:

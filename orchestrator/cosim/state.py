@@ -14,6 +14,7 @@ import numpy as np
 
 from orchestrator.cosim.loops import LoopMember, LoopState
 from orchestrator.cosim.schedule import Plan
+from orchestrator.cosim.ssp import Connection
 from orchestrator.cosim.units import Unit
 
 
@@ -39,6 +40,8 @@ class SystemState:
         Per unit, its inputs at the previous point and their slopes (input extrapolation).
     loops : list of LoopState
         The algebraic loops of the plan, with their solver state.
+    text_links : list of Connection
+        String and Binary connections, passed by name before every step (outside ``y``).
     retried_steps : int
         Steps rejected by a unit and redone in halves so far.
     """
@@ -53,10 +56,14 @@ class SystemState:
     in_slope: dict[str, np.ndarray]
     loops: list[LoopState] = field(default_factory=list)
     retried_steps: int = 0
+    text_links: list[Connection] = field(default_factory=list)
 
     @classmethod
-    def build(cls, units: dict[str, Unit], plan: Plan) -> SystemState:
-        """Allocate the buffers of ``plan`` for ``units``."""
+    def build(
+        cls, units: dict[str, Unit], plan: Plan, text_links: list[Connection] | None = None
+    ) -> SystemState:
+        """Allocate the buffers of ``plan`` for ``units``; ``text_links`` are the String
+        and Binary connections."""
         y = np.zeros(plan.n_signals)
         names = plan.names
         inputs = plan.inputs
@@ -69,6 +76,7 @@ class SystemState:
             in_buf={n: np.zeros(len(inputs[n])) for n in names},
             in_prev={n: np.zeros(len(inputs[n])) for n in names},
             in_slope={n: np.zeros(len(inputs[n])) for n in names},
+            text_links=list(text_links or []),
         )
         state.loops = [
             LoopState(
@@ -79,6 +87,25 @@ class SystemState:
             for loop in plan.loops
         ]
         return state
+
+    def pass_texts(self) -> None:
+        """Every String and Binary connection's source value into its target, at the end
+        of a point solve: the point is recorded, and the target steps from it, with the
+        source's value there. A target's output that depends on its text input (a chain
+        a -> b -> c) is passed on: the connections are passed until no value changes, at
+        most once per connection."""
+        units = self.units
+        passed: dict[int, object] = {}
+        for _ in range(len(self.text_links)):
+            changed = False
+            for i, c in enumerate(self.text_links):
+                value = units[c.source_unit].get_value(c.source_var)
+                if i in passed and passed[i] == value:
+                    continue
+                units[c.target_unit].set_value(c.target_var, value)
+                passed[i], changed = value, True
+            if not changed:
+                return
 
     def loop_member(self, name: str) -> LoopMember:
         """Unit ``name``'s calls and buffers as a loop solve uses them (a ``LoopMember``)."""

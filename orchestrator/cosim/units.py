@@ -17,8 +17,13 @@ The master drives every unit through this call sequence:
 4. ``terminate()`` then ``close()``
 
 ``get_state()`` / ``set_state(token)`` / ``free_state(token)`` save and restore a
-unit's full state at a communication point (rollback). Only Real signals are
-connected; other types can be read with ``get_value`` for recording.
+unit's full state at a communication point (rollback).
+
+Signals of the numeric kinds (:data:`NUMERIC_KINDS`: real, integer, boolean; FMI
+Enumerations are integers) travel in the master's float64 signal vector, so inputs and
+outputs are float arrays whatever the variable's type (integers exactly up to 2**53,
+booleans as 0.0 and 1.0); a unit converts at its boundary. Strings and binaries are
+not connected; they are read with ``get_value`` for recording.
 """
 
 from __future__ import annotations
@@ -27,6 +32,55 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from orchestrator.errors import UnitError
+
+#: the kind of value of each FMI variable type (FMI 2 and FMI 3 names)
+TYPE_KINDS: dict[str, str] = {
+    "Real": "real",
+    "Float32": "real",
+    "Float64": "real",
+    "Integer": "integer",
+    "Enumeration": "integer",
+    **{f"{s}Int{b}": "integer" for s in ("", "U") for b in (8, 16, 32, 64)},
+    "Boolean": "boolean",
+    "String": "string",
+    "Binary": "binary",
+    "Clock": "clock",
+}
+#: the kinds carried in the float64 signal vector (connectable, recorded as numbers)
+NUMERIC_KINDS = frozenset({"real", "integer", "boolean"})
+#: the largest integer a float64 carries exactly (2**53)
+EXACT_INTEGER_LIMIT = 2**53
+
+
+def integer_range(type_name: str) -> tuple[int, int]:
+    """The values an integer variable of FMI type ``type_name`` can take: FMI 2's Integer
+    and Enumeration are 32-bit, FMI 3's ``Int<b>`` / ``UInt<b>`` have ``b`` bits (FMI 3
+    Enumerations, Int64 in the API, are held to 32 bits too: the range both versions share).
+    """
+    if type_name.startswith(("Int", "UInt")) and type_name != "Integer":
+        bits = int(type_name.lstrip("UInt"))
+        if type_name.startswith("U"):
+            return 0, 2**bits - 1
+        return -(2 ** (bits - 1)), 2 ** (bits - 1) - 1
+    return -(2**31), 2**31 - 1
+
+
+def kind_of(type_name: str) -> str:
+    """The kind (``real``, ``integer``, ``boolean``, ``string``, ``binary``, ``clock``) of
+    an FMI variable type name; ``unknown`` for a name FMI does not define."""
+    return TYPE_KINDS.get(type_name, "unknown")
+
+
+def typed_value(kind: str, value: float) -> object:
+    """A numeric signal's float64 ``value`` as a Python value of its ``kind`` (int for
+    integers, bool for booleans, float for reals)."""
+    if kind == "integer":
+        return int(value)
+    if kind == "boolean":
+        return bool(value)
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -37,13 +91,23 @@ class Variable:
     ----------
     name : str
     causality : str
-        ``parameter``, ``input``, ``output`` or ``local``.
+        ``parameter``, ``calculatedParameter``, ``input``, ``output``, ``local``,
+        ``independent`` or ``structuralParameter``.
     type : str
-        ``Real``, ``Integer``, ``Boolean`` or ``String``.
+        The FMI type: ``Real``, ``Integer``, ``Boolean``, ``String``, ``Enumeration``
+        (FMI 2), or ``Float64``, ``Int32``, ``UInt8``, ``Binary`` ... (FMI 3).
     unit : str
         SI unit symbol (``""`` if dimensionless or unknown).
     start : object
         Start value, if declared.
+    variability : str
+        ``constant``, ``fixed``, ``tunable``, ``discrete`` or ``continuous``.
+    initial : str or None
+        ``exact``, ``approx`` or ``calculated`` (None: not declared).
+    items : tuple of (str, int)
+        An Enumeration's items, name and value.
+    shape : tuple of int
+        An array variable's dimensions (FMI 3); ``()`` for a scalar.
     """
 
     name: str
@@ -51,6 +115,15 @@ class Variable:
     type: str = "Real"
     unit: str = ""
     start: object = None
+    variability: str = "continuous"
+    initial: str | None = None
+    items: tuple[tuple[str, int], ...] = ()
+    shape: tuple[int, ...] = ()
+
+    @property
+    def kind(self) -> str:
+        """The kind of value (:func:`kind_of` of :attr:`type`)."""
+        return kind_of(self.type)
 
 
 @dataclass
@@ -98,7 +171,7 @@ class Unit(ABC):
 
     @abstractmethod
     def get_outputs(self, out: np.ndarray) -> None:
-        """Write every Real output (``interface.output_names`` order) into ``out``."""
+        """Write every numeric output (``interface.output_names`` order) into ``out``."""
 
     def set_input_slopes(self, slopes: np.ndarray) -> None:  # noqa: B027 - optional hook
         """Rates [unit/s] of the selected inputs over the next step (input extrapolation).
@@ -113,6 +186,10 @@ class Unit(ABC):
     @abstractmethod
     def get_value(self, name: str) -> object:
         """Read any variable by name (slow path, for recording and checks)."""
+
+    def set_value(self, name: str, value: object) -> None:
+        """Set one input by name during the run (String and Binary connections)."""
+        raise UnitError(self.name, "set", "error", 0.0, f"takes no input '{name}' by name")
 
     @abstractmethod
     def get_state(self) -> object:

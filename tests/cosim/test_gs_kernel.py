@@ -59,10 +59,10 @@ def test_fmu_error_inside_the_kernel_is_the_python_error(
 def test_loop_failure_inside_the_kernel_is_the_python_loop_error(
     fmu_paths: dict[str, Path], tmp_path: Path
 ) -> None:
-    """At 1e-15 the loop converges at the start (5 evaluations) but not in a gust at
-    3.04 s, where two Jacobian refreshes leave 7 evaluations at a test of the limit 6
-    (measured): the kernel fails there with the Python path's LoopError."""
-    scenario = plant_scenario(tmp_path, 5.0, loop_max_iterations=6, loop_tolerance=1e-15)
+    """At 7e-16 the loop converges at the start but not in a gust at 1.58 s, where two
+    Jacobian refreshes leave 7 evaluations at a test of the limit 6 (measured, with the
+    integer-nanosecond clock): the kernel fails there with the Python path's LoopError."""
+    scenario = plant_scenario(tmp_path, 5.0, loop_max_iterations=6, loop_tolerance=7e-16)
     fast, slow = run_both(scenario)
     assert_same_run(fast, slow)
     assert fast.status == "error" and fast.end_time > 0.5

@@ -31,6 +31,9 @@ pytestmark = pytest.mark.skipif(
 )
 
 STEP, STOP = 0.1, 1.0
+# a step that is a power of two: t_0 + k h (fmpy) and the master's integer-nanosecond
+# clock give the same doubles, so the runs can be compared with fmpy to the last bit
+EXACT_STEP = 0.125
 # (algorithm, max_step_retries, kernel wanted): the Python path and each C kernel
 PATHS = [
     ("gauss-seidel", 2, False),  # Python path (retries keep the GS kernel off)
@@ -51,7 +54,14 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     }
 
 
-def scenario(tmp_path: Path, fmu: Path, algorithm: str, retries: int, **params: float) -> Path:
+def scenario(
+    tmp_path: Path,
+    fmu: Path,
+    algorithm: str,
+    retries: int,
+    step: float = STEP,
+    **params: float,
+) -> Path:
     """A one-unit system of ``fmu`` and a scenario recording every point."""
     outputs = [Connector("counter", "output"), Connector("x", "output")]
     write_system(SystemSpec("one", [Component("u", fmu, outputs)]), tmp_path / "system")
@@ -60,7 +70,7 @@ def scenario(tmp_path: Path, fmu: Path, algorithm: str, retries: int, **params: 
         'system = "system"',
         "[run]",
         f"stop_time = {STOP!r}",
-        f"step = {STEP!r}",
+        f"step = {step!r}",
         f'algorithm = "{algorithm}"',
         f"max_step_retries = {retries}",
         "[units.u.parameters]",
@@ -83,13 +93,13 @@ def test_a_requested_termination_ends_the_run_with_every_row_as_fmpy(
     fmus: dict[str, Path], tmp_path: Path, algorithm: str, retries: int, kernel: bool
 ) -> None:
     """Terminated at 0.5 s: status ``terminated``, no step retried, the rows of
-    ``fmpy.simulate_fmu`` (same step, output every step) equal to the last bit.
+    ``fmpy.simulate_fmu`` (same step, 0.125 s, output every step) equal to the last bit.
 
     fmpy samples the outputs after each doStep, and once more at the last successful
     time after the refused step (``force=True``), so its last row, t = 0.5 s, appears
     twice; ours is recorded once. Both FMU outputs have no feedthrough (no inputs), so
     the sampling conventions agree otherwise."""
-    path = scenario(tmp_path, fmus["state"], algorithm, retries, terminate_at=0.5)
+    path = scenario(tmp_path, fmus["state"], algorithm, retries, EXACT_STEP, terminate_at=0.5)
     result, master = run(path, kernel)
     assert result.status == "terminated", result.reason
     assert "requested termination at t = 0.5 s" in result.reason
@@ -100,8 +110,8 @@ def test_a_requested_termination_ends_the_run_with_every_row_as_fmpy(
     reference = fmpy.simulate_fmu(
         str(fmus["state"]),
         stop_time=STOP,
-        step_size=STEP,
-        output_interval=STEP,
+        step_size=EXACT_STEP,
+        output_interval=EXACT_STEP,
         start_values={"terminate_at": 0.5},
     )
     assert reference["time"][-1] == reference["time"][-2] == 0.5  # fmpy's repeated sample
@@ -286,7 +296,35 @@ def test_a_termination_inside_a_retried_step_ends_at_the_last_consistent_point(
     assert ended.status == "terminated", ended.reason
     assert ended.reason == "unit 'q' requested termination at t = 0.35 s: done"
     assert reference.status == "completed"
-    # t_k = k * h: the third row is at 3 * 0.1 = 0.30000000000000004 s
-    np.testing.assert_array_equal(ended.data["time"].to_numpy(), [0.0, 2 * 0.1, 3 * 0.1])
+    # the integer-nanosecond clock: the third row is at 3e8 ns = 0.3 s (not the
+    # 3 * 0.1 = 0.30000000000000004 s of t_0 + k h)
+    np.testing.assert_array_equal(ended.data["time"].to_numpy(), [0.0, 0.2, 0.3])
     np.testing.assert_array_equal(ended.data.to_numpy(), reference.data.to_numpy())
     assert ended.data["i.y"].iloc[-1] == pytest.approx(0.3, rel=1e-12)  # x(0.3), not x(0.35)
+
+
+@pytest.mark.parametrize(("algorithm", "retries", "kernel"), PATHS, ids=IDS)
+def test_a_fatal_fmu_is_never_called_again(
+    fmus: dict[str, Path], tmp_path: Path, algorithm: str, retries: int, kernel: bool
+) -> None:
+    """fmi2Fatal from 0.5 s: FMI allows no further call, not even fmi2FreeInstance, and the
+    FMU aborts the process on one. In a child process (a crash must not take pytest with
+    it), the run ends ``error`` naming the status and the FMU's log line, the rows before
+    it kept, no step retried, and the process exits normally."""
+    path = scenario(tmp_path, fmus["state"], algorithm, retries, fatal_at=0.5)
+    code = (
+        "import sys; sys.path.insert(0, 'tests')\n"
+        "from orchestrator.cosim.master import Master\n"
+        "from orchestrator.cosim.scenario import load_scenario\n"
+        f"with Master(load_scenario({str(path)!r})) as master:\n"
+        f"    master.use_gs_kernel = master.use_jacobi_kernel = {kernel}\n"
+        "    result = master.run(progress=False)\n"
+        "print(result.status, len(result.data), result.metadata['retried_steps'])\n"
+        "print(result.reason)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    status, reason = proc.stdout.splitlines()[:2]
+    assert status == "error 6 0"  # rows 0 .. 0.5 s
+    assert "fmi2DoStep returned fatal at t = 0.5 s" in reason
+    assert "fatal_at reached" in reason

@@ -10,6 +10,9 @@
  *   4 inf_out       parameter Real  non-zero: the bad output is +Inf instead of NaN
  *   5 reject_at     parameter Real  from this point [s] on, doStep is refused with fmi2Discard
  *                                   and fmi2Terminated stays false (a plain rejection)
+ *   6 fatal_at      parameter Real  from this point [s] on, doStep answers fmi2Fatal; any
+ *                                   later call, fmi2FreeInstance included, aborts the process
+ *                                   (FMI allows none: a master that makes one crashes)
  * A time parameter's default 1e300 means never.  With -DKC_NO_STATUS_INQUIRY,
  * fmi2GetBooleanStatus answers fmi2Error with a log line (as pythonfmu 0.7 does).  fmi2GetFMUstate / fmi2SetFMUstate work (one
  * copy of the data); the packer can declare canGetAndSetFMUstate="false" anyway, and with
@@ -23,8 +26,8 @@
 #include "fmi2Functions.h"
 
 typedef struct {
-    double counter, x, terminate_at, nan_at, inf_out, reject_at;
-    int terminated;
+    double counter, x, terminate_at, nan_at, inf_out, reject_at, fatal_at;
+    int terminated, fatal;
 } Data;
 
 typedef struct {
@@ -33,7 +36,10 @@ typedef struct {
     fmi2String name;
 } Instance;
 
-#define NVARS 6
+#define NVARS 7
+/* after fmi2Fatal no call is allowed: make one visible */
+#define NO_CALL_AFTER_FATAL(c) \
+    if (((Instance *)(c))->d.fatal) abort()
 static double *slot(Data *d, fmi2ValueReference vr) {
     switch (vr) {
     case 0: return &d->counter;
@@ -42,6 +48,7 @@ static double *slot(Data *d, fmi2ValueReference vr) {
     case 3: return &d->nan_at;
     case 4: return &d->inf_out;
     case 5: return &d->reject_at;
+    case 6: return &d->fatal_at;
     default: return NULL;
     }
 }
@@ -61,9 +68,13 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     inst->d.terminate_at = 1e300;
     inst->d.nan_at = 1e300;
     inst->d.reject_at = 1e300;
+    inst->d.fatal_at = 1e300;
     return inst;
 }
-void fmi2FreeInstance(fmi2Component c) { free(c); }
+void fmi2FreeInstance(fmi2Component c) {
+    NO_CALL_AFTER_FATAL(c);
+    free(c);
+}
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]) {
@@ -77,18 +88,24 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Rea
 }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2Terminate(fmi2Component c) {
+    NO_CALL_AFTER_FATAL(c);
+    return fmi2OK;
+}
 fmi2Status fmi2Reset(fmi2Component c) {
     Data *d = &((Instance *)c)->d;
+    NO_CALL_AFTER_FATAL(c);
     memset(d, 0, sizeof *d);
     d->terminate_at = 1e300;
     d->nan_at = 1e300;
     d->reject_at = 1e300;
+    d->fatal_at = 1e300;
     return fmi2OK;
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     Data *d = &((Instance *)c)->d;
+    NO_CALL_AFTER_FATAL(c);
     for (size_t i = 0; i < n; i++) {
         double *p = slot(d, vr[i]);
         if (!p) return fmi2Error;
@@ -99,6 +116,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
     Data *d = &((Instance *)c)->d;
+    NO_CALL_AFTER_FATAL(c);
     for (size_t i = 0; i < n; i++) {
         if (vr[i] < 2 || vr[i] >= NVARS) return fmi2Error;
         *slot(d, vr[i]) = v[i];
@@ -120,6 +138,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     Instance *inst = (Instance *)c;
     Data *d = &inst->d;
     (void)no_prior;
+    NO_CALL_AFTER_FATAL(c);
+    if (t >= d->fatal_at) {
+        d->fatal = 1;
+        say(inst, fmi2Fatal, "the model is lost: fatal_at reached");
+        return fmi2Fatal;
+    }
     if (d->terminated || t >= d->terminate_at) {
         d->terminated = 1;
         say(inst, fmi2Discard, "the model ends here: terminate_at reached");
@@ -161,6 +185,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
+    NO_CALL_AFTER_FATAL(c);
 #ifdef KC_NO_STATE
     say((Instance *)c, fmi2Error, "fmi2GetFMUstate: not supported (canGetAndSetFMUstate=false)");
     (void)state;
@@ -173,6 +198,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
 #endif
 }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
+    NO_CALL_AFTER_FATAL(c);
 #ifdef KC_NO_STATE
     (void)c; (void)state;
     return fmi2Error;
@@ -182,7 +208,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
 #endif
 }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
-    (void)c;
+    NO_CALL_AFTER_FATAL(c);
     free(*state);
     *state = NULL;
     return fmi2OK;

@@ -43,6 +43,8 @@ _XML = """<?xml version="1.0" encoding="UTF-8"?>
       variability="fixed"><Real start="0"/></ScalarVariable>
     <ScalarVariable name="reject_at" valueReference="5" causality="parameter"
       variability="fixed"><Real start="1e300" unit="s"/></ScalarVariable>
+    <ScalarVariable name="fatal_at" valueReference="6" causality="parameter"
+      variability="fixed"><Real start="1e300" unit="s"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from orchestrator.cli.plots import kite_path_axes, pyplot, save_figure
 from orchestrator.cosim.results import RunResult
@@ -54,8 +55,13 @@ def plot_run(result: RunResult, out_dir: Path, name: str = "run") -> list[Path]:
     data = result.data
     out_dir.mkdir(parents=True, exist_ok=True)
     panels = [p for p in PANELS if any(col in data for col, _, _ in p[2])]
-    if not panels:  # an unfamiliar system: plot the first recorded signals
-        panels = [(c, c, [(c, c, False)]) for c in list(data.columns)[1:7]]
+    if not panels:  # an unfamiliar system: plot the first recorded numeric signals
+        numeric = [
+            c for c in list(data.columns)[1:] if pd.api.types.is_numeric_dtype(data[c].dtype)
+        ]
+        panels = [(c, c, [(c, c, False)]) for c in numeric[:6]]
+    if not panels:  # nothing numeric recorded: no plot
+        return []
     fig, axes = plt.subplots(
         len(panels),
         1,

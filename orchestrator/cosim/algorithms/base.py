@@ -65,17 +65,28 @@ class SteppedAlgorithm(ABC):
         self.state = state
         self.settings = settings
         self._order = [state.units[n] for n in state.plan.order]
+        # units whose completed step may ask to end the run after it (FMI 3.0's
+        # terminateSimulation with fmi3OK): asked once the next point is reached
+        self._requests = [
+            u.termination_request for u in self._order if hasattr(u, "termination_request")
+        ]
 
     def advance(self, run: RunState, max_steps: int) -> None:
         """Up to ``max_steps`` steps: :meth:`step`, then the arrival at the next point."""
-        h = self.settings.step
         solve_point = self.solve_point
+        point_time = self.settings.point_time
         for _ in range(max_steps):
             if run.ended:
                 return
-            self.step(run.k, run.t, h)
+            # h_k = t_{k+1} - t_k of the integer-nanosecond clock (equal to the step up to
+            # the last bits)
+            self.step(run.k, run.t, point_time(run.k + 1) - run.t)
             run.k += 1
             run.arrive(solve_point)
+            for take_request in self._requests:
+                request = take_request()
+                if request is not None and not run.ended:
+                    raise request
 
     def native(self, run: RunState) -> Algorithm | None:
         """No native kernel (subclasses that have one say when it applies)."""
@@ -110,8 +121,8 @@ class SteppedAlgorithm(ABC):
             for unit in self._order:
                 unit.do_step(time, step)
         except UnitError:
-            if not states:
-                raise
+            if not states or any(getattr(u, "fatal", False) for u in units.values()):
+                raise  # no retry: a fatal FMU takes no call to restore it
             self.retry_in_halves(states, time, step, retries)
         finally:
             if states:

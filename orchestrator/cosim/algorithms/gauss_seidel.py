@@ -91,6 +91,8 @@ class GaussSeidel(SteppedAlgorithm):
         for set_inputs, index, buf in self._resets:
             take(index, out=buf)
             set_inputs(buf)
+        if self.state.text_links:
+            self.state.pass_texts()
 
     def step(self, k: int, time: float, step: float) -> None:
         """Extrapolate the inputs (if enabled) and step every unit from ``time``."""
@@ -115,7 +117,12 @@ class GaussSeidel(SteppedAlgorithm):
         """The C kernel (``gs_kernel.c``), where it applies: no step retries, every
         recorded signal a Real output, the run not ended, and every unit one the kernel
         can call (:meth:`~orchestrator.cosim.native.gauss_seidel.GaussSeidelKernel.build`)."""
-        if self.settings.max_step_retries > 0 or run.other_names or run.ended:
+        if (
+            self.settings.max_step_retries > 0
+            or run.other_names
+            or run.ended
+            or self.state.text_links
+        ):
             return None
         from orchestrator.cosim.algorithms.native import NativeGaussSeidel
 

@@ -70,7 +70,10 @@ class Jacobi(SteppedAlgorithm):
         self.read_all()
 
     def solve_point(self, time: float) -> None:
-        """Nothing to solve: the outputs were read right after the step."""
+        """Nothing to solve: the outputs were read right after the step (String and
+        Binary connections are passed, :meth:`SystemState.pass_texts`)."""
+        if self.state.text_links:
+            self.state.pass_texts()
 
     def step(self, k: int, time: float, step: float) -> None:
         """Transfer the outputs to the inputs, step every unit, read the outputs."""
@@ -98,6 +101,8 @@ class Jacobi(SteppedAlgorithm):
     def native(self, run: RunState) -> Algorithm | None:
         """The C kernel (``jacobi_kernel.c``), where it applies: every unit an FMU unit
         (:meth:`~orchestrator.cosim.native.jacobi.JacobiKernel.build`)."""
+        if self.state.text_links:  # passed by name, on the Python path
+            return None
         from orchestrator.cosim.algorithms.native import NativeJacobi
 
         return NativeJacobi.build(self.state, self.settings)

@@ -55,7 +55,7 @@ class NativeJacobi(Jacobi):
             for n in state.plan.order
         ]
         kernel = JacobiKernel.build(
-            units, state.y, settings.step, save_states=settings.max_step_retries > 0
+            units, state.y, save_states=settings.max_step_retries > 0
         )
         return None if kernel is None else cls(state, settings, kernel)
 
@@ -63,12 +63,13 @@ class NativeJacobi(Jacobi):
         """One step by the kernel; a failure as on the Python path (UnitError, or
         rollback of a rejected step and a retry in two halves while retries are left)."""
         kernel = self._kernel
-        if kernel.step(time):
+        if kernel.step(time, step):
             return
-        error = kernel.error(time)
+        error = kernel.error(time, step)
         saved = kernel.take_states(time)  # saved at time, if the failure was in the step
         units = self.state.units
-        if isinstance(error, UnitTerminated):  # a request, not a failure: no retry
+        fatal = any(getattr(u, "fatal", False) for u in units.values())
+        if isinstance(error, UnitTerminated) or fatal:  # a request, or no call allowed: no retry
             for name, token in saved.items():
                 units[name].free_state(token)
             raise error
@@ -138,8 +139,7 @@ class NativeGaussSeidel(GaussSeidel):
             run.rec_idx, run.rec, run.times, run.stop_idx, run.stop_below, run.stop_above
         )
         timing = GsSettings(
-            start_time=settings.start_time,
-            step=settings.step,
+            clock=settings,
             n_steps=run.n_steps,
             record_every=run.record_every,
             loop_tolerance=settings.loop_tolerance,
@@ -152,7 +152,7 @@ class NativeGaussSeidel(GaussSeidel):
         """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path."""
         kernel = self._kernel
         code, run.k, run.rows = kernel.run(run.k, run.rows, max_steps)
-        run.t = run.start_time + run.k * run.step
+        run.t = run.time_of(run.k)
         if code == FAILED:
             raise kernel.error(run.t)
         if code == STOP:

@@ -36,7 +36,7 @@ atexit.register(_close_cache)
 def _cached_units(scenario: object) -> dict[str, object]:
     """FMU units of this worker thread, instantiated once, reset for each run (per
     thread: a worker with several threads runs several maneuvers at once)."""
-    from orchestrator.cosim.fmu import FmuUnit
+    from orchestrator.cosim.fmu import open_fmu
     from orchestrator.cosim.ssp import read_ssd
 
     system = read_ssd(scenario.system)  # type: ignore[attr-defined]
@@ -47,7 +47,7 @@ def _cached_units(scenario: object) -> dict[str, object]:
         key = (threading.get_ident(), name, fmu)
         unit = _UNIT_CACHE.get(key)
         if unit is None:
-            unit = FmuUnit(name, Path(fmu))
+            unit = open_fmu(name, Path(fmu), strict=scenario.run.strict)  # type: ignore[attr-defined]
             _UNIT_CACHE[key] = unit
         else:
             unit.reset()  # type: ignore[attr-defined]

@@ -143,8 +143,26 @@ def build_library(
     source = SOURCE_DIR / f"{name}.c"
     if not source.exists():  # an install without the C sources
         return _unavailable(name, f"{source} is missing")
-    library, problem = compile_library(name, source.read_bytes(), CFLAGS, cache_dir, compiler)
+    try:
+        text = inline_headers(source.read_bytes())
+    except OSError as exc:
+        return _unavailable(name, str(exc))
+    library, problem = compile_library(name, text, CFLAGS, cache_dir, compiler)
     return library if library is not None else _unavailable(name, problem)
+
+
+def inline_headers(text: bytes) -> bytes:
+    """``text`` with each ``#include "<header>"`` line replaced by that header of this
+    package (the kernels are compiled from one text, which is also the cache key)."""
+    lines = []
+    for line in text.splitlines(keepends=True):
+        stripped = line.strip()
+        if stripped.startswith(b'#include "') and stripped.endswith(b'"'):
+            header = SOURCE_DIR / stripped[len(b'#include "') : -1].decode()
+            lines.append(header.read_bytes())
+        else:
+            lines.append(line)
+    return b"".join(lines)
 
 
 def load_library(name: str) -> ctypes.CDLL | None:

@@ -30,7 +30,17 @@ from __future__ import annotations
 import ctypes
 import functools
 from collections.abc import Sequence
-from ctypes import POINTER, byref, c_double, c_int, c_long, c_size_t, c_ssize_t, c_void_p
+from ctypes import (
+    POINTER,
+    byref,
+    c_double,
+    c_int,
+    c_long,
+    c_longlong,
+    c_size_t,
+    c_ssize_t,
+    c_void_p,
+)
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,11 +52,13 @@ from orchestrator.cosim.native import load_library, writeable_address
 from orchestrator.cosim.native.casadi_native import CasadiBinding, call_failure
 from orchestrator.cosim.native.unit_binding import (
     BUFFER_FIELDS,
+    KcTypedOutputs,
     UnitBuffers,
     bind_buffers,
     bind_fmu,
 )
 from orchestrator.cosim.python_unit import PythonUnit
+from orchestrator.cosim.scenario import RunSettings
 from orchestrator.errors import LoopError, UnitError, UnitTerminated
 
 # return values and phases of kc_gs_run (gs_kernel.c)
@@ -105,6 +117,7 @@ class KcGsUnit(ctypes.Structure):
         *BUFFER_FIELDS,
         ("in_prev", c_void_p),
         ("in_slope", c_void_p),
+        ("typed", KcTypedOutputs),
     ]
 
 
@@ -128,8 +141,8 @@ class KcGs(ctypes.Structure):
         ("n_resets", c_size_t),
         ("extrapolated", c_void_p),
         ("n_extrapolated", c_size_t),
-        ("start_time", c_double),
-        ("step", c_double),
+        ("start_ns", c_longlong),
+        ("step_ns", c_longlong),
         ("n_steps", c_long),
         ("record_every", c_long),
         ("times", c_void_p),
@@ -190,8 +203,7 @@ class GsRecord:
 class GsSettings:
     """The run's timing and loop solver settings."""
 
-    start_time: float  # [s]
-    step: float  # [s]
+    clock: RunSettings  # the integer-nanosecond clock (start_ns, step_ns, point_time)
     n_steps: int
     record_every: int
     loop_tolerance: float
@@ -292,8 +304,7 @@ class GaussSeidelKernel:
         self._outputs = [b.out for b in system.units]  # each unit's slice of y
         self.functions = list(functions)
         self.loops = list(system.loops)
-        self.start_time = float(system.settings.start_time)
-        self.step_size = float(system.settings.step)
+        self.clock = system.settings.clock
         self._order = list(system.schedule.order)
         self._keep: list[object] = [system.y]  # everything the C side points into
         self._units = self._bind_units(system)
@@ -395,8 +406,8 @@ class GaussSeidelKernel:
             n_resets=n_resets,
             extrapolated=extrapolated,
             n_extrapolated=n_extrapolated,
-            start_time=self.start_time,
-            step=self.step_size,
+            start_ns=self.clock.start_ns,
+            step_ns=self.clock.step_ns,
             n_steps=int(settings.n_steps),
             record_every=int(settings.record_every),
             times=writeable_address(times, "the record times"),
@@ -417,6 +428,8 @@ class GaussSeidelKernel:
         functions: list[FunctionUnitCall | None] = []
         for buffers in system.units:
             if type(buffers.unit) is FmuUnit:
+                if not buffers.unit.native_capable:  # typed inputs: the Python path
+                    return None
                 functions.append(None)
                 continue
             function = function_unit_call(buffers.unit)
@@ -467,21 +480,22 @@ class GaussSeidelKernel:
                 loop.inverse, loop.jacobian = inverse.copy(), jacobian.copy()
             elif code == FAILED and ctx.phase == _LOOP and ctx.status == _SINGULAR:
                 loop.inverse, loop.jacobian = None, jacobian.copy()
-        k_end, h = ctx.k, self.step_size
+        k_end, point_time = ctx.k, self.clock.point_time
         if k_end > k:  # steps completed: every unit is where stepping from k_end - 1 left it
-            stepped_time = self.start_time + (k_end - 1) * h + h
+            stepped_time = point_time(k_end - 1) + (point_time(k_end) - point_time(k_end - 1))
             for unit in self.units:
                 unit.time = stepped_time  # type: ignore[attr-defined]
         if code == FAILED and ctx.phase == _DO_STEP:
             # the step from k_end failed at one unit: those stepped before it are at
             # t + h, the failing one at t (as FmuUnit.do_step leaves them)
-            here = self.start_time + k_end * h
+            here = point_time(k_end)
+            after = here + (point_time(k_end + 1) - here)
             for position in range(ctx.n_order):
                 index = self._order[position]
                 if index == ctx.failed_unit:
                     self.units[index].time = here  # type: ignore[attr-defined]
                     break
-                self.units[index].time = here + h  # type: ignore[attr-defined]
+                self.units[index].time = after  # type: ignore[attr-defined]
         for function in self.functions:
             if function is not None:  # inputs and time moved in C: evaluate afresh in Python
                 function.unit.invalidate_outputs()

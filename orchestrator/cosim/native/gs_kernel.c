@@ -11,10 +11,12 @@
  *
  *   1. input extrapolation (GaussSeidel.set_slopes): for every extrapolated unit,
  *      if k > 0: slope = (in_buf - in_prev) / h, fmi2SetRealInputDerivatives;
+ *      (t = (start_ns + k step_ns) / 1e9 and h = t_{k+1} - t_k: the integer-
+ *      nanosecond clock of RunSettings.point_time)
  *      then in_prev = in_buf                          (phase KC_GS_SLOPES)
  *   2. fmi2DoStep(t, h, fmi2True) of every FMU in the master's order; a
  *      function unit is marked stale                  (phase KC_GS_DO_STEP)
- *   3. k = k + 1, t = start + k h, and the point (GaussSeidel.solve_point):
+ *   3. k = k + 1, t = t_{k+1}, and the point (GaussSeidel.solve_point):
  *      the reads of fresh outputs, the scheduled actions (gather a unit's
  *      inputs from y and set them, then get its outputs into y), the final
  *      input sets                                     (phases KC_GS_SET, KC_GS_GET)
@@ -47,8 +49,9 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "kc_fmu_outputs.h"
+
 typedef int (*kc_set_real_fn)(void *, const unsigned *, size_t, const double *);
-typedef int (*kc_get_real_fn)(void *, const unsigned *, size_t, double *);
 typedef int (*kc_do_step_fn)(void *, double, double, int);
 typedef int (*kc_set_derivatives_fn)(void *, const unsigned *, size_t, const int *,
                                      const double *);
@@ -63,8 +66,7 @@ enum { KC_ACTION_GET = 0, KC_ACTION_SET_GET = 1, KC_ACTION_LOOP = 2 };
 enum { KC_KIND_FMU = 0, KC_KIND_CASADI = 1 };
 /* fmi2Warning: the last status that lets the step go on; fmi2Discard and fmi2Error are
  * also what a function unit's failed evaluation returns */
-enum { KC_WARNING = 1, KC_DISCARD = 2, KC_ERROR = 3 };
-enum { KC_NONFINITE = 16 }; /* not an FMI status: an FMU output read with OK is NaN or infinite */
+enum { KC_DISCARD = 2, KC_ERROR = 3 };
 
 /* Keep in step with KcGsUnit in orchestrator/cosim/native/gauss_seidel.py. */
 typedef struct {
@@ -98,6 +100,7 @@ typedef struct {
     double *out;      /* this unit's slice of y */
     double *in_prev;  /* extrapolated units: the inputs at the previous point */
     double *in_slope; /* extrapolated units: the slopes set */
+    KcTypedOutputs typed; /* FMU: the outputs by type (kc_fmu_outputs.h) */
 } KcGsUnit;
 
 /* Keep in step with KcLoop in orchestrator/cosim/native/gauss_seidel.py. */
@@ -134,8 +137,8 @@ typedef struct {
     size_t n_resets;
     const int *extrapolated;
     size_t n_extrapolated;
-    double start_time;
-    double step;
+    long long start_ns; /* the start time [ns] */
+    long long step_ns;  /* the communication step [ns] */
     long n_steps;
     long record_every;
     double *times;
@@ -188,13 +191,8 @@ static int function_valid(const KcGsUnit *u) {
 static int get_outputs(KcGs *ctx, int i) {
     KcGsUnit *u = &ctx->units[i];
     size_t j;
-    if (u->kind == KC_KIND_FMU) {
-        const int status = u->get_real(u->component, u->out_vr, u->n_out, u->out);
-        if (status > KC_WARNING) return status;
-        for (j = 0; j < u->n_out; j++)
-            if (!isfinite(u->out[j])) return KC_NONFINITE; /* FmuUnit.get_outputs raises */
-        return status;
-    }
+    if (u->kind == KC_KIND_FMU)
+        return kc_read_fmu_outputs(u->component, u->get_real, u->out_vr, &u->typed, u->out);
     if (u->stale) {
         if (u->function(u->arg, u->res, u->iw, u->w, 0)) return KC_ERROR;
         if (!function_valid(u)) return KC_DISCARD;
@@ -367,15 +365,21 @@ static int point(KcGs *ctx) {
     return KC_GS_BUDGET;
 }
 
+/* Time of point k [s], as RunSettings.point_time computes it (exact int64 -> double
+ * below 2**53 ns, then one correctly rounded division). */
+static double point_time(const KcGs *ctx, long k) {
+    return (double)(ctx->start_ns + (long long)k * ctx->step_ns) / 1e9;
+}
+
 /* Up to max_steps steps from point ctx->k; see the header for the return values. */
 int kc_gs_run(KcGs *ctx, long max_steps) {
-    const double h = ctx->step;
     long s;
     size_t a, j;
     int status;
 
     for (s = 0; s < max_steps; s++) {
-        double t = ctx->start_time + (double)ctx->k * h;
+        double t = point_time(ctx, ctx->k);
+        const double h = point_time(ctx, ctx->k + 1) - t;
         if (ctx->k >= ctx->n_steps) return KC_GS_END;
         for (a = 0; a < ctx->n_extrapolated; a++) {
             KcGsUnit *u = &ctx->units[ctx->extrapolated[a]];
@@ -400,7 +404,7 @@ int kc_gs_run(KcGs *ctx, long max_steps) {
             if (status > KC_WARNING) return fail(ctx, ctx->order[a], KC_GS_DO_STEP, status);
         }
         ctx->k += 1;
-        t = ctx->start_time + (double)ctx->k * h;
+        t = point_time(ctx, ctx->k);
         if (point(ctx) != KC_GS_BUDGET) return KC_GS_FAILED;
         if (ctx->k % ctx->record_every == 0 || ctx->k == ctx->n_steps) {
             ctx->times[ctx->rows] = t;

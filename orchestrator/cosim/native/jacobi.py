@@ -28,6 +28,7 @@ from orchestrator.cosim.fmu import FmuUnit
 from orchestrator.cosim.native import load_library
 from orchestrator.cosim.native.unit_binding import (
     BUFFER_FIELDS,
+    KcTypedOutputs,
     UnitBuffers,
     bind_buffers,
     bind_fmu,
@@ -60,6 +61,7 @@ class KcUnit(ctypes.Structure):
         ("out_vr", c_void_p),
         *BUFFER_FIELDS,
         ("state", c_void_p),
+        ("typed", KcTypedOutputs),
     ]
 
 
@@ -70,7 +72,6 @@ class KcJacobi(ctypes.Structure):
         ("units", POINTER(KcUnit)),
         ("n_units", c_size_t),
         ("y", c_void_p),
-        ("step", c_double),
         ("save_states", c_int),
         ("failed_unit", c_int),
         ("phase", c_int),
@@ -93,8 +94,6 @@ class JacobiKernel:
         The FMU units and their buffers, in the master's evaluation order.
     y : ndarray
         The master's output vector.
-    step : float
-        The communication step h [s].
     save_states : bool
         Save every unit's state at t before stepping (the master retries
         rejected steps): the states of a failed ``fmi2DoStep`` are then
@@ -106,11 +105,9 @@ class JacobiKernel:
         library: ctypes.CDLL,
         units: Sequence[UnitBuffers],
         y: np.ndarray,
-        step: float,
         save_states: bool,
     ) -> None:
         self.units: list[FmuUnit] = [b.unit for b in units]  # type: ignore[misc]
-        self.step_size = float(step)
         self.save_states = bool(save_states)
         self._keep: list[object] = [y]  # everything the C side points into
         self._outputs = [b.out for b in units]
@@ -126,7 +123,6 @@ class JacobiKernel:
             units=self._units,
             n_units=len(self.units),
             y=y.ctypes.data,
-            step=self.step_size,
             save_states=int(self.save_states),
         )
         function = library.kc_jacobi_step
@@ -136,7 +132,7 @@ class JacobiKernel:
 
     @classmethod
     def build(
-        cls, units: Sequence[UnitBuffers], y: np.ndarray, step: float, save_states: bool
+        cls, units: Sequence[UnitBuffers], y: np.ndarray, save_states: bool
     ) -> JacobiKernel | None:
         """The kernel for these units, or None where it does not apply.
 
@@ -146,7 +142,10 @@ class JacobiKernel:
         Python path then reports it), or when the library cannot be built.
         Arguments as for the constructor.
         """
-        if not units or not all(type(b.unit) is FmuUnit for b in units):
+        if not units or not all(
+            type(b.unit) is FmuUnit and b.unit.native_capable  # type: ignore[attr-defined]
+            for b in units
+        ):
             return None
         if save_states:
             for b in units:
@@ -156,23 +155,24 @@ class JacobiKernel:
         library = load_library("jacobi_kernel")
         if library is None:
             return None
-        return cls(library, units, y, step, save_states)
+        return cls(library, units, y, save_states)
 
-    def step(self, t: float) -> bool:
-        """One Jacobi step over [t, t + h] of every unit; False if a unit failed.
+    def step(self, t: float, h: float) -> bool:
+        """One Jacobi step over [t, t + h] [s] of every unit; False if a unit failed.
 
         On success every unit's ``time`` is t + h (as after ``FmuUnit.do_step``);
         after a failure, :meth:`error` tells which unit and call.
         """
-        if self._call(c_double(t)):
+        if self._call(c_double(t), c_double(h)):
             return False
-        t_next = t + self.step_size
+        t_next = t + h
         for unit in self.units:
             unit.time = t_next
         return True
 
-    def error(self, t: float) -> UnitError | UnitTerminated:
-        """The failure of the last :meth:`step` (at ``t``) as the Python path raises it.
+    def error(self, t: float, h: float) -> UnitError | UnitTerminated:
+        """The failure of the last :meth:`step` (at ``t``, over ``h``) as the Python path
+        raises it.
 
         Sets the units' ``time`` as the Python path leaves it (units stepped
         before a failing ``fmi2DoStep`` are at t + h, the failing one at t) and
@@ -181,7 +181,7 @@ class JacobiKernel:
         """
         ctx = self._ctx
         index, phase = ctx.failed_unit, ctx.phase
-        t_next = t + self.step_size
+        t_next = t + h
         for i, unit in enumerate(self.units):
             stepped = phase > _DO_STEP or (phase == _DO_STEP and i < index)
             unit.time = t_next if stepped else t

@@ -31,16 +31,15 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "kc_fmu_outputs.h"
+
 typedef int (*kc_set_real_fn)(void *, const unsigned *, size_t, const double *);
-typedef int (*kc_get_real_fn)(void *, const unsigned *, size_t, double *);
 typedef int (*kc_do_step_fn)(void *, double, double, int);
 typedef int (*kc_get_state_fn)(void *, void **);
 typedef int (*kc_free_state_fn)(void *, void **);
 
 enum { KC_SET = 0, KC_GET_STATE = 1, KC_DO_STEP = 2, KC_FREE_STATE = 3, KC_GET = 4 };
 
-enum { KC_WARNING = 1 }; /* fmi2Warning: the last status that lets the step go on */
-enum { KC_NONFINITE = 16 }; /* not an FMI status: an output read with OK is NaN or infinite */
 
 /* Keep in step with KcUnit in orchestrator/cosim/native/jacobi.py. */
 typedef struct {
@@ -59,6 +58,7 @@ typedef struct {
     size_t n_out;
     double *out; /* this unit's slice of y */
     void *state; /* saved at t while save_states (NULL otherwise) */
+    KcTypedOutputs typed; /* the outputs by type (kc_fmu_outputs.h) */
 } KcUnit;
 
 /* Keep in step with KcJacobi in orchestrator/cosim/native/jacobi.py. */
@@ -66,7 +66,6 @@ typedef struct {
     KcUnit *units;
     size_t n_units;
     const double *y;
-    double step;      /* the communication step h [s] */
     int save_states;  /* save every state at t before stepping (step retries) */
     int failed_unit;  /* out: index of the unit that failed */
     int phase;        /* out: KC_SET ... KC_GET */
@@ -98,12 +97,11 @@ static int kc_free_states(KcJacobi *ctx, size_t n, int *failed) {
     return first;
 }
 
-/* One Jacobi step over [t, t + ctx->step]; 0 on success, 1 on failure. */
-int kc_jacobi_step(KcJacobi *ctx, double t) {
+/* One Jacobi step over [t, t + h]; 0 on success, 1 on failure. */
+int kc_jacobi_step(KcJacobi *ctx, double t, double h) {
     KcUnit *units = ctx->units;
     const double *y = ctx->y;
     const size_t n = ctx->n_units;
-    const double h = ctx->step;
     size_t i, j;
     int status, failed = 0;
 
@@ -134,10 +132,8 @@ int kc_jacobi_step(KcJacobi *ctx, double t) {
         return kc_fail(ctx, (size_t)failed, KC_FREE_STATE, ctx->status);
     for (i = 0; i < n; i++) {
         KcUnit *u = &units[i];
-        status = u->get_real(u->component, u->out_vr, u->n_out, u->out);
+        status = kc_read_fmu_outputs(u->component, u->get_real, u->out_vr, &u->typed, u->out);
         if (status > KC_WARNING) return kc_fail(ctx, i, KC_GET, status);
-        for (j = 0; j < u->n_out; j++)
-            if (!isfinite(u->out[j])) return kc_fail(ctx, i, KC_GET, KC_NONFINITE);
     }
     return 0;
 }

@@ -17,8 +17,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orchestrator.cosim.fmu import FmuHandles
+from orchestrator.cosim.fmi_values import FmuHandles
 from orchestrator.cosim.native import writeable_address
+
+
+class KcTypedOutputs(ctypes.Structure):
+    """An FMU unit's outputs by type (``KcTypedOutputs`` in kc_fmu_outputs.h): Real ones
+    first, then Integer/Enumeration, then Boolean ones."""
+
+    _fields_ = [
+        ("n_real", c_size_t),
+        ("get_integer", c_void_p),
+        ("integer_vr", c_void_p),
+        ("n_integer", c_size_t),
+        ("get_boolean", c_void_p),
+        ("boolean_vr", c_void_p),
+        ("n_boolean", c_size_t),
+        ("scratch", c_void_p),
+    ]
+
 
 #: the buffer fields of both kernels' unit structs, in their C order (:func:`bind_buffers`)
 BUFFER_FIELDS = (
@@ -88,10 +105,15 @@ def bind_fmu(
     slot: ctypes.Structure, handles: FmuHandles, buffers: UnitBuffers, keep: list[object]
 ) -> None:
     """Point ``slot``'s FMU calls (``component``, ``set_real``, ``get_real``, ``do_step``,
-    ``in_vr``, ``out_vr``) at the unit's handles, after checking the buffer sizes."""
+    ``in_vr``, ``out_vr``, ``typed``) at the unit's handles, after checking the buffer
+    sizes."""
     if buffers.in_index.size != handles.n_in or buffers.out.size != handles.n_out:
         raise ValueError(f"unit '{buffers.name}': buffer sizes do not match its interface")
+    typed = KcTypedOutputs(*handles.typed_outputs)
+    if typed.n_real + typed.n_integer + typed.n_boolean != handles.n_out:
+        raise ValueError(f"unit '{buffers.name}': typed outputs do not add up")
     keep.append(handles)
+    slot.typed = typed
     slot.component = handles.component
     slot.set_real = handles.set_real
     slot.get_real = handles.get_real
@@ -100,4 +122,4 @@ def bind_fmu(
     slot.out_vr = handles.out_vr
 
 
-__all__ = ["BUFFER_FIELDS", "UnitBuffers", "bind_buffers", "bind_fmu"]
+__all__ = ["BUFFER_FIELDS", "KcTypedOutputs", "UnitBuffers", "bind_buffers", "bind_fmu"]
