@@ -82,6 +82,7 @@ def complete_if_dive(data: dict, path: Path | None) -> dict:
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
+    from orchestrator.cli.run import ensure_used_fmus
     from orchestrator.cosim.bundle import bundle_scenario, describe_bundle
     from orchestrator.cosim.campaign import (
         RunSpec,
@@ -95,14 +96,14 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     )
     from orchestrator.cosim.results import write_table
     from orchestrator.cosim.scenario import parse_scenario, read_scenario_document
-    from orchestrator.dive.block_fmus import ensure_fmus
+    from orchestrator.dive.scenarios import is_dive_scenario
 
     check_runs(args.runs)
     base, scenario_file = read_scenario_document(args.scenario)
-    parse_scenario(base, scenario_file)  # checked once, here, with file-and-key messages
+    checked = parse_scenario(base, scenario_file)  # checked once, here, with file-and-key messages
     overrides = parse_overrides(args.set)
     resolve_metrics(args.metrics)  # a bad --metrics: one line before any cluster starts
-    ensure_fmus()
+    ensure_used_fmus(checked, base if is_dive_scenario(base) else None)
     ran = apply_overrides(base, overrides, str(scenario_file))  # what every run starts from
     ran = complete_if_dive(ran, scenario_file)  # a dive's kite reaches its controller, start
     check_scenario(ran, scenario_file)  # a --set typo: one line here, not on workers

@@ -9,6 +9,12 @@ from pathlib import Path
 
 from orchestrator.errors import ResultWriteError, UsageError
 
+#: the help of ``--strict`` (run, validate, describe)
+STRICT_HELP = (
+    "refuse an FMU whose modelDescription.xml fails fmpy's validation "
+    "(default: one warning naming the problem, and the run goes on)"
+)
+
 
 def _cmd_build(args: argparse.Namespace) -> int:
     from orchestrator.dive import block_fmus as build
@@ -23,12 +29,56 @@ def _cmd_build(args: argparse.Namespace) -> int:
     return build.main(argv)
 
 
+def used_fmus(scenario: object) -> list[Path]:
+    """The FMU files a checked scenario runs: its system's components, with the
+    scenario's swaps (``[units.<name>] fmu``)."""
+    from orchestrator.cosim.ssp import read_ssd
+
+    paths = []
+    for name, path in read_ssd(scenario.system).components.items():  # type: ignore[attr-defined]
+        override = scenario.units.get(name)  # type: ignore[attr-defined]
+        paths.append(override.fmu if override is not None and override.fmu else path)
+    return paths
+
+
+def ensure_used_fmus(scenario: object, dive: object | None) -> None:
+    """Build kitecosim's own FMUs if the scenario runs one of them (or is a dive); a
+    scenario of other FMUs runs without a build (and without CMake)."""
+    from orchestrator.dive.block_fmus import ensure_fmus
+    from orchestrator.kite.fmus import FMU_DIR
+
+    ours = FMU_DIR.resolve()
+    if dive is not None or any(p.resolve().parent == ours for p in used_fmus(scenario)):
+        ensure_fmus()
+
+
+def _checked_scenario(scenario_path: str, strict: bool) -> tuple[object, object, dict, Path]:
+    """(scenario, dive setup or None, document, path) of a scenario file, ``strict``
+    validation of its FMUs' modelDescriptions if asked; our FMUs built if it uses them."""
+    from orchestrator.cosim.scenario import parse_scenario, read_scenario_document
+
+    data, path = read_scenario_document(scenario_path)
+    if strict:
+        data.setdefault("run", {})["strict"] = True
+    checked = parse_scenario(data, path)  # the file's own keys first
+    ensure_used_fmus(checked, data if _is_dive(data) else None)
+    dive = _dive_setup(data, path)  # a dive's start must exist for its kite
+    scenario = parse_scenario(data if dive is None else dive.document, path)  # type: ignore[attr-defined]
+    return scenario, dive, data, path
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
     from orchestrator.dive.block_fmus import ensure_fmus
 
-    paths = [Path(p) for p in args.fmus] if args.fmus else list(ensure_fmus().values())
+    scenarios = [(s, *_checked_scenario(s, args.strict)) for s in args.scenario or []]
+    if args.fmus:
+        paths = [Path(p) for p in args.fmus]
+    elif scenarios:  # the FMUs the scenarios run, each once
+        paths = list(dict.fromkeys(p for _, sc, *_ in scenarios for p in used_fmus(sc)))
+    else:
+        paths = list(ensure_fmus().values())
     failures = 0
     for path in paths:
         if not path.exists():
@@ -41,15 +91,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         for problem in problems:
             print(f"  {problem}")
         failures += bool(problems)
-    for scenario_path in args.scenario or []:
+    for scenario_path, scenario, *_ in scenarios:
         from orchestrator.cosim.master import Master
-        from orchestrator.cosim.scenario import parse_scenario, read_scenario_document
 
-        data, path = read_scenario_document(scenario_path)
-        parse_scenario(data, path)  # the file's own keys first
-        dive = _dive_setup(data, path)  # a dive's start must exist for its kite
-        scenario = parse_scenario(data if dive is None else dive.document, path)  # type: ignore[attr-defined]
-        with Master(scenario) as master:
+        with Master(scenario) as master:  # type: ignore[arg-type]
             groups = ", ".join(
                 "(" + " <-> ".join(g.units) + ")" if g.loop else g.units[0] for g in master.groups
             )
@@ -65,7 +110,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from orchestrator.cosim.master import Master
     from orchestrator.cosim.results import CSV_FILE, SUMMARY_FILE, parquet_engine_problem
     from orchestrator.cosim.scenario import parse_scenario, read_scenario_document
-    from orchestrator.dive.block_fmus import ensure_fmus
 
     if args.parquet and (problem := parquet_engine_problem()):
         raise UsageError("--parquet", f"--parquet: {problem}")
@@ -83,7 +127,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         run["stop_time"] = float(args.stop_time)
     if args.seed is not None:
         run["seed"] = args.seed
-    ensure_fmus()
+    if args.strict:
+        run["strict"] = True
+    ensure_used_fmus(checked, data if _is_dive(data) else None)
     dive = _dive_setup(data, path)  # a dive: its kite reaches the controller and the start
     scenario = parse_scenario(data if dive is None else dive.document, path)
     with Master(scenario) as master:  # set-up errors name the user's file and key
@@ -137,6 +183,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _is_dive(data: dict) -> bool:
+    from orchestrator.dive.scenarios import is_dive_scenario
+
+    return is_dive_scenario(data)
+
+
 def _dive_setup(data: dict, path: Path) -> object | None:
     """The completed dive (:class:`~orchestrator.dive.scenarios.DiveSetup`) of a dive
     scenario, None for any other: ``run`` prints and plots a dive as ``dive`` does."""
@@ -154,10 +206,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_build)
 
     p = sub.add_parser("validate", help="validate FMUs (fmpy) and check scenarios without running")
-    p.add_argument("fmus", nargs="*", help="FMU files (default: the three plant FMUs)")
+    p.add_argument(
+        "fmus",
+        nargs="*",
+        help="FMU files (default: the FMUs of the --scenario files; without any, kitecosim's own)",
+    )
     p.add_argument(
         "--scenario", action="append", metavar="TOML", help="also check this scenario (repeatable)"
     )
+    p.add_argument("--strict", action="store_true", help=STRICT_HELP)
     p.set_defaults(func=_cmd_validate)
 
     p = sub.add_parser(
@@ -173,4 +230,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, help="override run.seed (master seed)")
     p.add_argument("--show", nargs="*", metavar="SIGNAL", help="print these end values")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--strict", action="store_true", help=STRICT_HELP)
     p.set_defaults(func=_cmd_run)

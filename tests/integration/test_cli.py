@@ -191,9 +191,9 @@ def test_validate_checks_a_scenario_without_running(
     assert main(["validate", "--scenario", str(SCENARIO)]) == 0
     out = capsys.readouterr().out
     assert "(kite <-> winch)" in out  # the algebraic loop found from the declared dependencies
-    # our six FMUs (the plant's three and the dive's three blocks) and the scenario
-    assert out.count(": ok") == 7
-    assert "DiveController.fmu: ok" in out
+    # the scenario's FMUs (the plant's three; issue 13: not every FMU of ours) and the scenario
+    assert out.count(": ok") == 4
+    assert "KitePlant.fmu: ok" in out and "DiveController.fmu" not in out
 
 
 def test_bad_options_name_the_option(
