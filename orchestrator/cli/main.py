@@ -16,7 +16,7 @@ import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
-from orchestrator.cli import analysis, campaign, demo, dive, run
+from orchestrator.cli import analysis, campaign, demo, describe, dive, run
 from orchestrator.errors import KitecosimError, UsageError
 
 
@@ -30,6 +30,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     # in the order of the help's verb list
     run.register(sub)  # build, validate, run
+    describe.register(sub)
     analysis.register(sub)  # equilibria, maps, optimize, table1
     dive.register(sub)  # dive, robustness, figure
     campaign.register(sub)
