@@ -1,11 +1,34 @@
 /*
- * kc_api.c -- the fmi2 entry points of every kitecosim FMU.  Each checks its
- * instance's state once, against the table below, and hands the work to the
- * glue (kc_glue.h): no other file defines an fmi2 function.
+ * kc_api.c -- the FMI 2.0 layer: the fmi2 entry points of every kitecosim FMU
+ * 2.0.  Each checks its instance's state once, against the table below, and
+ * hands the work to the version-neutral core (kc_glue.h): no other file
+ * defines an fmi2 function.
  */
+#include <stdio.h>
 #include <stdlib.h>
 
+#include "fmi2Functions.h"
 #include "kc_glue.h"
+
+/* The core's status values are those of fmi2Status. */
+_Static_assert(KC_STATUS_OK == (int)fmi2OK && KC_STATUS_WARNING == (int)fmi2Warning &&
+                   KC_STATUS_DISCARD == (int)fmi2Discard && KC_STATUS_ERROR == (int)fmi2Error,
+               "KcStatus differs from fmi2Status");
+_Static_assert(sizeof(fmi2ValueReference) == sizeof(KcValueReference) &&
+                   sizeof(fmi2Integer) == sizeof(int) && sizeof(fmi2Boolean) == sizeof(int) &&
+                   sizeof(fmi2Real) == sizeof(double),
+               "FMI 2 types differ from the core's");
+
+#define STATUS(call) ((fmi2Status)(call))
+
+static const KcFlavour fmi2_flavour = {
+    {"Real", "Integer", "Boolean", "String"}, "GUID", 0, 0};
+
+static void emit(const KcHost *host, const char *instance_name, KcStatus status,
+                 const char *category, const char *message) {
+    fmi2CallbackLogger logger = (fmi2CallbackLogger)host->callback;
+    logger(host->env, instance_name, (fmi2Status)status, category, "%s", message);
+}
 
 /* ---- which calls each state allows --------------------------------------- */
 
@@ -67,9 +90,23 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                               fmi2Boolean loggingOn) {
+    char refusal[256];
+    KcInstantiation args;
     (void)visible;
-    return kc_instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions,
-                          loggingOn);
+    snprintf(refusal, sizeof refusal, "%s supports only fmi2CoSimulation, got fmuType = %d",
+             kc_model_spec.identifier, (int)fmuType);
+    args.function = "fmi2Instantiate";
+    args.flavour = &fmi2_flavour;
+    args.instance_name = instanceName;
+    args.token = fmuGUID;
+    args.resources = fmuResourceLocation;
+    args.resources_is_uri = 1;
+    args.refusal = fmuType == fmi2CoSimulation ? NULL : refusal;
+    args.host.emit = emit;
+    args.host.callback = functions ? (KcCallback)functions->logger : NULL;
+    args.host.env = functions ? functions->componentEnvironment : NULL;
+    args.logging_on = loggingOn ? 1 : 0;
+    return kc_instantiate(&args);
 }
 
 void fmi2FreeInstance(fmi2Component c) {
@@ -82,19 +119,18 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     ENTER(fmi2SetupExperiment);
     (void)toleranceDefined;
     (void)tolerance;
-    return kc_setup_experiment(inst, startTime, stopTimeDefined, stopTime);
+    return STATUS(kc_setup_experiment(inst, "fmi2SetupExperiment", startTime, stopTimeDefined,
+                                      stopTime));
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     ENTER(fmi2EnterInitializationMode);
-    inst->clock.mode = MODE_INITIALIZATION;
-    inst->clock.outputs_stale = 1;
-    return fmi2OK;
+    return STATUS(kc_enter_initialization(inst));
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ENTER(fmi2ExitInitializationMode);
-    return kc_exit_initialization(inst);
+    return STATUS(kc_exit_initialization(inst, "fmi2ExitInitializationMode"));
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
@@ -105,7 +141,7 @@ fmi2Status fmi2Terminate(fmi2Component c) {
 
 fmi2Status fmi2Reset(fmi2Component c) {
     ENTER(fmi2Reset);
-    return kc_reset(inst);
+    return STATUS(kc_reset(inst));
 }
 
 /* ---- get / set: one routine for the four types (kc_values.c) ------------------ */
@@ -114,13 +150,13 @@ fmi2Status fmi2Reset(fmi2Component c) {
     fmi2Status function(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,   \
                         fmi_type value[]) {                                           \
         ENTER(function);                                                               \
-        return kc_get_values(inst, #function, kc_type, vr, nvr, value);               \
+        return STATUS(kc_get_values(inst, #function, kc_type, vr, nvr, value));       \
     }
 #define SET_FUNCTION(function, fmi_type, kc_type)                                      \
     fmi2Status function(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,   \
                         const fmi_type value[]) {                                     \
         ENTER(function);                                                               \
-        return kc_set_values(inst, #function, kc_type, vr, nvr, value);               \
+        return STATUS(kc_set_values(inst, #function, kc_type, vr, nvr, value));       \
     }
 
 GET_FUNCTION(fmi2GetReal, fmi2Real, KC_REAL)
@@ -136,41 +172,38 @@ SET_FUNCTION(fmi2SetString, fmi2String, KC_STRING)
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER(fmi2GetFMUstate);
-    return kc_get_state(inst, FMUstate);
+    return STATUS(kc_get_state(inst, "fmi2GetFMUstate", FMUstate));
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     ENTER(fmi2SetFMUstate);
-    return kc_set_state(inst, FMUstate);
+    return STATUS(kc_set_state(inst, "fmi2SetFMUstate", FMUstate));
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER(fmi2FreeFMUstate);
     (void)inst;
-    if (FMUstate) {
-        free(*FMUstate);
-        *FMUstate = NULL;
-    }
+    kc_free_state(FMUstate);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     ENTER(fmi2SerializedFMUstateSize);
-    if (!FMUstate || !size) return kc_error(inst, "fmi2SerializedFMUstateSize", "null argument");
-    *size = kc_state_size(inst);
-    return fmi2OK;
+    return STATUS(kc_serialized_state_size(inst, "fmi2SerializedFMUstateSize", FMUstate, size));
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                  size_t size) {
     ENTER(fmi2SerializeFMUstate);
-    return kc_serialize_state(inst, FMUstate, serializedState, size);
+    return STATUS(kc_serialize_state(inst, "fmi2SerializeFMUstate", FMUstate,
+                                     (unsigned char *)serializedState, size));
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     ENTER(fmi2DeSerializeFMUstate);
-    return kc_deserialize_state(inst, serializedState, size, FMUstate);
+    return STATUS(kc_deserialize_state(inst, "fmi2DeSerializeFMUstate",
+                                       (const unsigned char *)serializedState, size, FMUstate));
 }
 
 /* ---- derivatives: inputs ramp (kc_step.c), none are provided --------------- */
@@ -186,14 +219,16 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     (void)nKnown;
     (void)dvKnown;
     (void)dvUnknown;
-    return kc_error(inst, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+    return STATUS(
+        kc_error(inst, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false"));
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Integer order[],
                                        const fmi2Real value[]) {
     ENTER(fmi2SetRealInputDerivatives);
-    return kc_set_input_derivatives(inst, vr, nvr, order, value);
+    return STATUS(
+        kc_set_input_derivatives(inst, "fmi2SetRealInputDerivatives", vr, nvr, order, value));
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
@@ -204,7 +239,8 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     (void)nvr;
     (void)order;
     (void)value;
-    return kc_error(inst, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
+    return STATUS(
+        kc_error(inst, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0"));
 }
 
 /* ---- stepping (kc_step.c) and its status: doStep is synchronous ------------------ */
@@ -214,12 +250,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     ENTER(fmi2DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
-    return kc_do_step(inst, currentCommunicationPoint, communicationStepSize);
+    return STATUS(
+        kc_do_step(inst, "fmi2DoStep", currentCommunicationPoint, communicationStepSize));
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
     ENTER(fmi2CancelStep);
-    kc_log(inst, fmi2Discard, "logStatusWarning", "fmi2CancelStep: doStep is synchronous");
+    kc_log(inst, KC_STATUS_DISCARD, "logStatusWarning", "fmi2CancelStep: doStep is synchronous");
     return fmi2Discard;
 }
 

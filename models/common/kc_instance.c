@@ -61,30 +61,39 @@ static int resource_path_from_uri(const char *uri, char *out, size_t size) {
     return 1;
 }
 
-/* 1 when the arguments of fmi2Instantiate can make an instance; else 0 (error logged). */
-static int arguments_usable(const Instance *tmp, fmi2String instance_name, fmi2Type fmu_type,
-                            fmi2String guid) {
+/* A native path (FMI 3's resourcePath, NULL when the FMU has no resources):
+ * copied without its trailing separators; 0 if it does not fit. */
+static int plain_resource_path(const char *path, char *out, size_t size) {
+    size_t n = path ? strlen(path) : 0;
+    if (n >= size) return 0;
+    if (n) memcpy(out, path, n);
+    while (n > 1 && out[n - 1] == '/') n--;
+    out[n] = '\0';
+    return 1;
+}
+
+/* 1 when the arguments can make an instance; else 0 (error logged). */
+static int arguments_usable(const Instance *tmp, const KcInstantiation *args) {
     const KcModelSpec *spec = tmp->spec;
+    const char *function = args->function;
     size_t i;
-    if (!instance_name || !instance_name[0]) {
-        kc_log(tmp, fmi2Error, "logStatusError", "fmi2Instantiate: missing instance name");
+    if (!args->instance_name || !args->instance_name[0]) {
+        kc_log(tmp, KC_STATUS_ERROR, "logStatusError", "%s: missing instance name", function);
         return 0;
     }
-    if (fmu_type != fmi2CoSimulation) {
-        kc_log(tmp, fmi2Error, "logStatusError",
-               "fmi2Instantiate: %s supports only fmi2CoSimulation, got fmuType = %d",
-               spec->identifier, (int)fmu_type);
+    if (args->refusal) {
+        kc_log(tmp, KC_STATUS_ERROR, "logStatusError", "%s: %s", function, args->refusal);
         return 0;
     }
-    if (!guid || strcmp(guid, spec->guid) != 0) {
-        kc_log(tmp, fmi2Error, "logStatusError", "fmi2Instantiate: expected GUID %s but was %s",
-               spec->guid, guid ? guid : "(null)");
+    if (!args->token || strcmp(args->token, spec->guid) != 0) {
+        kc_log(tmp, KC_STATUS_ERROR, "logStatusError", "%s: expected %s %s but was %s", function,
+               args->flavour->token_name, spec->guid, args->token ? args->token : "(null)");
         return 0;
     }
     for (i = 0; i < spec->n_variables; i++) {
         if (spec->variables[i].vr != i) {
-            kc_log(tmp, fmi2Error, "logStatusError",
-                   "fmi2Instantiate: variable table of %s is not in value-reference order at %s",
+            kc_log(tmp, KC_STATUS_ERROR, "logStatusError",
+                   "%s: variable table of %s is not in value-reference order at %s", function,
                    spec->identifier, spec->variables[i].name);
             return 0;
         }
@@ -92,24 +101,24 @@ static int arguments_usable(const Instance *tmp, fmi2String instance_name, fmi2T
     return 1;
 }
 
-fmi2Component kc_instantiate(fmi2String instance_name, fmi2Type fmu_type, fmi2String guid,
-                             fmi2String resource_location,
-                             const fmi2CallbackFunctions *functions, fmi2Boolean logging_on) {
+Instance *kc_instantiate(const KcInstantiation *args) {
     const KcModelSpec *spec = &kc_model_spec;
+    const char *instance_name = args->instance_name;
     Instance tmp;
     Instance *inst;
+    int decoded;
     memset(&tmp, 0, sizeof tmp);
     tmp.spec = spec;
+    tmp.flavour = args->flavour;
     tmp.name = (char *)(instance_name ? instance_name : "?");
-    tmp.logger = functions ? functions->logger : NULL;
-    tmp.env = functions ? functions->componentEnvironment : NULL;
-    if (!arguments_usable(&tmp, instance_name, fmu_type, guid)) return NULL;
+    tmp.host = args->host;
+    if (!arguments_usable(&tmp, args)) return NULL;
     inst = (Instance *)calloc(1, sizeof *inst);
     if (!inst) return NULL;
     inst->spec = spec;
-    inst->logger = tmp.logger;
-    inst->env = tmp.env;
-    inst->logging_on = logging_on ? 1 : 0;
+    inst->flavour = args->flavour;
+    inst->host = args->host;
+    inst->logging_on = args->logging_on ? 1 : 0;
     inst->name = (char *)malloc(strlen(instance_name) + 1);
     inst->data = (unsigned char *)calloc(1, spec->data_size);
     inst->scratch = (unsigned char *)calloc(1, spec->data_size);
@@ -122,18 +131,23 @@ fmi2Component kc_instantiate(fmi2String instance_name, fmi2Type fmu_type, fmi2St
         return NULL;
     }
     strcpy(inst->name, instance_name);
-    if (!resource_path_from_uri(resource_location, inst->resource_dir,
-                                sizeof inst->resource_dir)) {
-        kc_log(inst, fmi2Error, "logStatusError",
-               "fmi2Instantiate: cannot decode fmuResourceLocation '%s'", resource_location);
+    decoded = args->resources_is_uri
+                  ? resource_path_from_uri(args->resources, inst->resource_dir,
+                                           sizeof inst->resource_dir)
+                  : plain_resource_path(args->resources, inst->resource_dir,
+                                        sizeof inst->resource_dir);
+    if (!decoded) {
+        kc_log(inst, KC_STATUS_ERROR, "logStatusError", "%s: cannot decode %s '%s'",
+               args->function, args->resources_is_uri ? "fmuResourceLocation" : "resourcePath",
+               args->resources);
         kc_free_instance(inst);
         return NULL;
     }
     write_defaults(spec, inst->data);
     inst->clock.mode = MODE_INSTANTIATED;
     inst->clock.outputs_stale = 1;
-    kc_log(inst, fmi2OK, "logEvents", "fmi2Instantiate: %s, resources in '%s'", spec->identifier,
-           inst->resource_dir);
+    kc_log(inst, KC_STATUS_OK, "logEvents", "%s: %s, resources in '%s'", args->function,
+           spec->identifier, inst->resource_dir);
     return inst;
 }
 
@@ -148,19 +162,24 @@ void kc_free_instance(Instance *inst) {
     free(inst);
 }
 
-fmi2Status kc_setup_experiment(Instance *inst, double start_time, int stop_time_defined,
-                               double stop_time) {
+KcStatus kc_setup_experiment(Instance *inst, const char *function, double start_time,
+                             int stop_time_defined, double stop_time) {
     if (!isfinite(start_time) || fabs(start_time) > KC_MAX_TIME)
-        return kc_error(inst, "fmi2SetupExperiment", "startTime = %g is not a usable time",
-                        start_time);
+        return kc_error(inst, function, "startTime = %g is not a usable time", start_time);
     if (stop_time_defined && (!isfinite(stop_time) || stop_time < start_time))
-        return kc_error(inst, "fmi2SetupExperiment", "stopTime = %g is before startTime = %g",
-                        stop_time, start_time);
+        return kc_error(inst, function, "stopTime = %g is before startTime = %g", stop_time,
+                        start_time);
     inst->clock.start_time = start_time;
     inst->clock.stop_time = stop_time;
     inst->clock.stop_time_defined = stop_time_defined ? 1 : 0;
     inst->clock.tick = 0;
-    return fmi2OK;
+    return KC_STATUS_OK;
+}
+
+KcStatus kc_enter_initialization(Instance *inst) {
+    inst->clock.mode = MODE_INITIALIZATION;
+    inst->clock.outputs_stale = 1;
+    return KC_STATUS_OK;
 }
 
 int kc_prepare_resources(Instance *inst, const char *function) {
@@ -175,19 +194,19 @@ int kc_prepare_resources(Instance *inst, const char *function) {
     return 1;
 }
 
-fmi2Status kc_exit_initialization(Instance *inst) {
-    fmi2Status outputs;
-    if (!kc_prepare_resources(inst, "fmi2ExitInitializationMode")) return fmi2Error;
+KcStatus kc_exit_initialization(Instance *inst, const char *function) {
+    KcStatus outputs;
+    if (!kc_prepare_resources(inst, function)) return KC_STATUS_ERROR;
     inst->clock.outputs_stale = 1;
-    /* fmi2Discard: the inputs set are outside the model's domain; the instance
+    /* a discard: the inputs set are outside the model's domain; the instance
      * stays in initialisation mode, where other inputs may be set */
-    outputs = kc_update_outputs(inst, "fmi2ExitInitializationMode");
-    if (outputs != fmi2OK) return outputs;
+    outputs = kc_update_outputs(inst, function);
+    if (outputs != KC_STATUS_OK) return outputs;
     inst->clock.mode = MODE_STEP_COMPLETE;
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
-fmi2Status kc_reset(Instance *inst) {
+KcStatus kc_reset(Instance *inst) {
     release_resources(inst);
     write_defaults(inst->spec, inst->data);
     memset(&inst->clock, 0, sizeof inst->clock);
@@ -195,5 +214,5 @@ fmi2Status kc_reset(Instance *inst) {
     inst->has_slopes = 0;
     inst->clock.mode = MODE_INSTANTIATED;
     inst->clock.outputs_stale = 1;
-    return fmi2OK;
+    return KC_STATUS_OK;
 }

@@ -22,28 +22,41 @@ const char *kc_mode_name(int mode) {
     }
 }
 
-void kc_log(const Instance *inst, fmi2Status status, const char *category, const char *fmt,
-            ...) {
+static void vlog(const KcHost *host, const char *instance_name, KcStatus status,
+                 const char *category, const char *fmt, va_list args) {
     char buffer[KC_ERR_MAX + 256];
-    va_list args;
-    if (!inst || !inst->logger) return;
-    if (status == fmi2OK && !inst->logging_on) return;
-    va_start(args, fmt);
+    if (!host->callback) return;
     vsnprintf(buffer, sizeof buffer, fmt, args);
-    va_end(args);
-    inst->logger(inst->env, inst->name, status, category, "%s", buffer);
+    host->emit(host, instance_name ? instance_name : "?", status, category, buffer);
 }
 
-fmi2Status kc_error(Instance *inst, const char *function, const char *fmt, ...) {
+void kc_host_log(const KcHost *host, const char *instance_name, KcStatus status,
+                 const char *category, const char *fmt, ...) {
+    va_list args;
+    va_start(args, fmt);
+    vlog(host, instance_name, status, category, fmt, args);
+    va_end(args);
+}
+
+void kc_log(const Instance *inst, KcStatus status, const char *category, const char *fmt, ...) {
+    va_list args;
+    if (!inst) return;
+    if (status == KC_STATUS_OK && !inst->logging_on) return;
+    va_start(args, fmt);
+    vlog(&inst->host, inst->name, status, category, fmt, args);
+    va_end(args);
+}
+
+KcStatus kc_error(Instance *inst, const char *function, const char *fmt, ...) {
     char buffer[KC_ERR_MAX];
     va_list args;
     va_start(args, fmt);
     vsnprintf(buffer, sizeof buffer, fmt, args);
     va_end(args);
-    kc_log(inst, fmi2Error, "logStatusError", "%s: %s", function, buffer);
+    kc_log(inst, KC_STATUS_ERROR, "logStatusError", "%s: %s", function, buffer);
     if (inst->clock.mode != MODE_ERROR) inst->clock.good_mode = inst->clock.mode;
     inst->clock.mode = MODE_ERROR;
-    return fmi2Error;
+    return KC_STATUS_ERROR;
 }
 
 int kc_mode_allows(Instance *inst, const char *function, int allowed) {

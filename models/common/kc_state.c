@@ -4,7 +4,7 @@
  * A state is a header (with the clock) followed by the model data bytes.  The
  * checksum of a serialised state covers every other byte, so that corrupted
  * bytes are rejected instead of becoming the instance's state (e.g. an
- * all-zero random generator); in-memory states (fmi2GetFMUstate) do not need
+ * all-zero random generator); in-memory states (GetFMUstate) do not need
  * one.
  */
 #include <stdlib.h>
@@ -86,11 +86,11 @@ static int parameters_equal(const Instance *inst, const unsigned char *other) {
     return 1;
 }
 
-static fmi2Status read_state(Instance *inst, const unsigned char *buffer, const char *function) {
+static KcStatus read_state(Instance *inst, const unsigned char *buffer, const char *function) {
     StateHeader header;
     int needs_resources;
     const unsigned char *previous;
-    if (!state_intact(inst, buffer, 0, function)) return fmi2Error;
+    if (!state_intact(inst, buffer, 0, function)) return KC_STATUS_ERROR;
     memcpy(&header, buffer, sizeof header);
     memcpy(inst->scratch, inst->data, inst->spec->data_size);
     previous = inst->scratch;
@@ -106,7 +106,7 @@ static fmi2Status read_state(Instance *inst, const unsigned char *buffer, const 
         /* resources (e.g. tables read from files) follow from the fixed
          * parameters, which the restored data define */
         int mode = inst->clock.mode;
-        if (!kc_prepare_resources(inst, function)) return fmi2Error;
+        if (!kc_prepare_resources(inst, function)) return KC_STATUS_ERROR;
         inst->clock.mode = mode;
         /* prepare() may initialise states from start values: restore again */
         memcpy(inst->data, buffer + sizeof header, inst->spec->data_size);
@@ -116,54 +116,68 @@ static fmi2Status read_state(Instance *inst, const unsigned char *buffer, const 
     }
     inst->clock.outputs_stale = 1;
     inst->resources_current = 0; /* the data changed under them */
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
-fmi2Status kc_get_state(Instance *inst, fmi2FMUstate *state) {
+KcStatus kc_get_state(Instance *inst, const char *function, void **state) {
     unsigned char *buffer;
-    if (!state) return kc_error(inst, "fmi2GetFMUstate", "null FMUstate pointer");
+    if (!state) return kc_error(inst, function, "null FMUstate pointer");
     buffer = (unsigned char *)*state;
     if (!buffer) {
         buffer = (unsigned char *)malloc(kc_state_size(inst));
-        if (!buffer) return kc_error(inst, "fmi2GetFMUstate", "out of memory");
+        if (!buffer) return kc_error(inst, function, "out of memory");
     }
     write_state(inst, buffer);
     *state = buffer;
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
-fmi2Status kc_set_state(Instance *inst, fmi2FMUstate state) {
-    if (!state) return kc_error(inst, "fmi2SetFMUstate", "null FMUstate");
-    return read_state(inst, (const unsigned char *)state, "fmi2SetFMUstate");
+KcStatus kc_set_state(Instance *inst, const char *function, const void *state) {
+    if (!state) return kc_error(inst, function, "null FMUstate");
+    return read_state(inst, (const unsigned char *)state, function);
 }
 
-fmi2Status kc_serialize_state(Instance *inst, fmi2FMUstate state, fmi2Byte out[], size_t size) {
+void kc_free_state(void **state) {
+    if (state) {
+        free(*state);
+        *state = NULL;
+    }
+}
+
+KcStatus kc_serialized_state_size(Instance *inst, const char *function, const void *state,
+                                  size_t *size) {
+    if (!state || !size) return kc_error(inst, function, "null argument");
+    *size = kc_state_size(inst);
+    return KC_STATUS_OK;
+}
+
+KcStatus kc_serialize_state(Instance *inst, const char *function, const void *state,
+                            unsigned char out[], size_t size) {
     uint64_t checksum;
-    if (!state || !out) return kc_error(inst, "fmi2SerializeFMUstate", "null argument");
+    if (!state || !out) return kc_error(inst, function, "null argument");
     if (size < kc_state_size(inst))
-        return kc_error(inst, "fmi2SerializeFMUstate", "buffer of %zu bytes, need %zu", size,
+        return kc_error(inst, function, "buffer of %zu bytes, need %zu", size,
                         kc_state_size(inst));
     checksum = state_checksum((const unsigned char *)state, kc_state_size(inst));
     memcpy(out, state, kc_state_size(inst));
     memcpy(out + offsetof(StateHeader, checksum), &checksum, sizeof checksum);
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
-fmi2Status kc_deserialize_state(Instance *inst, const fmi2Byte bytes[], size_t size,
-                                fmi2FMUstate *state) {
+KcStatus kc_deserialize_state(Instance *inst, const char *function, const unsigned char bytes[],
+                              size_t size, void **state) {
     unsigned char *buffer;
-    if (!bytes || !state) return kc_error(inst, "fmi2DeSerializeFMUstate", "null argument");
+    if (!bytes || !state) return kc_error(inst, function, "null argument");
     if (size != kc_state_size(inst))
-        return kc_error(inst, "fmi2DeSerializeFMUstate",
-                        "serialised state of %zu bytes, expected %zu", size, kc_state_size(inst));
-    if (!state_intact(inst, (const unsigned char *)bytes, 1, "fmi2DeSerializeFMUstate"))
-        return fmi2Error;
+        return kc_error(inst, function, "serialised state of %zu bytes, expected %zu", size,
+                        kc_state_size(inst));
+    if (!state_intact(inst, bytes, 1, function)) return KC_STATUS_ERROR;
     buffer = (unsigned char *)*state;
     if (!buffer) {
         buffer = (unsigned char *)malloc(size);
-        if (!buffer) return kc_error(inst, "fmi2DeSerializeFMUstate", "out of memory");
+        if (!buffer) return kc_error(inst, function, "out of memory");
     }
     memcpy(buffer, bytes, size);
     *state = buffer;
-    return fmi2OK;
+    return KC_STATUS_OK;
 }

@@ -1,8 +1,8 @@
 /*
- * kc_step.c -- fmi2DoStep: the integer clock, RK4 sub-steps for continuous
+ * kc_step.c -- doStep: the integer clock, RK4 sub-steps for continuous
  * states, sample updates on the absolute grid for discrete ones, the checked
  * outputs of algebraic ones, and the first-order input ramps of
- * fmi2SetRealInputDerivatives.
+ * fmi2SetRealInputDerivatives (FMI 2 only).
  */
 #include <math.h>
 #include <string.h>
@@ -67,34 +67,35 @@ static int rk4_step(const Instance *inst, unsigned char *data, double tau0, doub
 
 /* Checks the arguments of a doStep and plans its sub-steps; re-aligns the
  * tick counter on the master's clock (no drift). */
-static fmi2Status plan_step(Instance *inst, double point, double size, StepPlan *plan) {
+static KcStatus plan_step(Instance *inst, const char *function, double point, double size,
+                          StepPlan *plan) {
     const KcModelSpec *spec = inst->spec;
     const double now = kc_current_time(inst);
     double solver_step;
     if (!isfinite(point) || fabs(point - now) > KC_TIME_TOLERANCE + 1e-12 * fabs(point))
-        return kc_error(inst, "fmi2DoStep",
+        return kc_error(inst, function,
                         "expected currentCommunicationPoint = %.17g but was %.17g", now, point);
     if (!isfinite(size) || size <= 0.0)
-        return kc_error(inst, "fmi2DoStep", "communicationStepSize = %g must be positive", size);
+        return kc_error(inst, function, "communicationStepSize = %g must be positive", size);
     if (point + size - inst->clock.start_time > KC_MAX_TIME)
-        return kc_error(inst, "fmi2DoStep",
+        return kc_error(inst, function,
                         "communicationStepSize = %g runs past the time limit %g s", size,
                         KC_MAX_TIME);
     plan->step_ticks = llround(size * (double)KC_TICKS_PER_SECOND);
     if (plan->step_ticks < 1)
-        return kc_error(inst, "fmi2DoStep",
+        return kc_error(inst, function,
                         "communicationStepSize = %g is below the time resolution 1e-9 s", size);
     if (spec->algebraic) { /* no solver step: nothing happens between the points */
         inst->clock.tick =
             llround((point - inst->clock.start_time) * (double)KC_TICKS_PER_SECOND);
         plan->solver_ticks = 0;
         plan->n_sub = 0;
-        return fmi2OK;
+        return KC_STATUS_OK;
     }
     solver_step = *kc_data_double(inst->data, spec->step_offset);
     plan->solver_ticks = llround(solver_step * (double)KC_TICKS_PER_SECOND);
     if (plan->solver_ticks < 1)
-        return kc_error(inst, "fmi2DoStep", "solver step %g s is below the time resolution 1e-9 s",
+        return kc_error(inst, function, "solver step %g s is below the time resolution 1e-9 s",
                         solver_step);
     inst->clock.tick =
         llround((point - inst->clock.start_time) * (double)KC_TICKS_PER_SECOND);
@@ -104,16 +105,16 @@ static fmi2Status plan_step(Instance *inst, double point, double size, StepPlan 
         plan->n_sub = (inst->clock.tick + plan->step_ticks) / plan->solver_ticks -
                       inst->clock.tick / plan->solver_ticks;
     if (plan->n_sub > KC_MAX_SUBSTEPS)
-        return kc_error(inst, "fmi2DoStep",
+        return kc_error(inst, function,
                         "communicationStepSize = %g with step %g s needs %lld sub-steps, more "
                         "than the limit %lld per call",
                         size, solver_step, (long long)plan->n_sub, (long long)KC_MAX_SUBSTEPS);
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
 /* RK4 sub-steps over the plan on `data` (continuous units). */
-static fmi2Status integrate(Instance *inst, unsigned char *data, const StepPlan *plan,
-                            double now) {
+static KcStatus integrate(Instance *inst, const char *function, unsigned char *data,
+                          const StepPlan *plan, double now) {
     int64_t k, done = 0;
     for (k = 0; k < plan->n_sub; k++) {
         const int64_t this_ticks = (k + 1 < plan->n_sub)
@@ -121,15 +122,16 @@ static fmi2Status integrate(Instance *inst, unsigned char *data, const StepPlan 
                                        : plan->step_ticks - (plan->n_sub - 1) * plan->solver_ticks;
         const double h = (double)this_ticks / (double)KC_TICKS_PER_SECOND;
         if (rk4_step(inst, data, (double)done / (double)KC_TICKS_PER_SECOND, h, &inst->err))
-            return kc_error(inst, "fmi2DoStep", "%s (t = %.17g)", inst->err.message,
+            return kc_error(inst, function, "%s (t = %.17g)", inst->err.message,
                             now + (double)done / (double)KC_TICKS_PER_SECOND);
         done += this_ticks;
     }
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
 /* The sample updates at the absolute instants of the plan on `data` (discrete units). */
-static fmi2Status sample(Instance *inst, unsigned char *data, const StepPlan *plan, double now) {
+static KcStatus sample(Instance *inst, const char *function, unsigned char *data,
+                       const StepPlan *plan, double now) {
     const int64_t first = inst->clock.tick / plan->solver_ticks + 1;
     int64_t k;
     for (k = 0; k < plan->n_sub; k++) {
@@ -137,28 +139,30 @@ static fmi2Status sample(Instance *inst, unsigned char *data, const StepPlan *pl
                     (double)((first + k) * plan->solver_ticks - inst->clock.tick) /
                         (double)KC_TICKS_PER_SECOND);
         if (inst->spec->sample_update(data, inst->resources, &inst->err))
-            return kc_error(inst, "fmi2DoStep", "%s (t = %.17g)", inst->err.message, now);
+            return kc_error(inst, function, "%s (t = %.17g)", inst->err.message, now);
     }
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
 /* The step of an algebraic model: its outputs at the end time are those of the
- * inputs held, evaluated (and checked) now; fmi2Discard does not advance time. */
-static fmi2Status algebraic_step(Instance *inst, const StepPlan *plan) {
-    const fmi2Status outputs = kc_update_outputs(inst, "fmi2DoStep");
-    if (outputs != fmi2OK) return outputs;
+ * inputs held, evaluated (and checked) now; a discard does not advance time. */
+static KcStatus algebraic_step(Instance *inst, const char *function, const StepPlan *plan) {
+    const KcStatus outputs = kc_update_outputs(inst, function);
+    if (outputs != KC_STATUS_OK) return outputs;
     inst->clock.tick += plan->step_ticks;
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
-fmi2Status kc_do_step(Instance *inst, double communication_point, double step_size) {
+KcStatus kc_do_step(Instance *inst, const char *function, double communication_point,
+                    double step_size) {
     const KcModelSpec *spec = inst->spec;
     const double now = kc_current_time(inst);
     unsigned char *work_data = inst->scratch;
     StepPlan plan = {0, 0, 0};
     size_t i;
-    if (plan_step(inst, communication_point, step_size, &plan) != fmi2OK) return fmi2Error;
-    if (spec->algebraic) return algebraic_step(inst, &plan);
+    if (plan_step(inst, function, communication_point, step_size, &plan) != KC_STATUS_OK)
+        return KC_STATUS_ERROR;
+    if (spec->algebraic) return algebraic_step(inst, function, &plan);
     memcpy(work_data, inst->data, spec->data_size);
     /* ramps start from the inputs as set now, whatever the order of fmi2SetReal
      * and fmi2SetRealInputDerivatives */
@@ -167,12 +171,12 @@ fmi2Status kc_do_step(Instance *inst, double communication_point, double step_si
             inst->input_base[i] = *kc_data_double(inst->data, spec->variables[i].offset);
     inst->err.message[0] = '\0';
     if (spec->begin_step && spec->begin_step(work_data, inst->resources, &inst->err))
-        return kc_error(inst, "fmi2DoStep", "%s (t = %.17g)", inst->err.message, now);
-    if (spec->n_continuous > 0 && integrate(inst, work_data, &plan, now) != fmi2OK)
-        return fmi2Error;
+        return kc_error(inst, function, "%s (t = %.17g)", inst->err.message, now);
+    if (spec->n_continuous > 0 && integrate(inst, function, work_data, &plan, now) != KC_STATUS_OK)
+        return KC_STATUS_ERROR;
     if (spec->n_continuous == 0 && spec->sample_update &&
-        sample(inst, work_data, &plan, now) != fmi2OK)
-        return fmi2Error;
+        sample(inst, function, work_data, &plan, now) != KC_STATUS_OK)
+        return KC_STATUS_ERROR;
     /* commit; the inputs keep the values that were set, the slopes are used up */
     if (inst->has_slopes) {
         for (i = 0; i < spec->n_variables; i++)
@@ -185,18 +189,18 @@ fmi2Status kc_do_step(Instance *inst, double communication_point, double step_si
     inst->data = work_data;
     inst->clock.tick += plan.step_ticks;
     inst->clock.outputs_stale = 1;
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
-fmi2Status kc_set_input_derivatives(Instance *inst, const fmi2ValueReference vr[], size_t nvr,
-                                    const fmi2Integer order[], const fmi2Real value[]) {
-    const char *function = "fmi2SetRealInputDerivatives";
+KcStatus kc_set_input_derivatives(Instance *inst, const char *function,
+                                  const KcValueReference vr[], size_t nvr, const int order[],
+                                  const double value[]) {
     size_t i;
     if (nvr > 0 && (!vr || !order || !value))
         return kc_error(inst, function, "null array argument");
     for (i = 0; i < nvr; i++) {
         const KcVariable *v = kc_lookup(inst, vr[i], KC_REAL, function);
-        if (!v) return fmi2Error;
+        if (!v) return KC_STATUS_ERROR;
         if (v->kind != KC_INPUT) return kc_error(inst, function, "%s is not an input", v->name);
         if (inst->spec->algebraic)
             return kc_error(inst, function,
@@ -215,5 +219,5 @@ fmi2Status kc_set_input_derivatives(Instance *inst, const fmi2ValueReference vr[
         inst->input_base[vr[i]] = *kc_data_double(inst->data, kc_find_variable(inst, vr[i])->offset);
         if (value[i] != 0.0) inst->has_slopes = 1;
     }
-    return fmi2OK;
+    return KC_STATUS_OK;
 }

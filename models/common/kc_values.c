@@ -3,23 +3,33 @@
  * FMI types; start values; lazy outputs and their finiteness check.
  */
 #include <math.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "kc_glue.h"
 
-static const char *const type_names[] = {"Real", "Integer", "Boolean", "String"};
-
-const KcVariable *kc_find_variable(const Instance *inst, fmi2ValueReference vr) {
+const KcVariable *kc_find_variable(const Instance *inst, KcValueReference vr) {
     const KcModelSpec *spec = inst->spec;
     /* value references are 0..n-1 in table order (checked at instantiate) */
     if (vr < spec->n_variables && spec->variables[vr].vr == vr) return &spec->variables[vr];
     return NULL;
 }
 
-const KcVariable *kc_lookup(Instance *inst, fmi2ValueReference vr, KcType type,
+int kc_is_time(const Instance *inst, KcValueReference vr) {
+    return inst->flavour->time_variable && vr == inst->spec->n_variables;
+}
+
+const KcVariable *kc_lookup(Instance *inst, KcValueReference vr, KcType type,
                             const char *function) {
+    const char *const *type_names = inst->flavour->type_names;
     const KcVariable *v = kc_find_variable(inst, vr);
+    if (!v && kc_is_time(inst, vr)) {
+        kc_error(inst, function,
+                 "value reference %u (time) is the independent variable: a %s, read only",
+                 (unsigned)vr, type_names[KC_REAL]);
+        return NULL;
+    }
     if (!v) {
         kc_error(inst, function, "unknown value reference %u", (unsigned)vr);
         return NULL;
@@ -68,62 +78,87 @@ static int check_outputs_finite(Instance *inst, const char *function) {
     return 1;
 }
 
-fmi2Status kc_update_outputs(Instance *inst, const char *function) {
+KcStatus kc_update_outputs(Instance *inst, const char *function) {
     int rc;
-    if (!inst->clock.outputs_stale || inst->clock.mode == MODE_INSTANTIATED) return fmi2OK;
+    if (!inst->clock.outputs_stale || inst->clock.mode == MODE_INSTANTIATED) return KC_STATUS_OK;
     /* in initialisation mode the start values may still change: derive the
      * initial states and resources afresh before computing outputs (unless no
      * value was set since they were) */
     if (inst->clock.mode == MODE_INITIALIZATION && !inst->resources_current &&
         !kc_prepare_resources(inst, function))
-        return fmi2Error;
+        return KC_STATUS_ERROR;
     inst->err.message[0] = '\0';
     rc = inst->spec->compute_outputs(inst->data, inst->resources, &inst->err);
     if (rc == KC_DISCARD) {
         /* the model's own text, as it is; the outputs stay stale */
-        kc_log(inst, fmi2Discard, "logStatusDiscard", "%s", inst->err.message);
-        return fmi2Discard;
+        kc_log(inst, KC_STATUS_DISCARD, "logStatusDiscard", "%s", inst->err.message);
+        return KC_STATUS_DISCARD;
     }
     if (rc) {
         kc_error(inst, function, "%s (t = %.17g)", inst->err.message, kc_current_time(inst));
-        return fmi2Error;
+        return KC_STATUS_ERROR;
     }
-    if (!check_outputs_finite(inst, function)) return fmi2Error;
+    if (!check_outputs_finite(inst, function)) return KC_STATUS_ERROR;
     inst->clock.outputs_stale = 0;
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
 /* ---- get ------------------------------------------------------------------- */
 
-fmi2Status kc_get_values(Instance *inst, const char *function, KcType type,
-                         const fmi2ValueReference vr[], size_t nvr, void *values) {
+KcStatus kc_get_values(Instance *inst, const char *function, KcType type,
+                       const KcValueReference vr[], size_t nvr, void *values) {
     size_t i;
     int reads_output = 0;
-    fmi2Status outputs = fmi2OK;
+    KcStatus outputs = KC_STATUS_OK;
     if (nvr > 0 && (!vr || !values)) return kc_error(inst, function, "null array argument");
     for (i = 0; i < nvr; i++) {
-        const KcVariable *v = kc_lookup(inst, vr[i], type, function);
-        if (!v) return fmi2Error;
+        const KcVariable *v;
+        if (type == KC_REAL && kc_is_time(inst, vr[i])) continue;
+        v = kc_lookup(inst, vr[i], type, function);
+        if (!v) return KC_STATUS_ERROR;
         if (v->kind == KC_OUTPUT) reads_output = 1;
     }
     if (reads_output) {
         outputs = kc_update_outputs(inst, function);
-        if (outputs == fmi2Error) return fmi2Error;
+        if (outputs == KC_STATUS_ERROR) return KC_STATUS_ERROR;
     }
-    /* after fmi2Discard too: the values the model computed (its status output
+    /* after a discard too: the values the model computed (its status output
      * says why they are not valid) */
     for (i = 0; i < nvr; i++) {
-        const unsigned char *field = inst->data + kc_find_variable(inst, vr[i])->offset;
+        const unsigned char *field;
+        if (type == KC_REAL && kc_is_time(inst, vr[i])) {
+            ((double *)values)[i] = kc_current_time(inst);
+            continue;
+        }
+        field = inst->data + kc_find_variable(inst, vr[i])->offset;
         switch (type) {
-        case KC_REAL: ((fmi2Real *)values)[i] = *(const double *)(const void *)field; break;
-        case KC_INTEGER: ((fmi2Integer *)values)[i] = *(const int *)(const void *)field; break;
+        case KC_REAL: ((double *)values)[i] = *(const double *)(const void *)field; break;
+        case KC_INTEGER: ((int *)values)[i] = *(const int *)(const void *)field; break;
         case KC_BOOLEAN:
-            ((fmi2Boolean *)values)[i] = *(const int *)(const void *)field ? fmi2True : fmi2False;
+            if (inst->flavour->bool_booleans)
+                ((bool *)values)[i] = *(const int *)(const void *)field != 0;
+            else
+                ((int *)values)[i] = *(const int *)(const void *)field ? 1 : 0;
             break;
-        case KC_STRING: ((fmi2String *)values)[i] = (const char *)field; break;
+        case KC_STRING: ((const char **)values)[i] = (const char *)field; break;
         }
     }
     return outputs;
+}
+
+KcStatus kc_refuse_type(Instance *inst, const char *function, const char *type_name,
+                        const KcValueReference vr[], size_t nvr) {
+    const KcVariable *v;
+    if (nvr == 0) return KC_STATUS_OK;
+    if (!vr) return kc_error(inst, function, "null array argument");
+    v = kc_find_variable(inst, vr[0]);
+    if (v)
+        return kc_error(inst, function, "value reference %u (%s) is a %s, not a %s",
+                        (unsigned)vr[0], v->name, inst->flavour->type_names[v->type], type_name);
+    if (kc_is_time(inst, vr[0]))
+        return kc_error(inst, function, "value reference %u (time) is a %s, not a %s",
+                        (unsigned)vr[0], inst->flavour->type_names[KC_REAL], type_name);
+    return kc_error(inst, function, "unknown value reference %u", (unsigned)vr[0]);
 }
 
 /* ---- set ------------------------------------------------------------------- */
@@ -156,7 +191,7 @@ static int admissible(Instance *inst, const char *function, const KcVariable *v,
     }
     switch (v->type) {
     case KC_REAL: {
-        const double x = ((const fmi2Real *)values)[i];
+        const double x = ((const double *)values)[i];
         if (!isfinite(x)) {
             kc_error(inst, function, "%s = %g is not a finite number", v->name, x);
             return 0;
@@ -164,12 +199,12 @@ static int admissible(Instance *inst, const char *function, const KcVariable *v,
         return in_range(v, x) || range_error(inst, function, v, x);
     }
     case KC_INTEGER: {
-        const double x = (double)((const fmi2Integer *)values)[i];
+        const double x = (double)((const int *)values)[i];
         return in_range(v, x) || range_error(inst, function, v, x);
     }
     case KC_BOOLEAN: return 1;
     case KC_STRING: {
-        const char *text = ((const fmi2String *)values)[i];
+        const char *text = ((const char *const *)values)[i];
         if (!text) {
             kc_error(inst, function, "%s: null string", v->name);
             return 0;
@@ -185,45 +220,51 @@ static int admissible(Instance *inst, const char *function, const KcVariable *v,
     return 0;
 }
 
-static void store(unsigned char *field, KcType type, const void *values, size_t i) {
+/* values[i] into field; Boolean arrays of int (bool_booleans = 0) or bool */
+static void store(unsigned char *field, KcType type, int bool_booleans, const void *values,
+                  size_t i) {
     switch (type) {
-    case KC_REAL: *(double *)(void *)field = ((const fmi2Real *)values)[i]; break;
-    case KC_INTEGER: *(int *)(void *)field = ((const fmi2Integer *)values)[i]; break;
-    case KC_BOOLEAN: *(int *)(void *)field = ((const fmi2Boolean *)values)[i] ? 1 : 0; break;
-    case KC_STRING: strcpy((char *)field, ((const fmi2String *)values)[i]); break;
+    case KC_REAL: *(double *)(void *)field = ((const double *)values)[i]; break;
+    case KC_INTEGER: *(int *)(void *)field = ((const int *)values)[i]; break;
+    case KC_BOOLEAN:
+        *(int *)(void *)field =
+            (bool_booleans ? ((const bool *)values)[i] : ((const int *)values)[i] != 0) ? 1 : 0;
+        break;
+    case KC_STRING: strcpy((char *)field, ((const char *const *)values)[i]); break;
     }
 }
 
-fmi2Status kc_set_values(Instance *inst, const char *function, KcType type,
-                         const fmi2ValueReference vr[], size_t nvr, const void *values) {
+KcStatus kc_set_values(Instance *inst, const char *function, KcType type,
+                       const KcValueReference vr[], size_t nvr, const void *values) {
     size_t i;
     if (nvr > 0 && (!vr || !values)) return kc_error(inst, function, "null array argument");
     /* validate everything first so that a rejected call changes nothing */
     for (i = 0; i < nvr; i++) {
         const KcVariable *v = kc_lookup(inst, vr[i], type, function);
-        if (!v || !admissible(inst, function, v, values, i)) return fmi2Error;
+        if (!v || !admissible(inst, function, v, values, i)) return KC_STATUS_ERROR;
     }
     for (i = 0; i < nvr; i++)
-        store(inst->data + kc_find_variable(inst, vr[i])->offset, type, values, i);
+        store(inst->data + kc_find_variable(inst, vr[i])->offset, type,
+              inst->flavour->bool_booleans, values, i);
     if (nvr > 0) {
         inst->clock.outputs_stale = 1;
         inst->resources_current = 0;
     }
-    return fmi2OK;
+    return KC_STATUS_OK;
 }
 
 void kc_write_start_values(const KcModelSpec *spec, unsigned char *data) {
     size_t i;
     for (i = 0; i < spec->n_variables; i++) {
         const KcVariable *v = &spec->variables[i];
-        const fmi2Real real = v->start;
-        const fmi2Integer integer = (fmi2Integer)v->start;
-        const fmi2Boolean boolean = v->start != 0.0 ? fmi2True : fmi2False;
-        const fmi2String text = v->start_text ? v->start_text : "";
+        const double real = v->start;
+        const int integer = (int)v->start;
+        const int boolean = v->start != 0.0 ? 1 : 0;
+        const char *text = v->start_text ? v->start_text : "";
         const void *value = v->type == KC_REAL      ? (const void *)&real
                             : v->type == KC_INTEGER ? (const void *)&integer
                             : v->type == KC_BOOLEAN ? (const void *)&boolean
                                                     : (const void *)&text;
-        if (v->kind != KC_OUTPUT) store(data + v->offset, v->type, value, 0);
+        if (v->kind != KC_OUTPUT) store(data + v->offset, v->type, 0, value, 0);
     }
 }
