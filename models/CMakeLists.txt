@@ -3,6 +3,11 @@
 # binaries/linux64/<id>.so and packs it with modelDescription.xml, resources/ and
 # sources/ (every .c and .h of all of them, flat) into fmus/<id>.fmu.
 #
+# `add_fmu3(<ModelIdentifier> <folder>)` builds the same unit as an FMI 3.0 FMU,
+# fmus/fmi3/<id>.fmu: the same model sources and version-neutral core, with the FMI 3.0
+# layer models/common/fmi3/kc3_api.c in place of the FMI 2.0 layer kc_api.c, and a
+# modelDescription.xml generated from the unit's FMI 2.0 one (package_fmu.py --fmi3).
+#
 # KC_EXTRA_FMUS adds FMUs whose folder is generated outside models/ (the block FMUs,
 # orchestrator/cosim/block_fmu.py, written under build/ by orchestrator/dive/block_fmus.py):
 # a list of `<id>|<folder>|<file>|<file>...` entries, one add_fmu() each.
@@ -21,7 +26,7 @@ endif()
 option(KC_SANITIZE "Build the FMUs with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 set(KC_EXTRA_FMUS "" CACHE STRING "Generated FMUs: <id>|<folder>|<file>|... entries")
 set(KC_FMU_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../fmus" CACHE PATH "Where the .fmu files go")
-set(FMI_HEADERS_DIR "" CACHE PATH "Directory with fmi2Functions.h (fmpy/c-code)")
+set(FMI_HEADERS_DIR "" CACHE PATH "Directory with fmi2Functions.h and fmi3Functions.h (fmpy/c-code)")
 
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 if(NOT FMI_HEADERS_DIR)
@@ -30,14 +35,35 @@ if(NOT FMI_HEADERS_DIR)
             "import fmpy, pathlib; print(pathlib.Path(fmpy.__file__).parent / 'c-code')"
     OUTPUT_VARIABLE FMI_HEADERS_DIR OUTPUT_STRIP_TRAILING_WHITESPACE
     RESULT_VARIABLE _fmpy_result)
-  if(NOT _fmpy_result EQUAL 0 OR NOT EXISTS "${FMI_HEADERS_DIR}/fmi2Functions.h")
-    message(FATAL_ERROR "FMI 2.0 headers not found: install fmpy or set FMI_HEADERS_DIR")
+  if(NOT _fmpy_result EQUAL 0 OR NOT EXISTS "${FMI_HEADERS_DIR}/fmi2Functions.h"
+     OR NOT EXISTS "${FMI_HEADERS_DIR}/fmi3Functions.h")
+    message(FATAL_ERROR "FMI 2.0/3.0 headers not found: install fmpy or set FMI_HEADERS_DIR")
   endif()
 endif()
 
 set(KC_COMMON_DIR "${CMAKE_CURRENT_SOURCE_DIR}/common")
 file(GLOB KC_COMMON_SOURCES CONFIGURE_DEPENDS "${KC_COMMON_DIR}/*.c")
 file(GLOB KC_COMMON_HEADERS CONFIGURE_DEPENDS "${KC_COMMON_DIR}/*.h")
+# the version-neutral core: the glue but its FMI 2.0 layer
+set(KC_FMI2_LAYER "${KC_COMMON_DIR}/kc_api.c")
+set(KC_CORE_SOURCES ${KC_COMMON_SOURCES})
+list(REMOVE_ITEM KC_CORE_SOURCES "${KC_FMI2_LAYER}")
+file(GLOB KC_FMI3_SOURCES CONFIGURE_DEPENDS "${KC_COMMON_DIR}/fmi3/*.c")
+
+# The shared library <target> (file <identifier>.so in <output_dir>) of `sources`.
+function(kc_library target identifier output_dir sources include_dirs)
+  add_library(${target} SHARED ${sources})
+  set_target_properties(${target} PROPERTIES PREFIX "" OUTPUT_NAME "${identifier}"
+                                              LIBRARY_OUTPUT_DIRECTORY "${output_dir}")
+  target_include_directories(${target} PRIVATE ${include_dirs} "${FMI_HEADERS_DIR}")
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  target_link_libraries(${target} PRIVATE m)
+  if(KC_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined
+                                             -fno-omit-frame-pointer -fno-sanitize-recover=all)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+endfunction()
 
 function(add_fmu identifier folder)
   get_filename_component(model_dir "${folder}" ABSOLUTE BASE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
@@ -55,17 +81,9 @@ function(add_fmu identifier folder)
     list(APPEND extra_args --extra-source "${file}")
   endforeach()
   list(REMOVE_DUPLICATES extra_dirs)
-  add_library(${identifier} SHARED ${KC_COMMON_SOURCES} ${model_sources} ${extra_sources})
-  set_target_properties(${identifier} PROPERTIES PREFIX "" OUTPUT_NAME "${identifier}")
-  target_include_directories(${identifier} PRIVATE "${KC_COMMON_DIR}" "${model_dir}"
-                                                   ${extra_dirs} "${FMI_HEADERS_DIR}")
-  target_compile_options(${identifier} PRIVATE -Wall -Wextra -Wpedantic -Werror)
-  target_link_libraries(${identifier} PRIVATE m)
-  if(KC_SANITIZE)
-    target_compile_options(${identifier} PRIVATE -fsanitize=address,undefined
-                                                 -fno-omit-frame-pointer -fno-sanitize-recover=all)
-    target_link_options(${identifier} PRIVATE -fsanitize=address,undefined)
-  endif()
+  kc_library(${identifier} ${identifier} "${CMAKE_CURRENT_BINARY_DIR}"
+             "${KC_COMMON_SOURCES};${model_sources};${extra_sources}"
+             "${KC_COMMON_DIR};${model_dir};${extra_dirs}")
   set(fmu_file "${KC_FMU_DIR}/${identifier}.fmu")
   add_custom_command(
     OUTPUT "${fmu_file}"
@@ -81,9 +99,39 @@ function(add_fmu identifier folder)
   add_custom_target(${identifier}_fmu ALL DEPENDS "${fmu_file}")
 endfunction()
 
-add_fmu(KitePlant kite_plant)
-add_fmu(WinchMotor winch_motor)
-add_fmu(DrydenWind dryden_wind)
+function(add_fmu3 identifier folder)
+  get_filename_component(model_dir "${folder}" ABSOLUTE BASE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+  file(GLOB model_sources CONFIGURE_DEPENDS "${model_dir}/*.c")
+  file(GLOB model_headers CONFIGURE_DEPENDS "${model_dir}/*.h")
+  file(GLOB_RECURSE model_resources CONFIGURE_DEPENDS "${model_dir}/resources/*")
+  set(target ${identifier}_fmi3)
+  set(sources ${KC_CORE_SOURCES} ${KC_FMI3_SOURCES} ${model_sources})
+  kc_library(${target} ${identifier} "${CMAKE_CURRENT_BINARY_DIR}/fmi3" "${sources}"
+             "${KC_COMMON_DIR};${model_dir}")
+  set(source_args "")
+  foreach(file IN LISTS sources KC_COMMON_HEADERS model_headers)
+    list(APPEND source_args --source "${file}")
+  endforeach()
+  set(fmu_file "${KC_FMU_DIR}/fmi3/${identifier}.fmu")
+  add_custom_command(
+    OUTPUT "${fmu_file}"
+    COMMAND "${Python3_EXECUTABLE}" "${KC_COMMON_DIR}/package_fmu.py" --fmi3
+            --identifier ${identifier} --binary "$<TARGET_FILE:${target}>"
+            --model-dir "${model_dir}" ${source_args} --out "${fmu_file}"
+    DEPENDS ${target} "${model_dir}/modelDescription.xml" ${sources} ${model_headers}
+            ${model_resources} ${KC_COMMON_HEADERS} "${KC_COMMON_DIR}/package_fmu.py"
+    COMMENT "Packing ${fmu_file}"
+    VERBATIM)
+  add_custom_target(${target}_fmu ALL DEPENDS "${fmu_file}")
+endfunction()
+
+foreach(unit IN ITEMS "KitePlant|kite_plant" "WinchMotor|winch_motor" "DrydenWind|dryden_wind")
+  string(REPLACE "|" ";" fields "${unit}")
+  list(GET fields 0 identifier)
+  list(GET fields 1 folder)
+  add_fmu(${identifier} ${folder})
+  add_fmu3(${identifier} ${folder})
+endforeach()
 
 foreach(entry IN LISTS KC_EXTRA_FMUS)
   string(REPLACE "|" ";" fields "${entry}")
