@@ -1,8 +1,11 @@
 """Build the plant FMUs (``kitecosim build``) from ``models/`` with CMake.
 
-The FMUs land in ``fmus/``. :func:`ensure_fmus` rebuilds only when an FMU is
-missing or older than any file under ``models/``, so every command can call it
-cheaply before it needs the FMUs.
+The FMUs land in ``fmus/``: the FMI 2.0 ones as ``fmus/<Id>.fmu``, the FMI 3.0
+builds of the three plant units (the same model sources with the FMI 3.0 glue layer,
+``models/common/fmi3``) as ``fmus/fmi3/<Id>.fmu`` (:data:`FMI3_FMU_DIR`,
+``fmu_paths(version=3)``). :func:`ensure_fmus` rebuilds only when an FMU of either
+version is missing or older than any file under ``models/``, so every command can
+call it cheaply before it needs the FMUs.
 
 Every function takes ``extra``: further FMUs whose model folder is generated
 elsewhere (:class:`~orchestrator.cosim.block_fmu.FmuSources`, e.g. the dive's block
@@ -27,6 +30,9 @@ from orchestrator.paths import REPO_ROOT
 
 MODELS_DIR = REPO_ROOT / "models"
 FMU_DIR = REPO_ROOT / "fmus"
+#: the folder of the FMI 3.0 builds under an FMU folder (``fmus/fmi3``)
+FMI3_SUBDIR = "fmi3"
+FMI3_FMU_DIR = FMU_DIR / FMI3_SUBDIR
 BUILD_DIR = REPO_ROOT / "build" / "cmake"
 
 #: model identifier -> folder under ``models/``
@@ -37,10 +43,39 @@ UNITS: dict[str, str] = {
 }
 
 
-def fmu_paths(fmu_dir: Path = FMU_DIR, extra: Sequence[FmuSources] = ()) -> dict[str, Path]:
-    """Paths of the three plant FMUs and of the ``extra`` ones (which may not exist yet)."""
+def fmu_paths(
+    fmu_dir: Path = FMU_DIR, extra: Sequence[FmuSources] = (), version: int = 2
+) -> dict[str, Path]:
+    """Paths of the plant FMUs (which may not exist yet).
+
+    Parameters
+    ----------
+    fmu_dir : Path
+        The FMU folder of the build (``fmus/``).
+    extra : sequence of FmuSources
+        Further FMUs (FMI 2.0 only), whose paths follow the plant's.
+    version : int
+        2: the FMI 2.0 FMUs ``<fmu_dir>/<Id>.fmu``; 3: the FMI 3.0 builds of the
+        three plant units, ``<fmu_dir>/fmi3/<Id>.fmu``.
+
+    Returns
+    -------
+    dict of str to Path
+        Model identifier to FMU path.
+    """
+    if version == 3:
+        if extra:
+            raise ValueError("fmu_paths: only the plant units have FMI 3.0 builds")
+        return {name: fmu_dir / FMI3_SUBDIR / f"{name}.fmu" for name in UNITS}
+    if version != 2:
+        raise ValueError(f"fmu_paths: version = {version!r}, expected 2 or 3")
     names = [*UNITS, *(model.identifier for model in extra)]
     return {name: fmu_dir / f"{name}.fmu" for name in names}
+
+
+def _all_paths(fmu_dir: Path, extra: Sequence[FmuSources]) -> list[Path]:
+    """Every FMU a build writes: the FMI 2.0 ones and the FMI 3.0 ones."""
+    return [*fmu_paths(fmu_dir, extra).values(), *fmu_paths(fmu_dir, version=3).values()]
 
 
 def _newest_source_mtime(extra: Sequence[FmuSources]) -> float:
@@ -51,10 +86,10 @@ def _newest_source_mtime(extra: Sequence[FmuSources]) -> float:
 
 
 def is_stale(fmu_dir: Path = FMU_DIR, extra: Sequence[FmuSources] = ()) -> bool:
-    """True when an FMU is missing or older than a file under ``models/`` (or of an
-    ``extra`` FMU's folder and sources)."""
+    """True when an FMU (FMI 2.0 or 3.0) is missing or older than a file under
+    ``models/`` (or of an ``extra`` FMU's folder and sources)."""
     newest = _newest_source_mtime(extra)
-    for path in fmu_paths(fmu_dir, extra).values():
+    for path in _all_paths(fmu_dir, extra):
         if not path.exists() or path.stat().st_mtime < newest:
             return True
     return False
@@ -121,7 +156,8 @@ def build(
     Returns
     -------
     dict of str to Path
-        Model identifier to FMU path.
+        Model identifier to FMI 2.0 FMU path (the FMI 3.0 ones: ``fmu_paths(fmu_dir,
+        version=3)``).
     """
     with _build_lock(build_dir):
         return _build_locked(fmu_dir, build_dir, sanitize, clean, verbose, extra)
@@ -158,19 +194,19 @@ def _build_locked(
     )
     jobs = str(os.cpu_count() or 1)
     _run("build", [cmake, "--build", str(build_dir), "--parallel", jobs], verbose)
-    paths = fmu_paths(fmu_dir, extra)
-    missing = [str(p) for p in paths.values() if not p.exists()]
+    missing = [str(p) for p in _all_paths(fmu_dir, extra) if not p.exists()]
     if missing:
         raise BuildError("package", ["cmake", "--build", str(build_dir)], f"missing {missing}")
-    for path in paths.values():  # mark them newer than every source
+    for path in _all_paths(fmu_dir, extra):  # mark them newer than every source
         path.touch()
-    return paths
+    return fmu_paths(fmu_dir, extra)
 
 
 def ensure_fmus(
     fmu_dir: Path = FMU_DIR, verbose: bool = False, extra: Sequence[FmuSources] = ()
 ) -> dict[str, Path]:
-    """Build the FMUs (the plant's and ``extra``) if missing or stale; return their paths.
+    """Build the FMUs (the plant's, FMI 2.0 and 3.0, and ``extra``) if missing or stale;
+    return the FMI 2.0 paths (the FMI 3.0 ones: ``fmu_paths(fmu_dir, version=3)``).
 
     Concurrent callers (several test processes, Dask workers) serialise on a
     lock file so that only one of them builds.
@@ -200,6 +236,8 @@ def main(argv: list[str] | None = None, extra: Sequence[FmuSources] = ()) -> int
         return 1
     for name, path in paths.items():
         print(f"{name}: {path} ({path.stat().st_size} bytes)")
+    for name, path in fmu_paths(version=3).items():
+        print(f"{name} (FMI 3.0): {path} ({path.stat().st_size} bytes)")
     return 0
 
 
