@@ -15,7 +15,8 @@ Exit status 0 only when every step passed and no sanitizer wrote a report.
    and block FMU, with
    ``detect_leaks=1``: any leak or memory error in our code fails the step.
 3. **pytest under the sanitizers**: the FMU tests (conformance, the three
-   units, the block FMUs, the fuzz run with ``--fuzz-calls`` calls per FMU, the regressions),
+   units, the block FMUs, the fuzz run with ``--fuzz-calls`` calls per FMU, the regressions,
+   the FMI 3.0 builds of the units),
    the campaign tests (a short Dask campaign), FMU units loaded from several
    threads, and the tests of the master's C kernels (Jacobi and Gauss-Seidel,
    a block's casadi-generated function called from the kernel; built sanitized
@@ -64,6 +65,7 @@ PYTEST_FILES = [
     "tests/fmus/test_dryden_wind.py",
     "tests/fmus/test_fuzz_fmus.py",
     "tests/fmus/test_fmu_regressions.py",
+    "tests/fmus/test_fmi3_units.py",
     "tests/cosim/test_campaign.py",
     "tests/cosim/test_jacobi_kernel.py",
     "tests/cosim/test_gs_kernel.py",

@@ -1,5 +1,6 @@
-"""Standard conformance of the three plant FMUs: validators, value-reference tables,
-sources, state save/restore, declared dependencies, time handling, rebuild."""
+"""Standard conformance of the three plant FMUs: validators (also of their FMI 3.0
+builds), value-reference tables, sources, state save/restore, declared dependencies,
+time handling, rebuild."""
 
 from __future__ import annotations
 
@@ -21,10 +22,13 @@ from support.tools import interpreter_tool
 
 from orchestrator.dive.block_fmus import BLOCKS
 from orchestrator.kite.fmus import MODELS_DIR, UNITS
+from orchestrator.kite.fmus import fmu_paths as unit_fmu_paths
 
 UNIT_NAMES = list(UNITS)
-#: the plant's FMUs and the dive's block FMUs: the standard checks apply to all six
-ALL_FMUS = [*UNIT_NAMES, *BLOCKS]
+#: the plant's FMUs, the dive's block FMUs and the plant's FMI 3.0 builds ("fmi3/<Id>"):
+#: the standard checks apply to all nine
+FMI3_FMUS = [f"fmi3/{name}" for name in UNIT_NAMES]
+ALL_FMUS = [*UNIT_NAMES, *BLOCKS, *FMI3_FMUS]
 
 # Operating points away from zero so that every declared dependency shows up
 # numerically (e.g. T*reel_speed does not move with T while reel_speed = 0).
@@ -48,7 +52,8 @@ def _xml_path(name: str) -> Path:
 
 @pytest.fixture(scope="module")
 def all_fmu_paths(fmu_paths: dict[str, Path], block_fmu_paths: dict[str, Path]) -> dict[str, Path]:
-    return {**fmu_paths, **block_fmu_paths}
+    fmi3 = unit_fmu_paths(fmu_paths["KitePlant"].parent, version=3)
+    return {**fmu_paths, **block_fmu_paths, **{f"fmi3/{n}": p for n, p in fmi3.items()}}
 
 
 @pytest.mark.parametrize("name", ALL_FMUS)
@@ -68,7 +73,8 @@ def test_fmutool_check_passes(all_fmu_paths: dict[str, Path], name: str) -> None
     )
     output = result.stdout + result.stderr
     assert result.returncode == 0, output
-    assert "compliant with FMI-2.0" in output, output
+    version = "3.0" if name in FMI3_FMUS else "2.0"
+    assert f"compliant with FMI-{version}" in output, output
     assert "No semantic error" in output, output
     assert "ERROR" not in output.replace("logStatusError", ""), output
 
