@@ -32,45 +32,41 @@ static void emit(const KcHost *host, const char *instance_name, KcStatus status,
 
 /* ---- which calls each state allows --------------------------------------- */
 
-#define ALLOW_SET (ALLOW_INSTANTIATED | ALLOW_INITIALIZATION | ALLOW_STEP_COMPLETE)
-
 enum {
-    ALLOWED_fmi2SetDebugLogging = ALLOW_ANY,
-    ALLOWED_fmi2SetupExperiment = ALLOW_INSTANTIATED,
-    ALLOWED_fmi2EnterInitializationMode = ALLOW_INSTANTIATED,
-    ALLOWED_fmi2ExitInitializationMode = ALLOW_INITIALIZATION,
-    ALLOWED_fmi2Terminate = ALLOW_STEP_COMPLETE,
-    ALLOWED_fmi2Reset = ALLOW_ANY,
-    ALLOWED_fmi2GetReal = ALLOW_ANY,
-    ALLOWED_fmi2GetInteger = ALLOW_ANY,
-    ALLOWED_fmi2GetBoolean = ALLOW_ANY,
-    ALLOWED_fmi2GetString = ALLOW_ANY,
-    ALLOWED_fmi2SetReal = ALLOW_SET,
-    ALLOWED_fmi2SetInteger = ALLOW_SET,
-    ALLOWED_fmi2SetBoolean = ALLOW_SET,
-    ALLOWED_fmi2SetString = ALLOW_SET,
-    ALLOWED_fmi2GetFMUstate = ALLOW_ANY,
-    ALLOWED_fmi2SetFMUstate = ALLOW_ANY,
-    ALLOWED_fmi2FreeFMUstate = ALLOW_ANY,
-    ALLOWED_fmi2SerializedFMUstateSize = ALLOW_ANY,
-    ALLOWED_fmi2SerializeFMUstate = ALLOW_ANY,
-    ALLOWED_fmi2DeSerializeFMUstate = ALLOW_ANY,
-    ALLOWED_fmi2GetDirectionalDerivative = ALLOW_ANY,
+    ALLOWED_fmi2SetDebugLogging = KC_ALLOW_ANY,
+    ALLOWED_fmi2SetupExperiment = KC_ALLOW_EXPERIMENT,
+    ALLOWED_fmi2EnterInitializationMode = KC_ALLOW_EXPERIMENT,
+    ALLOWED_fmi2ExitInitializationMode = KC_ALLOW_EXIT_INITIALIZATION,
+    ALLOWED_fmi2Terminate = KC_ALLOW_STEP,
+    ALLOWED_fmi2Reset = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetReal = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetInteger = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetBoolean = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetString = KC_ALLOW_ANY,
+    ALLOWED_fmi2SetReal = KC_ALLOW_SET,
+    ALLOWED_fmi2SetInteger = KC_ALLOW_SET,
+    ALLOWED_fmi2SetBoolean = KC_ALLOW_SET,
+    ALLOWED_fmi2SetString = KC_ALLOW_SET,
+    ALLOWED_fmi2GetFMUstate = KC_ALLOW_ANY,
+    ALLOWED_fmi2SetFMUstate = KC_ALLOW_ANY,
+    ALLOWED_fmi2FreeFMUstate = KC_ALLOW_ANY,
+    ALLOWED_fmi2SerializedFMUstateSize = KC_ALLOW_ANY,
+    ALLOWED_fmi2SerializeFMUstate = KC_ALLOW_ANY,
+    ALLOWED_fmi2DeSerializeFMUstate = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetDirectionalDerivative = KC_ALLOW_ANY,
     ALLOWED_fmi2SetRealInputDerivatives = ALLOW_INITIALIZATION | ALLOW_STEP_COMPLETE,
-    ALLOWED_fmi2GetRealOutputDerivatives = ALLOW_ANY,
-    ALLOWED_fmi2DoStep = ALLOW_STEP_COMPLETE,
-    ALLOWED_fmi2CancelStep = ALLOW_ANY,
-    ALLOWED_fmi2GetStatus = ALLOW_ANY,
-    ALLOWED_fmi2GetRealStatus = ALLOW_ANY,
-    ALLOWED_fmi2GetIntegerStatus = ALLOW_ANY,
-    ALLOWED_fmi2GetBooleanStatus = ALLOW_ANY,
-    ALLOWED_fmi2GetStringStatus = ALLOW_ANY
+    ALLOWED_fmi2GetRealOutputDerivatives = KC_ALLOW_ANY,
+    ALLOWED_fmi2DoStep = KC_ALLOW_STEP,
+    ALLOWED_fmi2CancelStep = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetStatus = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetRealStatus = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetIntegerStatus = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetBooleanStatus = KC_ALLOW_ANY,
+    ALLOWED_fmi2GetStringStatus = KC_ALLOW_ANY
 };
 
 /* The instance behind c, in a state that allows `function`; else fmi2Error. */
-#define ENTER(function)                                                           \
-    Instance *inst = (Instance *)c;                                               \
-    if (!inst || !kc_mode_allows(inst, #function, ALLOWED_##function)) return fmi2Error
+#define ENTER(function) KC_ENTER(c, function, fmi2Error)
 
 /* ---- inquiry, logging, life cycle ------------------------------------------ */
 

@@ -105,6 +105,22 @@ enum {
                 ALLOW_TERMINATED | ALLOW_ERROR
 };
 
+/* Which states allow each operation: the same in both layers, whose tables
+ * (ALLOWED_<entry point>) name these. */
+enum {
+    KC_ALLOW_ANY = ALLOW_ANY, /* logging, reset, get, FMU states, inquiries */
+    KC_ALLOW_EXPERIMENT = ALLOW_INSTANTIATED, /* set up the experiment, enter init. */
+    KC_ALLOW_EXIT_INITIALIZATION = ALLOW_INITIALIZATION,
+    KC_ALLOW_SET = ALLOW_INSTANTIATED | ALLOW_INITIALIZATION | ALLOW_STEP_COMPLETE,
+    KC_ALLOW_STEP = ALLOW_STEP_COMPLETE /* doStep, terminate */
+};
+
+/* The instance behind `handle`, in a state that allows `function` (the
+ * layer's ALLOWED_<function>); else the layer's `error` status. */
+#define KC_ENTER(handle, function, error)                                         \
+    Instance *inst = (Instance *)(handle);                                        \
+    if (!inst || !kc_mode_allows(inst, #function, ALLOWED_##function)) return error
+
 /* Everything of an instance that an FMU state must capture, beside the model
  * data: plain values only. */
 typedef struct {

@@ -6,8 +6,6 @@ polars, a rebuild from ``sources/``."""
 from __future__ import annotations
 
 import math
-import shutil
-import subprocess
 import zipfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -18,7 +16,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from support.fmu_harness import LoadedFmu
-from support.tools import interpreter_tool
+from support.tools import fmpy_compiled_copy
 
 from orchestrator.constants import DEG
 from orchestrator.cosim.function_block import FunctionBlock
@@ -352,15 +350,7 @@ def test_fmpy_compile_rebuilds_a_working_controller(
 ) -> None:
     """sources/ alone (the glue, the generated casadi C, the table loader and the
     plant's polar reader) rebuild the binary; it computes the same outputs."""
-    copy = tmp_path / "DiveController.fmu"
-    shutil.copy(block_fmu_paths["DiveController"], copy)
-    result = subprocess.run(
-        [str(interpreter_tool("fmpy", "fmpy")), "compile", str(copy)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
+    copy = fmpy_compiled_copy(block_fmu_paths["DiveController"], tmp_path)
     rng = np.random.default_rng(8)
     inputs = [_controller_inputs(rng) for _ in range(20)]
     runs = []

@@ -11,8 +11,6 @@ from __future__ import annotations
 import ctypes
 import importlib.util
 import re
-import shutil
-import subprocess
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -23,7 +21,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from support.fmu3_harness import LoadedFmu3
 from support.fmu_harness import LoadedFmu
-from support.tools import interpreter_tool
+from support.tools import fmpy_compiled_copy
 
 from orchestrator.kite.fmus import MODELS_DIR, UNITS
 from orchestrator.kite.fmus import fmu_paths as unit_fmu_paths
@@ -429,15 +427,7 @@ def test_fmpy_compile_rebuilds_the_unit_from_its_sources(
     fmu3_paths: dict[str, Path], tmp_path: Path
 ) -> None:
     """sources/ and its buildDescription.xml alone rebuild a working FMI 3.0 binary."""
-    copy = tmp_path / "WinchMotor.fmu"
-    shutil.copy(fmu3_paths["WinchMotor"], copy)
-    result = subprocess.run(
-        [str(interpreter_tool("fmpy", "fmpy")), "compile", str(copy)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
+    copy = fmpy_compiled_copy(fmu3_paths["WinchMotor"], tmp_path)
     start_values, signal = OPEN_LOOP["WinchMotor"]
     runs = [
         simulate_fmu(str(path), stop_time=1.0, start_values=start_values, input=signal)

@@ -5,7 +5,6 @@ time handling, rebuild."""
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 import zipfile
 from collections.abc import Iterator
@@ -18,7 +17,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from support.fmu_harness import LoadedFmu
-from support.tools import interpreter_tool
+from support.tools import fmpy_compiled_copy, interpreter_tool
 
 from orchestrator.dive.block_fmus import BLOCKS
 from orchestrator.kite.fmus import MODELS_DIR, UNITS
@@ -256,15 +255,7 @@ def test_fmpy_compile_rebuilds_an_identical_unit(
     fmu_paths: dict[str, Path], tmp_path: Path
 ) -> None:
     """The sources/ folder alone rebuilds a working binary (fmpy compile)."""
-    copy = tmp_path / "WinchMotor.fmu"
-    shutil.copy(fmu_paths["WinchMotor"], copy)
-    result = subprocess.run(
-        [str(interpreter_tool("fmpy", "fmpy")), "compile", str(copy)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
+    copy = fmpy_compiled_copy(fmu_paths["WinchMotor"], tmp_path)
     runs = []
     for path in (fmu_paths["WinchMotor"], copy):
         with LoadedFmu(path) as fmu:

@@ -6,31 +6,37 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
-from types import TracebackType
 
 from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave
 
+from support.fmu_harness import LoadedFmu
 
-class LoadedFmu3:
-    """Context manager around one instantiated FMU3Slave.
 
-    ``messages`` collects every logged line as ``(status, category, text)``; ``last``
-    holds the out-arguments of the last :meth:`step` (eventHandlingNeeded,
-    terminateSimulation, earlyReturn, lastSuccessfulTime).
+class LoadedFmu3(LoadedFmu):
+    """Context manager around one instantiated FMU3Slave, with the interface of
+    :class:`~support.fmu_harness.LoadedFmu` (whose ``errors``, ``vr`` and freeing it
+    keeps).
+
+    ``messages`` collects every logged line as ``(status, text)``; ``last`` holds the
+    out-arguments of the last :meth:`step` (eventHandlingNeeded, terminateSimulation,
+    earlyReturn, lastSuccessfulTime).
     """
 
-    def __init__(
+    def __init__(  # not LoadedFmu's: an FMU3Slave, no FMI 2.0 callbacks
         self, path: Path, instance_name: str = "unit", event_mode_used: bool = False
     ) -> None:
         self.path = Path(path)
         self.unzip_dir = extract(str(self.path))
         self.model_description = read_model_description(self.unzip_dir)
         self.variables = {v.name: v for v in self.model_description.modelVariables}
-        self.messages: list[tuple[int, str, str]] = []
+        self.messages: list[tuple[int, str]] = []
+        # the FMI 3.0 callback takes the message as it is: no logger proxy, no sink
+        # key (no sink is registered under -1, so LoadedFmu's freeing releases none)
+        self._log_key = -1
 
         def _log(env: object, status: int, category: bytes, message: bytes) -> None:
-            self.messages.append((status, category.decode(), message.decode()))
+            self.messages.append((status, message.decode()))
 
         self.slave = FMU3Slave(
             guid=self.model_description.guid,
@@ -83,20 +89,3 @@ class LoadedFmu3:
     def step(self, h: float) -> None:
         self.last = self.slave.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
         self.time += h
-
-    def errors(self) -> str:
-        return "\n".join(text for status, _, text in self.messages if status >= 3)
-
-    def __enter__(self) -> LoadedFmu3:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        try:
-            self.slave.freeInstance()
-        finally:
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)

@@ -57,35 +57,31 @@ static KcHost host_of(fmi3InstanceEnvironment env, fmi3LogMessageCallback log_me
 
 /* ---- which calls each state allows --------------------------------------- */
 
-#define ALLOW_SET (ALLOW_INSTANTIATED | ALLOW_INITIALIZATION | ALLOW_STEP_COMPLETE)
-
 enum {
-    ALLOWED_fmi3SetDebugLogging = ALLOW_ANY,
-    ALLOWED_fmi3EnterInitializationMode = ALLOW_INSTANTIATED,
-    ALLOWED_fmi3ExitInitializationMode = ALLOW_INITIALIZATION,
-    ALLOWED_fmi3Terminate = ALLOW_STEP_COMPLETE,
-    ALLOWED_fmi3Reset = ALLOW_ANY,
-    ALLOWED_fmi3GetFloat64 = ALLOW_ANY,
-    ALLOWED_fmi3GetInt32 = ALLOW_ANY,
-    ALLOWED_fmi3GetBoolean = ALLOW_ANY,
-    ALLOWED_fmi3GetString = ALLOW_ANY,
-    ALLOWED_fmi3SetFloat64 = ALLOW_SET,
-    ALLOWED_fmi3SetInt32 = ALLOW_SET,
-    ALLOWED_fmi3SetBoolean = ALLOW_SET,
-    ALLOWED_fmi3SetString = ALLOW_SET,
-    ALLOWED_fmi3GetFMUState = ALLOW_ANY,
-    ALLOWED_fmi3SetFMUState = ALLOW_ANY,
-    ALLOWED_fmi3FreeFMUState = ALLOW_ANY,
-    ALLOWED_fmi3SerializedFMUStateSize = ALLOW_ANY,
-    ALLOWED_fmi3SerializeFMUState = ALLOW_ANY,
-    ALLOWED_fmi3DeserializeFMUState = ALLOW_ANY,
-    ALLOWED_fmi3DoStep = ALLOW_STEP_COMPLETE
+    ALLOWED_fmi3SetDebugLogging = KC_ALLOW_ANY,
+    ALLOWED_fmi3EnterInitializationMode = KC_ALLOW_EXPERIMENT,
+    ALLOWED_fmi3ExitInitializationMode = KC_ALLOW_EXIT_INITIALIZATION,
+    ALLOWED_fmi3Terminate = KC_ALLOW_STEP,
+    ALLOWED_fmi3Reset = KC_ALLOW_ANY,
+    ALLOWED_fmi3GetFloat64 = KC_ALLOW_ANY,
+    ALLOWED_fmi3GetInt32 = KC_ALLOW_ANY,
+    ALLOWED_fmi3GetBoolean = KC_ALLOW_ANY,
+    ALLOWED_fmi3GetString = KC_ALLOW_ANY,
+    ALLOWED_fmi3SetFloat64 = KC_ALLOW_SET,
+    ALLOWED_fmi3SetInt32 = KC_ALLOW_SET,
+    ALLOWED_fmi3SetBoolean = KC_ALLOW_SET,
+    ALLOWED_fmi3SetString = KC_ALLOW_SET,
+    ALLOWED_fmi3GetFMUState = KC_ALLOW_ANY,
+    ALLOWED_fmi3SetFMUState = KC_ALLOW_ANY,
+    ALLOWED_fmi3FreeFMUState = KC_ALLOW_ANY,
+    ALLOWED_fmi3SerializedFMUStateSize = KC_ALLOW_ANY,
+    ALLOWED_fmi3SerializeFMUState = KC_ALLOW_ANY,
+    ALLOWED_fmi3DeserializeFMUState = KC_ALLOW_ANY,
+    ALLOWED_fmi3DoStep = KC_ALLOW_STEP
 };
 
 /* The instance behind `instance`, in a state that allows `function`; else fmi3Error. */
-#define ENTER(function)                                                           \
-    Instance *inst = (Instance *)instance;                                        \
-    if (!inst || !kc_mode_allows(inst, #function, ALLOWED_##function)) return fmi3Error
+#define ENTER(function) KC_ENTER(instance, function, fmi3Error)
 
 /* ---- inquiry, logging, life cycle ------------------------------------------ */
 
