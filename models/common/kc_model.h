@@ -1,6 +1,7 @@
 /*
- * kc_model.h -- the contract between our shared FMI 2.0 co-simulation glue
- * (kc_*.c, see kc_glue.h) and one unit's model code.  No FMI types appear here: a unit
+ * kc_model.h -- the contract between our shared co-simulation glue (kc_*.c,
+ * see kc_glue.h; its FMI 2.0 and FMI 3.0 layers answer fmi2* or fmi3* status
+ * values, named fmi2 below) and one unit's model code.  No FMI types appear here: a unit
  * describes its variables with a table of offsets into ONE plain struct that
  * holds all of its mutable data (parameters, inputs, states, outputs), and
  * provides plain C hooks.  The glue owns the instance life cycle, the FMI
