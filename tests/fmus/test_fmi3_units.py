@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave
 from support.fmu3_harness import LoadedFmu3
 from support.fmu_harness import LoadedFmu
 from support.tools import fmpy_compiled_copy
@@ -270,9 +271,24 @@ def test_typed_access_and_wrong_types(fmu3_paths: dict[str, Path]) -> None:
         assert "fmi3GetFloat64: nValues = 2 differs from nValueReferences = 1" in winch.errors()
 
 
-def test_event_mode_is_refused_at_instantiation(fmu3_paths: dict[str, Path]) -> None:
+def test_event_mode_is_refused_at_instantiation(
+    fmu3_paths: dict[str, Path], tmp_path: Path
+) -> None:
+    folder = extract(str(fmu3_paths["WinchMotor"]), unzipdir=str(tmp_path / "unit"))
+    md = read_model_description(folder)
+    lines: list[str] = []
+    slave = FMU3Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier="WinchMotor")
     with pytest.raises(Exception, match="Failed to instantiate"):
-        LoadedFmu3(fmu3_paths["WinchMotor"], event_mode_used=True)
+        slave.instantiate(
+            eventModeUsed=True, logMessage=lambda env, status, cat, text: lines.append(text)
+        )
+    assert lines == [
+        b"fmi3InstantiateCoSimulation: eventModeUsed = true, but WinchMotor has no event mode "
+        b'(hasEventMode="false")'
+    ]
+    # without event mode the same call succeeds
+    slave.instantiate(eventModeUsed=False, logMessage=lambda *args: None)
+    slave.freeInstance()
 
 
 def _declared_functions() -> list[str]:
