@@ -16,7 +16,7 @@ import numpy as np
 from orchestrator.cosim.python_unit import python_unit_class
 from orchestrator.cosim.scenario import Scenario
 from orchestrator.cosim.ssp import Connection, SystemDescription
-from orchestrator.cosim.units import NUMERIC_KINDS, Unit, Variable
+from orchestrator.cosim.units import NUMERIC_KINDS, Unit, Variable, integer_range
 from orchestrator.errors import ScenarioError, UnitError
 
 #: the TOML types a value of each kind of variable may have in a scenario (an Enumeration
@@ -197,8 +197,11 @@ TEXT_KINDS = frozenset({"string", "binary"})
 
 def connectable(source: Variable, target: Variable) -> str | None:
     """Why an output ``source`` cannot feed an input ``target``, or None when it can:
-    scalars of the same type, or an integer (Integer, Enumeration, Int<b>) into a
-    Real/Float (exact up to 2**53, as SSP's implicit Integer-to-Real conversion)."""
+    scalars of the same type; reals of either FMI version (Real, Float64, Float32: a
+    Float32 input takes the nearest float); an integer into an integer type that holds
+    every value of the source's (Integer -> Int64, not Int32 -> Int8); an integer
+    (Integer, Enumeration, Int<b>) into a Real/Float (exact up to 2**53, as SSP's implicit
+    Integer-to-Real conversion). Enumerations connect to Enumerations only."""
     for var in (source, target):
         if var.shape:
             return f"{var.name} is an array: arrays are not connected"
@@ -206,6 +209,15 @@ def connectable(source: Variable, target: Variable) -> str | None:
             return f"{var.name} is {var.type}: not connectable"
     if source.type == target.type:
         return None
+    enumerations = {source.type, target.type} & {"Enumeration"}
+    if source.kind == target.kind == "real":  # Real, Float64 (and Float32: its nearest float)
+        return None
+    if source.kind == target.kind == "integer" and not enumerations:
+        low, high = integer_range(source.type)
+        target_low, target_high = integer_range(target.type)
+        if target_low <= low and high <= target_high:  # every value fits (Int8 -> Int32)
+            return None
+        return f"{source.type} -> {target.type}: not every {source.type} value fits"
     if source.kind == "integer" and target.kind == "real":
         return None
     return f"type mismatch: {source.type} -> {target.type}"

@@ -13,6 +13,8 @@ FMI orders and reads and writes any scalar variable by name. Both are mixins of
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from ctypes import POINTER, addressof, c_double, c_int, c_size_t, c_uint, c_void_p, cast
 from dataclasses import dataclass, field
 from math import isfinite
@@ -148,6 +150,10 @@ class SignalAccess:
                 )
             )
         return blocks
+
+    def bound_call(self, block: TypedBlock) -> Callable[[], int]:
+        """The FMI get or set of ``block``'s values with its arguments bound (the status)."""
+        return functools.partial(block.handle, self._cp, block.vr, block.n, block.buffer)
 
     def call_block(self, block: TypedBlock) -> int:
         """One FMI get or set of ``block``'s values; the status (FMI 3 passes nValues too)."""
@@ -318,11 +324,14 @@ class SignalAccess:
         if status > 1:
             raise self.call_error("fmi2GetReal", status)
         if self._mixed_out:  # then the Integer and Boolean outputs, one call each
-            for block in self._tail_blocks:
-                status = self.call_block(block)
+            for call, block, single in self._tail_calls:
+                status = call()
                 if status > 1:
                     raise self.call_error(block.function, status)
-                target[block.positions] = block.view
+                if single is None:
+                    target[block.positions] = block.view
+                else:  # one value (a status flag): a scalar store costs half a slice's
+                    target[single] = block.buffer[0]  # type: ignore[index]
         if target is not out:  # out could not be written directly: copy back
             out[...] = target.reshape(np.shape(out))
         # a float sum (no numpy warnings) is finite unless an output is not, or it overflows

@@ -229,6 +229,11 @@ class FmuUnit(SignalAccess, NamedAccess, Unit):
         self._out_blocks = self.typed_blocks(outputs, "Get")
         real = [n for n in outputs if self._type[n] == self.FAST_TYPE]
         self._tail_blocks = [b for b in self._out_blocks if b.kind != "real"]
+        # each with its call bound (the per-step read costs no attribute look-ups)
+        self._tail_calls = [
+            (self.bound_call(b), b, b.positions.start if b.n.value == 1 else None)  # type: ignore[union-attr]
+            for b in self._tail_blocks
+        ]
         self._mixed_out = bool(self._tail_blocks)
         self._out_vr = (c_uint * len(real))(*[self._vr[n] for n in real])
         self._n_out = len(outputs)

@@ -21,6 +21,8 @@ event mode).
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from ctypes import (
     byref,
     c_bool,
@@ -113,6 +115,9 @@ class Fmu3Unit(FmuUnit):
     def native_capable(self) -> bool:
         """False: the native kernels call FMI 2.0 functions only."""
         return False
+
+    def bound_call(self, block: TypedBlock) -> Callable[[], int]:
+        return functools.partial(block.handle, self._cp, block.vr, block.n, block.buffer, block.n)
 
     def call_block(self, block: TypedBlock) -> int:
         # fmi3Get/Set<Type>(instance, vr, nvr, values, nValues): scalars, nValues = nvr

@@ -14,7 +14,7 @@ from abc import ABC, abstractmethod
 from typing import Protocol
 
 from orchestrator.cosim.recording import RunState
-from orchestrator.cosim.scenario import RunSettings
+from orchestrator.cosim.scenario import NANOSECONDS, RunSettings
 from orchestrator.cosim.state import SystemState
 from orchestrator.errors import UnitError, UnitTerminated
 
@@ -135,16 +135,21 @@ class SteppedAlgorithm(ABC):
         """Roll every unit back to ``states`` (saved at ``time``) and redo the interval
         in two halves; the caller frees the states.
 
-        A unit that asks to terminate in a half ends the run at ``time``: the signal
-        vector is given back its values there (the last consistent point)."""
+        The halves meet at a whole nanosecond of the master's clock (each half's step is
+        the difference of its ends, as for whole steps). A unit that asks to terminate in a
+        half ends the run at ``time``: the signal vector is given back its values there
+        (the last consistent point)."""
         units = self.state.units
         for name, token in states.items():
             units[name].set_state(token)
         at_time = self.state.y.copy()
+        # the interval's ends are points of the nanosecond clock (or halves of them)
+        start_ns, end_ns = round(time * NANOSECONDS), round((time + step) * NANOSECONDS)
+        middle = ((start_ns + end_ns) // 2) / NANOSECONDS
         try:
-            for start in (time, time + step / 2):
+            for start, end in ((time, middle), (middle, time + step)):
                 self.prepare_interval(start)
-                self.step_all(start, step / 2, retries - 1)
+                self.step_all(start, end - start, retries - 1)
         except UnitTerminated:
             self.state.y[:] = at_time
             raise
