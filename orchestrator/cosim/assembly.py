@@ -155,10 +155,8 @@ def _typed_value(file: str, name: str, unit: Unit, key: str, value: object) -> t
         raise ScenarioError(
             file, where, f'{var_name} has initial="calculated": the FMU computes it, not settable'
         )
-    if var.shape:
-        raise ScenarioError(
-            file, where, f"{var_name} is an array {var.type}{list(var.shape)}: not settable"
-        )
+    if var.shape or isinstance(value_si, list):
+        return var_name, _array_value(file, where, var, value_si)
     if var.type == "Enumeration" and isinstance(value_si, str):
         return var_name, _enumeration_value(file, where, var, value_si)
     accepted = _VALUE_TYPES.get(var.kind)
@@ -174,6 +172,30 @@ def _typed_value(file: str, name: str, unit: Unit, key: str, value: object) -> t
             file, where, f"{var_name} = {value_si} is no item of its Enumeration ({_items(var)})"
         )
     return var_name, value_si
+
+
+def _array_value(file: str, where: str, var: Variable, value: object) -> list[object]:
+    """The scenario's value of an FMI 3 array ``var``: a list (flat or nested by dimension)
+    of its size, each element a value of its type (an Enumeration item by value)."""
+    if not var.shape:
+        raise ScenarioError(file, where, f"{var.name} is a scalar {var.type}, got a list")
+    values = list(np.ravel(np.asarray(value, dtype=object)))
+    size = int(np.prod(var.shape))
+    if len(values) != size:
+        shape = "x".join(str(d) for d in var.shape)
+        raise ScenarioError(
+            file, where, f"{var.name} is {var.type}[{shape}]: {size} values, got {len(values)}"
+        )
+    accepted = _VALUE_TYPES.get(var.kind)
+    for value_i in values:
+        ok = (
+            accepted is not None
+            and isinstance(value_i, accepted)
+            and (var.kind == "boolean" or not isinstance(value_i, bool))
+        )
+        if not ok:
+            raise ScenarioError(file, where, f"{var.name} is {var.type}[], got {value_i!r}")
+    return values
 
 
 def _items(var: Variable) -> str:

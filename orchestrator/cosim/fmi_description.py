@@ -8,11 +8,13 @@ Used by :mod:`~orchestrator.cosim.fmu` (loading units) and
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import warnings
 import zipfile
 from pathlib import Path
 
+import numpy as np
 from fmpy import read_model_description
 from fmpy.model_description import ValidationError
 
@@ -166,23 +168,58 @@ def is_signal(var: Variable) -> bool:
     return var.kind in NUMERIC_KINDS and not var.shape and var.causality in ("input", "output")
 
 
+def array_elements(var: Variable) -> list[Variable]:
+    """The elements of an FMI 3 array variable as scalar variables ``name[i]``
+    (``name[i,j]``...: 1-based indices, row-major, the order of the FMI 3 value array),
+    each with its own start value when the array declares all of them."""
+    starts = str(var.start).split() if var.start is not None else []
+    size = int(np.prod(var.shape))
+    elements = []
+    for flat, index in enumerate(np.ndindex(*var.shape)):
+        label = ",".join(str(i + 1) for i in index)
+        elements.append(
+            dataclasses.replace(
+                var,
+                name=f"{var.name}[{label}]",
+                start=starts[flat] if len(starts) == size else (starts[0] if starts else None),
+                shape=(),
+                element_of=(var.name, flat),
+            )
+        )
+    return elements
+
+
 def read_interface(model_description: object) -> UnitInterface:
     """Variables, inputs, outputs and direct feedthrough of an fmpy model description.
 
     The inputs and outputs are the scalar ones of a numeric kind (:func:`is_signal`), in
-    the description's order; every variable is in ``variables``.
+    the description's order, an FMI 3 array of a numeric kind by its elements
+    (:func:`array_elements`); every variable, and every element, is in ``variables``.
     """
     md = model_description
-    variables = {v.name: variable_of(v) for v in md.modelVariables}  # type: ignore[attr-defined]
+    variables: dict[str, Variable] = {}
+    elements: dict[str, list[str]] = {}  # array -> its elements' names
+    for v in md.modelVariables:  # type: ignore[attr-defined]
+        var = variable_of(v)
+        variables[var.name] = var
+        if var.shape and var.kind in NUMERIC_KINDS and var.causality in ("input", "output"):
+            parts = array_elements(var)
+            variables.update((e.name, e) for e in parts)
+            elements[var.name] = [e.name for e in parts]
     inputs = [n for n, v in variables.items() if v.causality == "input" and is_signal(v)]
     outputs = [n for n, v in variables.items() if v.causality == "output" and is_signal(v)]
     feedthrough: dict[str, set[str]] = {}
     for unknown in md.outputs:  # type: ignore[attr-defined]
         name = unknown.variable.name
         if unknown.dependencies is None:  # attribute missing: depends on every input
-            feedthrough[name] = set(inputs)
+            depends = set(inputs)
         else:
-            feedthrough[name] = {d.name for d in unknown.dependencies if d.causality == "input"}
+            depends = set()
+            for d in unknown.dependencies:
+                if d.causality == "input":
+                    depends.update(elements.get(d.name, [d.name]))
+        for output in elements.get(name, [name]):
+            feedthrough[output] = depends
     return UnitInterface(variables, inputs, outputs, feedthrough)
 
 

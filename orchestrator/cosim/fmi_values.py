@@ -100,6 +100,11 @@ class TypedBlock:
     vr, n, buffer, view, handle
         The value references (``c_uint`` array), their count (``c_size_t``), the
         ctypes value array, a numpy view of it, and the raw function handle.
+    n_values : c_size_t
+        The values the call moves (``n``, or more when FMI 3 arrays are among them: an
+        array's value reference moves all its elements).
+    value_index : ndarray or None
+        Where each of ``names`` is in ``buffer`` (None: in order, one value each).
     """
 
     function: str
@@ -113,6 +118,8 @@ class TypedBlock:
     buffer: object
     view: np.ndarray
     handle: object = field(repr=False)
+    n_values: c_size_t = field(default_factory=c_size_t)
+    value_index: np.ndarray | None = None
 
 
 class SignalAccess:
@@ -133,23 +140,59 @@ class SignalAccess:
                 raise UnitError(self.name, "load", "error", 0.0, f"{self.path} lacks {function}")
             kind = kind_of(self._type[members[0]])
             low, high = integer_range(self._type[members[0]]) if kind == "integer" else (0, 1)
-            buffer = (self.CTYPE[suffix] * len(members))()
-            blocks.append(
-                TypedBlock(
-                    function=function,
-                    names=members,
-                    positions=consecutive(positions),
-                    kind=kind,
-                    low=low,
-                    high=high,
-                    vr=(c_uint * len(members))(*[self._vr[n] for n in members]),
-                    n=c_size_t(len(members)),
-                    buffer=buffer,
-                    view=np.ctypeslib.as_array(buffer),
-                    handle=handle,
-                )
+            # each value reference once; an array's moves all its elements (FMI 3)
+            offsets: dict[int, int] = {}
+            arrays: dict[int, str] = {}
+            value_index = []
+            for n in members:
+                vr, element = self._vr[n], self.interface.variables[n].element_of
+                if vr not in offsets:
+                    offsets[vr] = sum(self._size_of(r, arrays) for r in offsets)
+                    if element is not None:
+                        arrays[vr] = element[0]
+                value_index.append(offsets[vr] + (element[1] if element else 0))
+            n_values = sum(self._size_of(r, arrays) for r in offsets)
+            buffer = (self.CTYPE[suffix] * n_values)()
+            block = TypedBlock(
+                function=function,
+                names=members,
+                positions=consecutive(positions),
+                kind=kind,
+                low=low,
+                high=high,
+                vr=(c_uint * len(offsets))(*offsets),
+                n=c_size_t(len(offsets)),
+                buffer=buffer,
+                view=np.ctypeslib.as_array(buffer),
+                handle=handle,
+                n_values=c_size_t(n_values),
+                value_index=np.array(value_index, dtype=np.intp) if arrays else None,
             )
+            if arrays and direction == "Set":  # elements not connected keep their values
+                for vr, array in arrays.items():
+                    values = self.array_start(array)
+                    block.view[offsets[vr] : offsets[vr] + len(values)] = values
+            blocks.append(block)
         return blocks
+
+    def _size_of(self, vr: int, arrays: dict[int, str]) -> int:
+        """The values value reference ``vr`` moves: an array's size, else 1."""
+        if vr not in arrays:
+            return 1
+        return int(np.prod(self.interface.variables[arrays[vr]].shape))
+
+    def array_start(self, array: str) -> list[object]:
+        """The values of an FMI 3 array input the master starts from: the scenario's, or
+        its elements' declared starts (0 where none)."""
+        given = self._start_values.get(array)  # type: ignore[attr-defined]
+        if given is not None:
+            return list(np.ravel(np.asarray(given, dtype=object)))
+        variables = self.interface.variables
+        size = int(np.prod(variables[array].shape))
+        return [
+            self.scalar_value(variables[f], variables[f].start or 0)  # type: ignore[attr-defined]
+            for f in (n for n, v in variables.items() if v.element_of and v.element_of[0] == array)
+        ][:size]
 
     def bound_call(self, block: TypedBlock) -> Callable[[], int]:
         """The FMI get or set of ``block``'s values with its arguments bound (the status)."""
@@ -310,7 +353,10 @@ class SignalAccess:
                     )
             elif block.kind == "boolean":
                 part = part != 0.0
-            block.view[:] = part
+            if block.value_index is None:
+                block.view[:] = part
+            else:  # elements of FMI 3 arrays: the whole arrays are set
+                block.view[block.value_index] = part
             status = self.call_block(block)
             if status > 1:
                 raise self.call_error(block.function, status)
@@ -355,24 +401,25 @@ class SignalAccess:
             status = self.call_block(block)
             if status > 1:
                 raise self.call_error(block.function, status)
-            if block.kind == "integer" and block.view.size:
-                big = np.flatnonzero(np.abs(block.view.astype(object)) > EXACT_INTEGER_LIMIT)
+            part = block.view if block.value_index is None else block.view[block.value_index]
+            if block.kind == "integer" and part.size:
+                big = np.flatnonzero(np.abs(part.astype(object)) > EXACT_INTEGER_LIMIT)
                 if big.size:
                     raise self.call_error(
                         block.function,
                         "ok",
-                        f"output '{block.names[big[0]]}' = {block.view[big[0]]} is beyond "
+                        f"output '{block.names[big[0]]}' = {part[big[0]]} is beyond "
                         f"2**53, which a float64 signal cannot carry exactly",
                     )
-            flat[block.positions] = block.view
-            if block.kind == "real" and not isfinite(sum(block.view.tolist())):
-                bad = np.flatnonzero(~np.isfinite(block.view.astype(np.float64)))
+            flat[block.positions] = part
+            if block.kind == "real" and not isfinite(sum(part.tolist())):
+                bad = np.flatnonzero(~np.isfinite(part.astype(np.float64)))
                 raise UnitError(
                     self.name,
                     block.function,
                     "ok",
                     self.time,
-                    f"output '{block.names[bad[0]]}' = {float(block.view[bad[0]])} is not finite",
+                    f"output '{block.names[bad[0]]}' = {float(part[bad[0]])} is not finite",
                 )
         out[...] = flat.reshape(np.shape(out))
 
@@ -458,16 +505,29 @@ class NamedAccess:
             self._set_one(name, value)
 
     def _set_one(self, name: str, value: object) -> None:
+        """Set one variable: a scalar, an FMI 3 array (a list, nested by dimension or
+        flat, of its size) or one element of an array (the array is read and set whole)."""
         var = self.variable(name)
         suffix = self.SUFFIX.get(var.type)
         function = f"{self.PREFIX}Set{suffix}"
-        if suffix is None or var.shape:
-            raise self.call_error(
-                "set", 3, f"{name} is {'an array' if var.shape else var.type}: not settable"
-            )
+        if suffix is None:
+            raise self.call_error("set", 3, f"{name} is {var.type}: not settable")
         try:
-            converted = self.scalar_value(var, value)
-            getattr(self.slave, f"set{suffix}")([self._vr[name]], [converted])
+            if var.shape:
+                values = list(np.ravel(np.asarray(value, dtype=object)))
+                size = int(np.prod(var.shape))
+                if len(values) != size:
+                    raise self.call_error(
+                        "set", 3, f"{name} has {size} elements, {len(values)} values given"
+                    )
+                converted = [self.scalar_value(var, v) for v in values]
+            elif var.element_of is not None:
+                array, index = var.element_of
+                converted = self.get_value(array)  # type: ignore[assignment]
+                converted[index] = self.scalar_value(var, value)  # type: ignore[index]
+            else:
+                converted = [self.scalar_value(var, value)]
+            getattr(self.slave, f"set{suffix}")([self._vr[name]], converted)
         except UnitError:
             raise
         except Exception as exc:
@@ -496,26 +556,37 @@ class NamedAccess:
         return str(value)
 
     def get_value(self, name: str) -> object:
-        """The current value of any scalar variable, as a Python value of its type
-        (float, int, bool, str; FMI 3 Binary as a hex string)."""
+        """The current value of any variable, as a Python value of its type (float, int,
+        bool, str; FMI 3 Binary as a hex string; an FMI 3 array as a flat list in the
+        order of its value array, an array's element as a scalar)."""
         var = self.variable(name)
         suffix = self.SUFFIX.get(var.type)
-        if suffix is None or var.shape:
-            raise self.call_error(
-                "get", 3, f"{name} is {'an array' if var.shape else var.type}: not readable"
-            )
+        if suffix is None:
+            raise self.call_error("get", 3, f"{name} is {var.type}: not readable")
+        if var.element_of is not None:
+            array, index = var.element_of
+            return self.get_value(array)[index]  # type: ignore[index]
+        getter = getattr(self.slave, f"get{suffix}")
         try:
-            value = getattr(self.slave, f"get{suffix}")([self._vr[name]])[0]
+            if var.shape:
+                values = getter([self._vr[name]], nValues=int(np.prod(var.shape)))
+            else:
+                values = getter([self._vr[name]])[:1]
         except Exception as exc:
             raise self._failed_call(f"{self.PREFIX}Get{suffix}", exc, name) from exc
-        kind = var.kind
-        if kind == "boolean":
-            return bool(value)
-        if kind == "integer":
-            return int(value)
-        if isinstance(value, bytes):
-            return value.hex() if kind == "binary" else value.decode(errors="replace")
-        return value
+        typed = [python_value(var.kind, v) for v in values]
+        return typed if var.shape else typed[0]
+
+
+def python_value(kind: str, value: object) -> object:
+    """A value fmpy read, as the Python value of its ``kind`` (Binary as hex text)."""
+    if kind == "boolean":
+        return bool(value)
+    if kind == "integer":
+        return int(value)  # type: ignore[call-overload]
+    if isinstance(value, bytes):
+        return value.hex() if kind == "binary" else value.decode(errors="replace")
+    return value
 
 
 def consecutive(positions: list[int]) -> np.ndarray | slice:

@@ -192,6 +192,10 @@ class FmuUnit(SignalAccess, NamedAccess, Unit):
             self.interface = read_interface(md)
             self._vr = {v.name: v.valueReference for v in md.modelVariables}
             self._type = {v.name: v.type for v in md.modelVariables}
+            for element, var in self.interface.variables.items():  # FMI 3 array elements
+                if var.element_of is not None:
+                    self._vr[element] = self._vr[var.element_of[0]]
+                    self._type[element] = var.type
             self._instantiate()
         except UnitError:
             self._cleanup_dir()

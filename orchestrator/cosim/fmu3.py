@@ -15,7 +15,8 @@ same state save and restore for rollback. Differences the standard makes:
   returns early anyway is taken as done: the master keeps its fixed grid);
 - FMI 3.0 has no input derivatives: inputs are held over a step.
 
-Array variables (FMI 3 ``Dimension``) are not signals; Clocks are refused (they need
+Arrays (FMI 3 ``Dimension``, fixed sizes) of a numeric type are signals element by element
+(:func:`~orchestrator.cosim.fmi_description.array_elements`); Clocks are refused (they need
 event mode).
 """
 
@@ -117,11 +118,13 @@ class Fmu3Unit(FmuUnit):
         return False
 
     def bound_call(self, block: TypedBlock) -> Callable[[], int]:
-        return functools.partial(block.handle, self._cp, block.vr, block.n, block.buffer, block.n)
+        return functools.partial(
+            block.handle, self._cp, block.vr, block.n, block.buffer, block.n_values
+        )
 
     def call_block(self, block: TypedBlock) -> int:
-        # fmi3Get/Set<Type>(instance, vr, nvr, values, nValues): scalars, nValues = nvr
-        return block.handle(self._cp, block.vr, block.n, block.buffer, block.n)  # type: ignore[operator]
+        # fmi3Get/Set<Type>(instance, vr, nvr, values, nValues): an array moves all its values
+        return block.handle(self._cp, block.vr, block.n, block.buffer, block.n_values)  # type: ignore[operator]
 
     def requested_termination(self) -> bool:
         return self._termination is not None

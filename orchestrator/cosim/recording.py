@@ -240,8 +240,9 @@ def _record_plan(
 ) -> tuple[list[str], np.ndarray, list[str]]:
     """The recorded numeric outputs, their positions, and the other recorded variables.
 
-    ``"all"`` is every numeric output (the signal vector) and every scalar String or
-    Binary output; array outputs, which are not recorded, are named in one warning.
+    ``"all"`` is every numeric output (the signal vector: FMI 3 numeric arrays element by
+    element) and every scalar String or Binary output; String and Binary arrays, which are
+    not recorded, are named in one warning.
     """
     if scenario.record == "all":
         names = list(signal_index)
@@ -257,7 +258,7 @@ def _record_plan(
         if arrays:
             warnings.warn(
                 f"record = \"all\" leaves out the array outputs {', '.join(arrays)} "
-                "(array variables are not recorded)",
+                "(String and Binary arrays are not recorded)",
                 RuntimeWarning,
                 stacklevel=4,
             )

@@ -462,14 +462,28 @@ def _unit_overrides(c: _Checker, value: object, base: Path) -> dict[str, UnitOve
         params = c.table(table.get("parameters", {}), f"{key}.parameters")
         for name, param in params.items():
             where = f"{key}.parameters.{name}"
-            if isinstance(param, dict | list):
-                raise c.fail(where, f"must be a scalar, got {_type_name(param)}")
+            if isinstance(param, dict) or (isinstance(param, list) and not _scalars(param)):
+                raise c.fail(
+                    where,
+                    f"must be a scalar (or, for an FMI 3 array, a list of scalars), got "
+                    f"{_type_name(param)}",
+                )
+            if isinstance(param, list):  # an FMI 3 array (its size is the FMU's to check)
+                override.parameters[name] = param
+                continue
             # "./x.csv": a file beside the scenario, given to the FMU as an absolute path
             override.parameters[name] = (
                 str(c.path(param, where, base)) if is_file_parameter(param) else param
             )
         overrides[unit] = override
     return overrides
+
+
+def _scalars(values: list) -> bool:
+    """True for a non-empty list of scalars, or of such lists (an array by dimension)."""
+    return bool(values) and all(
+        _scalars(v) if isinstance(v, list) else not isinstance(v, dict) for v in values
+    )
 
 
 def _python_units(c: _Checker, value: object, base: Path) -> dict[str, PythonUnitSpec]:

@@ -108,6 +108,9 @@ class Variable:
         An Enumeration's items, name and value.
     shape : tuple of int
         An array variable's dimensions (FMI 3); ``()`` for a scalar.
+    element_of : (str, int) or None
+        For one element of an FMI 3 array (named ``x[1]``, ``x[2,1]``: 1-based, row-major),
+        the array's name and the element's flat index in it.
     """
 
     name: str
@@ -119,6 +122,7 @@ class Variable:
     initial: str | None = None
     items: tuple[tuple[str, int], ...] = ()
     shape: tuple[int, ...] = ()
+    element_of: tuple[str, int] | None = None
 
     @property
     def kind(self) -> str:

@@ -405,6 +405,65 @@ def test_5_an_fmi3_nan_output_with_ok_is_an_error_naming_unit_and_variable(
     assert_parity(result.data, fmpy_run(fmu, STOP, start_values=values), rows=3)
 
 
+ARRAY_VALUES = {"gain": [1.0, 2.0, 3.0], "u": [1.0, 1.0, 2.0]}
+
+
+def test_5_fmi3_arrays_are_signals_element_by_element_as_fmpy(
+    fmus: dict[str, Path], tmp_path: Path
+) -> None:
+    """Array outputs (Float64[3], Int32[2], Boolean[2]) are recorded element by element
+    (``y[1]`` ... 1-based, in the order of FMI 3's value array), each column of its kind
+    and equal to fmpy's array column bit for bit; array parameters and inputs are set from
+    TOML lists: y = gain * u + counter."""
+    fmu = fmus["ArrayFmu3"]
+    result = kitecosim_run(tmp_path, fmu, STOP, parameters=ARRAY_VALUES)
+    assert result.status == "completed", result.reason
+    reference = fmpy_run(fmu, STOP, start_values=ARRAY_VALUES)
+    data = result.data
+    for name, size, kind in (("y", 3, "f"), ("counts", 2, "i"), ("flags", 2, "b")):
+        for i in range(size):
+            column = data[f"u.{name}[{i + 1}]"]
+            assert column.dtype.kind == kind, (name, column.dtype)
+            np.testing.assert_array_equal(column.to_numpy(), reference[name][:, i])
+    gain, u = ARRAY_VALUES["gain"], ARRAY_VALUES["u"]
+    for i in range(3):
+        assert list(data[f"u.y[{i + 1}]"]) == [gain[i] * u[i] + k for k in K]
+
+
+def test_5_an_array_element_feeds_an_array_element(fmus: dict[str, Path], tmp_path: Path) -> None:
+    """a.y[2] -> b.u[1]: b's first input element follows a's output (the same point, a
+    feedthrough-free source read after its step), b's other elements keep the scenario's
+    values (the whole array is set at every point)."""
+    fmu = fmus["ArrayFmu3"]
+    path = write_scenario(
+        tmp_path,
+        {"a": fmu, "b": fmu},
+        STOP,
+        parameters={"a": ARRAY_VALUES, "b": {"u": [0.0, 4.0, 5.0]}},
+        connections=[("a.y[2]", "b.u[1]")],
+    )
+    result = run_scenario(path)
+    assert result.status == "completed", result.reason
+    data = result.data
+    # b.y[1] = gain[1] * a.y[2] + k with b's default gain [0.5, 1, 2]
+    np.testing.assert_array_equal(data["b.y[1]"].to_numpy(), 0.5 * data["a.y[2]"].to_numpy() + K)
+    assert list(data["b.y[2]"]) == [1.0 * 4.0 + k for k in K]
+    assert list(data["b.y[3]"]) == [2.0 * 5.0 + k for k in K]
+
+
+def test_5_an_array_value_of_the_wrong_size_is_refused_before_the_run(
+    fmus: dict[str, Path], tmp_path: Path
+) -> None:
+    """gain = [1.0, 2.0] for a Float64[3]: a ScenarioError naming the key and both sizes."""
+    path = write_scenario(
+        tmp_path, {"u": fmus["ArrayFmu3"]}, STOP, parameters={"u": {"gain": [1.0, 2.0]}}
+    )
+    with pytest.raises(ScenarioError) as caught:
+        Master(load_scenario(path))
+    assert "units.u.parameters.gain" in str(caught.value)
+    assert "3 values, got 2" in str(caught.value)
+
+
 # ------------------------------------------------------------------ versions refused
 
 

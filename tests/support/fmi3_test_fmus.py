@@ -19,6 +19,8 @@ in any Python process with pythonfmu3 installed.
   ``terminateSimulation = true`` (the step is done: its end is a consistent point; fmpy
   samples it and stops); from ``nan_after`` steps on (>= 0), ``y`` reads NaN with fmi3OK.
   The decisions compare the step counter, so no rounding decides them.
+- :class:`ArrayFmu3`: array variables of fixed size (Float64[3] input, parameter and
+  output; Int32[2] and Boolean[2] outputs), each output exact per element.
 
 What pythonfmu3 0.3.4 cannot export (so these FMUs do not cover it): Float32, Int8,
 Int16, UInt8, UInt16, UInt32 (its fmi3Get/fmi3Set of them throw "not implemented"),
@@ -46,6 +48,7 @@ from pathlib import Path
 
 from pythonfmu3 import (
     Boolean,
+    Dimension,
     Enumeration,
     EnumerationType,
     Float64,
@@ -189,8 +192,61 @@ class RequestsFmu3(Fmi3Slave):
         return Fmi3StepResult(terminateSimulation=0 <= self.terminate_after <= self.counter)
 
 
+class ArrayFmu3(Fmi3Slave):
+    """FMI 3 arrays (fixed sizes): input u (Float64[3]), parameter gain (Float64[3]),
+    outputs y = gain * u + counter (Float64[3], element by element), counts =
+    [counter, 2 counter] (Int32[2]) and flags = [counter is odd, counter is even]
+    (Boolean[2])."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__(**kwargs)
+        self.description = "kitecosim test FMU: array variables"
+        self.time = 0.0
+        self.counter = 0
+        self.u = [1.0, 2.0, 3.0]
+        self.gain = [0.5, 1.0, 2.0]
+        three, two = [Dimension(start="3")], [Dimension(start="2")]
+        out = _kind("output", "discrete")
+        add = self.register_variable
+        add(Float64("time", **_kind("independent", "continuous")))
+        for name, causality in (("u", "input"), ("gain", "parameter")):  # lists, not numpy
+            add(
+                Float64(
+                    name,
+                    dimensions=three,
+                    getter=lambda name=name: list(getattr(self, name)),
+                    setter=lambda values, name=name: setattr(self, name, list(values)),
+                    **_kind(causality, "continuous" if causality == "input" else "fixed"),
+                )
+            )
+        add(
+            Float64(
+                "y",
+                dimensions=three,
+                getter=lambda: [
+                    g * u + self.counter for g, u in zip(self.gain, self.u, strict=True)
+                ],
+                **_kind("output", "continuous"),
+            )
+        )
+        add(Int32("counts", dimensions=two, getter=lambda: [self.counter, 2 * self.counter], **out))
+        add(
+            Boolean(
+                "flags",
+                dimensions=two,
+                getter=lambda: [self.counter % 2 == 1, self.counter % 2 == 0],
+                **out,
+            )
+        )
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        self.counter += 1
+        self.time = current_time + step_size
+        return True
+
+
 #: every slave class of the module, by model identifier
-SLAVES = {cls.__name__: cls for cls in (TypedFmu3, RequestsFmu3)}
+SLAVES = {cls.__name__: cls for cls in (TypedFmu3, RequestsFmu3, ArrayFmu3)}
 
 
 def _imports() -> str:
