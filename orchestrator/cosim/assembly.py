@@ -229,6 +229,11 @@ def connectable(source: Variable, target: Variable) -> str | None:
             return f"{var.name} is an array: arrays are not connected"
         if var.kind not in NUMERIC_KINDS | TEXT_KINDS:
             return f"{var.name} is {var.type}: not connectable"
+    if source.unit and target.unit and source.unit != target.unit:
+        return (
+            f"the units differ ({source.unit} -> {target.unit}): unit conversion is not "
+            "supported"
+        )
     if source.type == target.type:
         return None
     enumerations = {source.type, target.type} & {"Enumeration"}

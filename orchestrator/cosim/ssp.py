@@ -7,16 +7,26 @@ connectors, each component's ``ssd:ParameterBindings`` (inline
 ``ssd:ParameterValues`` or an ``.ssv`` file beside the ``.ssd``, applied in the
 order given) and the ``ssd:DefaultExperiment``. A scenario's own parameter values
 and ``[run]`` times take precedence over the system's
-(:func:`orchestrator.cosim.scenario.parse_scenario`). What kitecosim cannot honour
-(a parameter mapping, a binding with a ``prefix``, system-level bindings, an
-enumeration or binary value) is an error, never ignored.
+(:func:`orchestrator.cosim.scenario.parse_scenario`). An ``.ssp`` archive is read from
+its unpacked copy (once per archive version). What kitecosim cannot honour is an error
+naming the element and the file, never ignored (:func:`check_supported`): a nested
+system, system connectors, signal dictionaries, a connection transformation, a unit
+conversion on a connection, a source that is no file (``proxyfmu://``), a component that
+is no FMU or is model exchange, a parameter mapping, a binding with a ``prefix``,
+system-level bindings, an enumeration or binary value. Annotations are skipped with one
+warning naming their types; layout (geometry, graphical elements) does not change a run
+and is read past. ``docs/ssp-support.md`` is the feature table.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
+import tempfile
+import warnings
 import xml.etree.ElementTree as ET
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -100,6 +110,8 @@ def read_ssd(path: Path) -> SystemDescription:
         path = path / "SystemStructure.ssd"
     if not path.exists():
         raise ScenarioError(str(path), "", "no such system file")
+    if path.suffix == ".ssp":
+        path = unpacked_archive(path) / "SystemStructure.ssd"
     key = path.resolve()
     cached = _READ.get(key)
     if cached is not None:
@@ -114,12 +126,46 @@ def read_ssd(path: Path) -> SystemDescription:
     return _copy(desc)
 
 
+def unpacked_archive(archive: Path) -> Path:
+    """The folder an ``.ssp`` archive is unpacked into (the system, its FMUs and resources,
+    with their relative paths), once per archive content: a folder named by its sha256
+    under the system's temporary folder."""
+    try:
+        digest = hashlib.sha256(archive.read_bytes()).hexdigest()[:16]
+        folder = Path(tempfile.gettempdir()) / "kitecosim-ssp" / f"{archive.stem}-{digest}"
+        if not (folder / "SystemStructure.ssd").is_file():
+            with zipfile.ZipFile(archive) as zipped:
+                names = zipped.namelist()
+                if "SystemStructure.ssd" not in names:
+                    raise ScenarioError(str(archive), "", "an .ssp without SystemStructure.ssd")
+                for name in names:  # no member may leave the folder
+                    if name.startswith("/") or ".." in Path(name).parts:
+                        raise ScenarioError(str(archive), name, "a path outside the archive")
+                partial = folder.with_name(folder.name + ".partial")
+                zipped.extractall(partial)
+                partial.replace(folder)
+    except zipfile.BadZipFile:
+        raise ScenarioError(str(archive), "", "not an SSP archive (not a zip file)") from None
+    except OSError as exc:
+        if (folder / "SystemStructure.ssd").is_file():  # unpacked by a concurrent reader
+            return folder
+        raise ScenarioError(str(archive), "", f"cannot unpack: {exc}") from exc
+    return folder
+
+
 def _read_ssd(path: Path, files: list[Path]) -> SystemDescription:
     root = _parse_xml(path)
     system = root.find("ssd:System", _NS)
     if root.tag != f"{{{SSD_NS}}}SystemStructureDescription" or system is None:
         raise ScenarioError(
             str(path), "", "not an SSP 1.0 SystemStructureDescription with a System"
+        )
+    skipped = check_supported(path, root)
+    if skipped:
+        warnings.warn(
+            f"{path}: annotations not understood, skipped: {', '.join(sorted(skipped))}",
+            RuntimeWarning,
+            stacklevel=4,
         )
     desc = SystemDescription(name=system.get("name", path.stem), source=path)
     if system.find("ssd:ParameterBindings", _NS) is not None:
@@ -139,6 +185,13 @@ def _read_ssd(path: Path, files: list[Path]) -> SystemDescription:
     for conn in system.findall("ssd:Connections/ssd:Connection", _NS):
         keys = ("startElement", "startConnector", "endElement", "endConnector")
         values = [conn.get(k) for k in keys]
+        if values[1] and values[3] and not (values[0] and values[2]):
+            raise ScenarioError(
+                str(path),
+                f"Connection {values[0] or '(system)'}.{values[1]} -> "
+                f"{values[2] or '(system)'}.{values[3]}",
+                "a connection to the system's own connector is not supported",
+            )
         if not all(values):
             raise ScenarioError(str(path), "Connection", f"needs {', '.join(keys)}")
         c = Connection(*values)  # type: ignore[arg-type]
@@ -154,6 +207,118 @@ def _read_ssd(path: Path, files: list[Path]) -> SystemDescription:
                 value = _number(path, "DefaultExperiment", attribute, text)
                 setattr(desc, "start_time" if attribute == "startTime" else "stop_time", value)
     return desc
+
+
+#: elements that do not change what runs (layout): read past
+_LAYOUT = frozenset(
+    {"SystemGeometry", "ElementGeometry", "ConnectorGeometry", "ConnectionGeometry"}
+    | {"GraphicalElements"}
+)
+#: the connector types of SSP 1.0 (ssc:)
+_CONNECTOR_TYPES = frozenset({"Real", "Integer", "Boolean", "String", "Enumeration", "Binary"})
+#: what each element may hold, as kitecosim reads it
+_CHILDREN = {
+    "SystemStructureDescription": {"System", "Enumerations", "Units", "DefaultExperiment"},
+    "System": {"Elements", "Connections", "ParameterBindings"},
+    "Elements": {"Component"},
+    "Component": {"Connectors", "ParameterBindings"},
+    "Connectors": {"Connector"},
+    "Connector": _CONNECTOR_TYPES,
+    "Connections": {"Connection"},
+    "Connection": set(),
+    "DefaultExperiment": set(),
+}
+#: why an element kitecosim does not run is refused
+_REFUSED = {
+    "System": "a nested system is not supported (flatten it into one system)",
+    "SignalDictionaries": "signal dictionaries are not supported",
+    "SignalDictionaryReference": "signal dictionaries are not supported",
+    "LinearTransformation": "connection transformations are not supported",
+    "BooleanMappingTransformation": "connection transformations are not supported",
+    "IntegerMappingTransformation": "connection transformations are not supported",
+    "EnumerationMappingTransformation": "connection transformations are not supported",
+}
+
+
+def _local(element: ET.Element) -> str:
+    return element.tag.rpartition("}")[2]
+
+
+def check_supported(path: Path, root: ET.Element) -> set[str]:
+    """Refuse, naming the element and ``path``, what a run of the system could not honour;
+    return the types of the annotations found (to be skipped with a warning)."""
+    skipped: set[str] = set()
+
+    def walk(element: ET.Element, where: str) -> None:
+        name = _local(element)
+        for child in element:
+            child_name = _local(child)
+            label = f"{where}/{child_name}" + (f" {child.get('name')}" if child.get("name") else "")
+            if child_name == "Annotations":
+                skipped.update(a.get("type", "?") for a in child)
+                continue
+            if child_name in _LAYOUT or name in ("Enumerations", "Units", "ParameterBindings"):
+                continue  # layout; definitions; bindings (checked where they are read)
+            if child_name in _REFUSED and not (name == "SystemStructureDescription"):
+                raise ScenarioError(str(path), label, _REFUSED[child_name])
+            if child_name == "Connectors" and name == "System" and len(child):
+                raise ScenarioError(
+                    str(path), label, "system connectors are not supported (a system's own "
+                    "inputs and outputs: connect its components directly)"
+                )
+            if child_name not in _CHILDREN.get(name, set()) and name != "Connector":
+                raise ScenarioError(str(path), label, "not an element kitecosim reads")
+            if child_name == "Component":
+                _check_component(path, child, label)
+            if child_name == "Connection":
+                _check_connection(path, child, label, root)
+            walk(child, label)
+
+    walk(root, "")
+    return skipped
+
+
+def _check_component(path: Path, component: ET.Element, where: str) -> None:
+    kind = component.get("type", "application/x-fmu-sharedlibrary")
+    if kind != "application/x-fmu-sharedlibrary":
+        raise ScenarioError(str(path), where, f"type {kind!r}: only FMU components are supported")
+    if component.get("implementation", "CoSimulation") == "ModelExchange":
+        raise ScenarioError(str(path), where, "implementation 'ModelExchange' is not supported")
+    source = component.get("source", "")
+    scheme = source.partition("://")[0] if "://" in source else ""
+    if scheme and scheme != "file":
+        raise ScenarioError(
+            str(path), where, f"source {source!r}: a {scheme}:// source is not a file we can load"
+        )
+
+
+def _connector_unit(root: ET.Element, element: str | None, connector: str | None) -> str | None:
+    """The unit an .ssd declares for a component's connector (ssc:Real unit), if any."""
+    for component in root.iterfind("ssd:System/ssd:Elements/ssd:Component", _NS):
+        if component.get("name") != element:
+            continue
+        for item in component.iterfind("ssd:Connectors/ssd:Connector", _NS):
+            if item.get("name") == connector:
+                for typed in item:
+                    if _local(typed) == "Real":
+                        return typed.get("unit")
+    return None
+
+
+def _check_connection(path: Path, connection: ET.Element, where: str, root: ET.Element) -> None:
+    """A connection whose ends declare different units needs a conversion: refused unless
+    the file asks for none (``suppressUnitConversion="true"``)."""
+    if connection.get("suppressUnitConversion", "false") in ("true", "1"):
+        return
+    start = _connector_unit(root, connection.get("startElement"), connection.get("startConnector"))
+    end = _connector_unit(root, connection.get("endElement"), connection.get("endConnector"))
+    if start and end and start != end:
+        raise ScenarioError(
+            str(path),
+            where,
+            f"the units differ ({start} -> {end}): unit conversion is not supported (set "
+            "suppressUnitConversion=\"true\" to pass the values as they are)",
+        )
 
 
 def _parse_xml(path: Path) -> ET.Element:
