@@ -435,8 +435,11 @@ def _default_experiment(fmu: Path) -> dict[str, float | None]:
     if key not in _EXPERIMENTS:
         from fmpy import read_model_description
 
+        from orchestrator.cosim.fmi_description import LOAD_LOCK
+
         try:
-            experiment = read_model_description(str(fmu), validate=False).defaultExperiment
+            with LOAD_LOCK:  # lxml's parsers, one thread at a time (fmi_description)
+                experiment = read_model_description(str(fmu), validate=False).defaultExperiment
         except Exception:  # noqa: BLE001 - the FMU's own load names the problem
             experiment = None
         _EXPERIMENTS[key] = {
