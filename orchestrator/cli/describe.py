@@ -38,7 +38,10 @@ COLUMNS = (
     "description",
 )
 #: what PATH may be, for the messages
-ACCEPTED = "an .fmu, an SSP system (.ssd, or a folder with SystemStructure.ssd) or a scenario .toml"
+ACCEPTED = (
+    "an .fmu, an SSP system (.ssd, a folder with SystemStructure.ssd, or an .ssp archive) or a "
+    "scenario .toml"
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -91,16 +94,10 @@ def describe_path(path: Path, strict: bool) -> Description:
         return _describe_system(path, strict)
     if suffix == ".fmu":
         return describe_fmu(path, strict)
-    if suffix == ".ssd":
+    if suffix in (".ssd", ".ssp"):  # an archive is read from its unpacked copy (ssp.py)
         return _describe_system(path, strict)
     if suffix == ".toml":
         return _describe_scenario(path, strict)
-    if suffix == ".ssp":
-        raise UsageError(
-            "path",
-            f"{path}: an SSP archive; kitecosim reads SystemStructure.ssd: unzip it and "
-            "describe its folder",
-        )
     raise UsageError("path", f"{path}: not a kind of file describe takes ({ACCEPTED})")
 
 

@@ -424,7 +424,7 @@ def test_system_bindings_a_swapped_fmu_and_degrees(
     [
         ("missing.fmu", None, "no such file or folder"),
         ("notes.txt", "x", "not a kind of file describe takes"),
-        ("system.ssp", "x", "an SSP archive"),
+        ("system.ssp", "x", "not an SSP archive (not a zip file)"),
         ("broken.fmu", "not a zip", "not an FMU (not a zip archive)"),
         ("empty_folder", "", "a folder without SystemStructure.ssd"),
     ],
@@ -459,3 +459,33 @@ def test_a_dive_scenario_is_described_as_it_runs(fmu_paths: dict[str, Path]) -> 
     assert "mass" in units["controller"]["info"]["derived_options"]
     assert "polar_file" not in units["controller"]["info"]["derived_options"]  # the file's
     assert rows[("controller", "u_alpha")]["causality"] == "output"
+
+
+def test_an_ssp_archive_is_described_as_its_folder(
+    fmu_paths: dict[str, Path], tmp_path: Path
+) -> None:
+    """A system zipped as an .ssp (the .ssd and its FMUs): every variable row and every
+    connection as for the folder it was zipped from (only the FMU paths differ)."""
+    from orchestrator.cosim.ssp import Connection
+    from orchestrator.cosim.ssp_writer import Component, SystemSpec, write_system
+
+    spec = SystemSpec(
+        "pair",
+        [
+            Component("kite", fmu_paths["KitePlant"], []),
+            Component("winch", fmu_paths["WinchMotor"], []),
+        ],
+        [Connection("kite", "tension", "winch", "tension")],
+    )
+    ssd = write_system(spec, tmp_path / "folder")
+    archive = tmp_path / "pair.ssp"
+    with zipfile.ZipFile(archive, "w") as zipped:
+        for file in ssd.parent.rglob("*"):
+            if file.is_file():
+                zipped.write(file, file.relative_to(ssd.parent).as_posix())
+    folder, zipped_desc = describe_system(ssd.parent), describe_system(archive)
+    rows = [r for u in folder.units for r in u.variables]
+    assert [r for u in zipped_desc.units for r in u.variables] == rows and len(rows) > 20
+    assert zipped_desc.to_json()["connections"] == folder.to_json()["connections"]
+    out = run_cli_in_process("describe", str(archive))
+    assert out.returncode == 0 and "kite.tension" in out.stdout, out.stderr
