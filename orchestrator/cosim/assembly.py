@@ -16,7 +16,7 @@ import numpy as np
 from orchestrator.cosim.python_unit import python_unit_class
 from orchestrator.cosim.scenario import Scenario
 from orchestrator.cosim.ssp import Connection, SystemDescription
-from orchestrator.cosim.units import NUMERIC_KINDS, Unit, Variable, integer_range
+from orchestrator.cosim.units import NUMERIC_KINDS, Unit, Variable, integer_range, not_settable
 from orchestrator.errors import ScenarioError, UnitError
 
 #: the TOML types a value of each kind of variable may have in a scenario (an Enumeration
@@ -147,14 +147,9 @@ def _typed_value(file: str, name: str, unit: Unit, key: str, value: object) -> t
     var = variables.get(var_name)
     if var is None:
         raise ScenarioError(file, where, f"unit '{name}' has no variable '{var_name}'")
-    if var.causality not in ("parameter", "input"):
-        raise ScenarioError(file, where, f"{var_name} is an {var.causality}, not settable")
-    if var.variability == "constant":
-        raise ScenarioError(file, where, f"{var_name} is a constant, not settable")
-    if var.initial == "calculated":
-        raise ScenarioError(
-            file, where, f'{var_name} has initial="calculated": the FMU computes it, not settable'
-        )
+    problem = not_settable(var)
+    if problem:
+        raise ScenarioError(file, where, problem)
     if var.shape or isinstance(value_si, list):
         return var_name, _array_value(file, where, var, value_si)
     if var.type == "Enumeration" and isinstance(value_si, str):
@@ -231,8 +226,7 @@ def connectable(source: Variable, target: Variable) -> str | None:
             return f"{var.name} is {var.type}: not connectable"
     if source.unit and target.unit and source.unit != target.unit:
         return (
-            f"the units differ ({source.unit} -> {target.unit}): unit conversion is not "
-            "supported"
+            f"the units differ ({source.unit} -> {target.unit}): unit conversion is not supported"
         )
     if source.type == target.type:
         return None

@@ -28,6 +28,13 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.cosim.assembly import apply_parameters, build_units, collect_connections
+from orchestrator.cosim.fmi_description import (
+    INTERFACES,
+    read_description,
+    read_interface,
+    refusal,
+    variable_of,
+)
 from orchestrator.cosim.scenario import (
     STOP_BOUNDS,
     RunSettings,
@@ -38,7 +45,7 @@ from orchestrator.cosim.scenario import (
     read_scenario_document,
 )
 from orchestrator.cosim.ssp import SystemDescription, read_ssd
-from orchestrator.cosim.units import NUMERIC_KINDS, UnitInterface, kind_of
+from orchestrator.cosim.units import NUMERIC_KINDS, XML_BOOLEANS, UnitInterface, kind_of
 from orchestrator.errors import ScenarioError
 
 #: the co-simulation capability flags of FMI 2.0, as the XML and fmpy spell them
@@ -56,13 +63,6 @@ FMI3_CAPABILITIES = tuple(
     "hasEventMode providesEvaluateDiscreteStates providesAdjointDerivatives "
     "providesPerElementDependencies canBeInstantiatedOnlyOncePerProcess needsExecutionTool".split()
 )
-_KINDS = (
-    ("co-simulation", "coSimulation"),
-    ("model exchange", "modelExchange"),
-    ("scheduled execution", "scheduledExecution"),
-)
-#: XML Schema's boolean literals
-_BOOLEANS = {"true": True, "1": True, "false": False, "0": False}
 
 # -- the data ----------------------------------------------------------------------------------
 
@@ -204,7 +204,6 @@ def describe_fmu(path: Path | str, strict: bool = False) -> Description:
 
 def _fmu_unit(name: str, path: Path, strict: bool) -> tuple[UnitDescription, Any]:
     """The description of the FMU ``path`` as unit ``name``, and its model description."""
-    from orchestrator.cosim.fmi_description import read_description, refusal
 
     md, problems = read_description(path, strict)
     unit = UnitDescription(name, "fmu", str(path), _fmu_info(md), _fmu_rows(name, md), problems)
@@ -217,7 +216,7 @@ def _fmu_unit(name: str, path: Path, strict: bool) -> tuple[UnitDescription, Any
 def _fmu_info(md: Any) -> dict[str, Any]:
     """The JSON-ready facts of a model description (its header)."""
     version = str(md.fmiVersion)
-    interfaces = {kind: getattr(md, a) for kind, a in _KINDS if getattr(md, a, None) is not None}
+    interfaces = {k: getattr(md, a) for k, a in INTERFACES if getattr(md, a, None) is not None}
     experiment = md.defaultExperiment
     return {
         "model_name": md.modelName,
@@ -275,13 +274,12 @@ def _typed(fmi_type: str, text: object) -> object:
             return int(word)
     except ValueError:
         return text
-    return _BOOLEANS.get(word, text)
+    return XML_BOOLEANS.get(word, text)
 
 
 def _fmu_rows(unit_name: str, md: Any) -> list[VariableRow]:
     """One row per model variable, in the order of the model description; its name, type,
     unit, causality, variability, initial and items as the master reads them."""
-    from orchestrator.cosim.fmi_description import variable_of
 
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     depends = {
@@ -440,7 +438,6 @@ def _assemble(
 ) -> Description:
     """The description of ``scenario`` (its TOML document ``data``, ``{}`` for a bare system)
     on ``system``, assembled by the master's own functions."""
-    from orchestrator.cosim.fmi_description import read_interface  # as the master reads it
 
     units: list[UnitDescription] = []
     declared: dict[str, _DeclaredUnit] = {}

@@ -116,6 +116,14 @@ def load_description(path: Path | str, strict: bool = False) -> object:
     return md
 
 
+#: an FMU's interfaces: (what we call it, fmpy's model-description attribute)
+INTERFACES = (
+    ("co-simulation", "coSimulation"),
+    ("model exchange", "modelExchange"),
+    ("scheduled execution", "scheduledExecution"),
+)
+
+
 def refusal(model_description: object, source: str | Path) -> str | None:
     """Why kitecosim cannot run the FMU of ``model_description`` (one line naming the FMI
     version or interface), or None when it can: FMI 1.0, and FMUs without co-simulation
@@ -128,14 +136,7 @@ def refusal(model_description: object, source: str | Path) -> str | None:
             "FMUs (FMI 1.0 is not supported)"
         )
     if md.coSimulation is None:  # type: ignore[attr-defined]
-        kinds = [
-            label
-            for attr, label in (
-                ("modelExchange", "model exchange"),
-                ("scheduledExecution", "scheduled execution"),
-            )
-            if getattr(md, attr, None) is not None
-        ]
+        kinds = [label for label, attr in INTERFACES if getattr(md, attr, None) is not None]
         return (
             f"{source} is an FMI {version} {' and '.join(kinds) or 'FMU'} FMU without "
             "co-simulation: kitecosim runs co-simulation FMUs only"
@@ -224,6 +225,7 @@ def read_interface(model_description: object) -> UnitInterface:
 
 
 __all__ = [
+    "INTERFACES",
     "LOAD_LOCK",
     "is_signal",
     "load_description",

@@ -22,7 +22,13 @@ from math import isfinite
 import numpy as np
 
 from orchestrator.cosim.fmi_description import is_signal
-from orchestrator.cosim.units import EXACT_INTEGER_LIMIT, Variable, integer_range, kind_of
+from orchestrator.cosim.units import (
+    EXACT_INTEGER_LIMIT,
+    Variable,
+    integer_range,
+    kind_of,
+    not_settable,
+)
 from orchestrator.errors import UnitError
 
 _DOUBLE_P = POINTER(c_double)
@@ -105,6 +111,10 @@ class TypedBlock:
         array's value reference moves all its elements).
     value_index : ndarray or None
         Where each of ``names`` is in ``buffer`` (None: in order, one value each).
+    call : callable
+        The get or set with its arguments bound: ``call()`` is the FMI status.
+    single : int or None
+        The one position of a block of one scalar (a status flag: stored as a scalar).
     """
 
     function: str
@@ -120,6 +130,8 @@ class TypedBlock:
     handle: object = field(repr=False)
     n_values: c_size_t = field(default_factory=c_size_t)
     value_index: np.ndarray | None = None
+    call: Callable[[], int] = field(default=lambda: 0, repr=False)
+    single: int | None = None
 
 
 class SignalAccess:
@@ -168,6 +180,9 @@ class SignalAccess:
                 n_values=c_size_t(n_values),
                 value_index=np.array(value_index, dtype=np.intp) if arrays else None,
             )
+            block.call = self.bound_call(block)
+            if len(members) == 1 and not arrays:
+                block.single = positions[0]
             if arrays and direction == "Set":  # elements not connected keep their values
                 for vr, array in arrays.items():
                     values = self.array_start(array)
@@ -195,12 +210,9 @@ class SignalAccess:
         ][:size]
 
     def bound_call(self, block: TypedBlock) -> Callable[[], int]:
-        """The FMI get or set of ``block``'s values with its arguments bound (the status)."""
+        """The FMI get or set of ``block``'s values with its arguments bound (the status;
+        FMI 3 passes nValues too)."""
         return functools.partial(block.handle, self._cp, block.vr, block.n, block.buffer)
-
-    def call_block(self, block: TypedBlock) -> int:
-        """One FMI get or set of ``block``'s values; the status (FMI 3 passes nValues too)."""
-        return block.handle(self._cp, block.vr, block.n, block.buffer)  # type: ignore[operator]
 
     def _pointer(
         self, cache: dict[int, object], values: np.ndarray, size: int, function: str, out: bool
@@ -357,7 +369,7 @@ class SignalAccess:
                 block.view[:] = part
             else:  # elements of FMI 3 arrays: the whole arrays are set
                 block.view[block.value_index] = part
-            status = self.call_block(block)
+            status = block.call()
             if status > 1:
                 raise self.call_error(block.function, status)
 
@@ -369,15 +381,14 @@ class SignalAccess:
         status = self._get_real_c(self._cp, self._out_vr, self._n_real_out_c, ptr)
         if status > 1:
             raise self.call_error("fmi2GetReal", status)
-        if self._mixed_out:  # then the Integer and Boolean outputs, one call each
-            for call, block, single in self._tail_calls:
-                status = call()
-                if status > 1:
-                    raise self.call_error(block.function, status)
-                if single is None:
-                    target[block.positions] = block.view
-                else:  # one value (a status flag): a scalar store costs half a slice's
-                    target[single] = block.buffer[0]  # type: ignore[index]
+        for block in self._tail_blocks:  # then the Integer and Boolean outputs, one call each
+            status = block.call()
+            if status > 1:
+                raise self.call_error(block.function, status)
+            if block.single is None:
+                target[block.positions] = block.view
+            else:  # one value (a status flag): a scalar store costs half a slice's
+                target[block.single] = block.buffer[0]  # type: ignore[index]
         if target is not out:  # out could not be written directly: copy back
             out[...] = target.reshape(np.shape(out))
         # a float sum (no numpy warnings) is finite unless an output is not, or it overflows
@@ -398,7 +409,7 @@ class SignalAccess:
             )
         flat = np.empty(self._n_out)
         for block in self._out_blocks:
-            status = self.call_block(block)
+            status = block.call()
             if status > 1:
                 raise self.call_error(block.function, status)
             part = block.view if block.value_index is None else block.view[block.value_index]
@@ -476,18 +487,9 @@ class NamedAccess:
         standard orders (after setup, and ``initial="exact"`` ones and inputs in
         initialisation mode)."""
         for name, value in values.items():
-            var = self.variable(name)
-            if var.variability == "constant":
-                raise self.call_error(
-                    "set", 3, f'{name} is a constant (variability="constant"): not settable'
-                )
-            if var.causality not in ("parameter", "input") or var.initial == "calculated":
-                raise self.call_error(
-                    "set",
-                    3,
-                    f'{name} is {var.causality} with initial="{var.initial}": '
-                    "computed by the FMU, not settable",
-                )
+            problem = not_settable(self.variable(name))
+            if problem:
+                raise self.call_error("set", 3, problem)
             self._set_one(name, value)
             self._start_values[name] = value
 

@@ -233,12 +233,6 @@ class FmuUnit(SignalAccess, NamedAccess, Unit):
         self._out_blocks = self.typed_blocks(outputs, "Get")
         real = [n for n in outputs if self._type[n] == self.FAST_TYPE]
         self._tail_blocks = [b for b in self._out_blocks if b.kind != "real"]
-        # each with its call bound (the per-step read costs no attribute look-ups)
-        self._tail_calls = [
-            (self.bound_call(b), b, b.positions.start if b.n.value == 1 else None)  # type: ignore[union-attr]
-            for b in self._tail_blocks
-        ]
-        self._mixed_out = bool(self._tail_blocks)
         self._out_vr = (c_uint * len(real))(*[self._vr[n] for n in real])
         self._n_out = len(outputs)
         self._n_real_out_c = c_size_t(len(real))
@@ -511,10 +505,7 @@ def open_fmu(name: str, path: Path, strict: bool = False, log_size: int = 50) ->
     UnitError
         The FMU is refused by name (FMI 1.0, no co-simulation) or fails to instantiate.
     """
-    md = load_description(path, strict)
-    problem = refusal(md, path)
-    if problem:
-        raise UnitError(name, "load", "error", 0.0, problem)
+    md = load_description(path, strict)  # read once; the unit refuses what it cannot run
     if str(md.fmiVersion).startswith("3."):  # type: ignore[attr-defined]
         from orchestrator.cosim.fmu3 import Fmu3Unit
 

@@ -118,16 +118,11 @@ class Fmu3Unit(FmuUnit):
         return False
 
     def bound_call(self, block: TypedBlock) -> Callable[[], int]:
+        # fmi3Get/Set<Type>(instance, vr, nvr, values, nValues): an array moves all its values
         return functools.partial(
             block.handle, self._cp, block.vr, block.n, block.buffer, block.n_values
         )
 
-    def call_block(self, block: TypedBlock) -> int:
-        # fmi3Get/Set<Type>(instance, vr, nvr, values, nValues): an array moves all its values
-        return block.handle(self._cp, block.vr, block.n, block.buffer, block.n_values)  # type: ignore[operator]
-
-    def requested_termination(self) -> bool:
-        return self._termination is not None
 
     def enter_initialization(self, start_time: float) -> None:
         """Enter initialisation mode at ``start_time`` [s] (FMI 3 has no setup call),

@@ -30,14 +30,13 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orchestrator.cosim.units import XML_BOOLEANS
 from orchestrator.errors import ScenarioError
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 _NS = {"ssd": SSD_NS, "ssv": SSV_NS}
-#: the texts of an ``ssv:Boolean`` value (XML Schema's boolean)
-_BOOLEANS = {"true": True, "1": True, "false": False, "0": False}
 
 
 @dataclass(frozen=True)
@@ -395,9 +394,9 @@ def _parameter_value(path: Path, where: str, parameter: ET.Element) -> object:
             except ValueError:
                 raise ScenarioError(str(path), where, f"not an integer: {text!r}") from None
         if kind == "Boolean":
-            if text.strip() not in _BOOLEANS:
+            if text.strip() not in XML_BOOLEANS:
                 raise ScenarioError(str(path), where, f"not a boolean: {text!r}")
-            return _BOOLEANS[text.strip()]
+            return XML_BOOLEANS[text.strip()]
         if kind == "String":
             return text
         raise ScenarioError(str(path), where, f"ssv:{kind} values are not supported")

@@ -50,6 +50,8 @@ TYPE_KINDS: dict[str, str] = {
 }
 #: the kinds carried in the float64 signal vector (connectable, recorded as numbers)
 NUMERIC_KINDS = frozenset({"real", "integer", "boolean"})
+#: XML Schema's boolean literals (FMI and SSP files)
+XML_BOOLEANS = {"true": True, "1": True, "false": False, "0": False}
 #: the largest integer a float64 carries exactly (2**53)
 EXACT_INTEGER_LIMIT = 2**53
 
@@ -71,6 +73,18 @@ def kind_of(type_name: str) -> str:
     """The kind (``real``, ``integer``, ``boolean``, ``string``, ``binary``, ``clock``) of
     an FMI variable type name; ``unknown`` for a name FMI does not define."""
     return TYPE_KINDS.get(type_name, "unknown")
+
+
+def not_settable(var: Variable) -> str | None:
+    """Why ``var`` may not be given a value before a run, or None when it may: only
+    parameters and inputs, neither constants nor variables the unit calculates."""
+    if var.causality not in ("parameter", "input"):
+        return f"{var.name} is an {var.causality}, not settable"
+    if var.variability == "constant":
+        return f"{var.name} is a constant, not settable"
+    if var.initial == "calculated":
+        return f'{var.name} has initial="calculated": the unit computes it, not settable'
+    return None
 
 
 def typed_value(kind: str, value: float) -> object:
