@@ -48,8 +48,6 @@ class RunState:
     """
 
     n_steps: int
-    start_time: float
-    step: float
     clock: RunSettings
     record_every: int
     stops: list[StopCondition]
@@ -97,8 +95,6 @@ class RunState:
         n_rows = n_steps // scenario.record_every + 2
         return cls(
             n_steps=n_steps,
-            start_time=run.start_time,
-            step=run.step,
             clock=run,
             record_every=scenario.record_every,
             stops=list(scenario.stop),
