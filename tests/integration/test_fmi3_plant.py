@@ -62,8 +62,8 @@ def test_the_fmi3_plant_equals_the_fmi2_plant_bit_for_bit(
 ) -> None:
     """Every recorded column, the status and the end time are identical."""
     fmi3 = unit_fmu_paths(fmu_paths["KitePlant"].parent, version=3)
-    reference, kinds2 = run(None, **dict(settings))
-    swapped, kinds3 = run({unit: fmi3[model] for unit, model in UNITS.items()}, **dict(settings))
+    reference, kinds2 = run(None, **settings)
+    swapped, kinds3 = run({unit: fmi3[model] for unit, model in UNITS.items()}, **settings)
     assert kinds2 == {"FmuUnit"} and kinds3 == {"Fmu3Unit"}
     if kernel is not None:
         assert reference.metadata[kernel] is True  # the FMI 2.0 run is on the kernel

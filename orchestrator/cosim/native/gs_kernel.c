@@ -379,7 +379,8 @@ int kc_gs_run(KcGs *ctx, long max_steps) {
 
     for (s = 0; s < max_steps; s++) {
         double t = point_time(ctx, ctx->k);
-        const double h = point_time(ctx, ctx->k + 1) - t;
+        const double t_next = point_time(ctx, ctx->k + 1);
+        const double h = t_next - t;
         if (ctx->k >= ctx->n_steps) return KC_GS_END;
         for (a = 0; a < ctx->n_extrapolated; a++) {
             KcGsUnit *u = &ctx->units[ctx->extrapolated[a]];
@@ -404,7 +405,7 @@ int kc_gs_run(KcGs *ctx, long max_steps) {
             if (status > KC_WARNING) return fail(ctx, ctx->order[a], KC_GS_DO_STEP, status);
         }
         ctx->k += 1;
-        t = point_time(ctx, ctx->k);
+        t = t_next;
         if (point(ctx) != KC_GS_BUDGET) return KC_GS_FAILED;
         if (ctx->k % ctx->record_every == 0 || ctx->k == ctx->n_steps) {
             ctx->times[ctx->rows] = t;
