@@ -288,36 +288,49 @@ def test_two_fmus_defining_one_unit_differently_are_refused(
 # -- values of every type ---------------------------------------------------------------------
 
 
-@pytest.mark.skipif(not HAVE_CC, reason="no C compiler for the typed test FMU")
-def test_values_of_every_type_round_trip_through_the_file(tmp_path: Path) -> None:
-    """Real, Integer, Boolean, String and Enumeration parameters: what the FMU of the
-    written system gets is what the FMU of the scenario got (the second system's values
-    are read from its FMU in initialisation mode, as the first's were)."""
-    fmu = typed_fmu.build(tmp_path / "typed")
-    parameters = {
-        "gain": 0.1,
-        "int_offset": -7,
-        "invert": False,
-        "label": "w",
-        "enum_param": "high",
-    }
-    base = write_system(SystemSpec("typed", [Component("u", fmu)]), tmp_path / "base")
-    first = fmu_system(
-        parse_scenario({"system": str(base), "units": {"u": {"parameters": parameters}}}), no_blocks
-    )
-    bound = first.components[0].parameters
-    assert bound == {
-        "gain": 0.1,
-        "int_offset": -7,
-        "invert": False,
-        "label": "w",
-        "enum_param": EnumerationItem("high", 3),
-    }
-    path = write_system(first, tmp_path / "written")
+@pytest.fixture(scope="module")
+def typed(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    if not HAVE_CC:
+        pytest.skip("no C compiler for the typed test FMU")
+    return typed_fmu.build(tmp_path_factory.mktemp("typed_fmu"))
+
+
+def round_trip(folder: Path, fmu: Path, parameters: dict[str, object]) -> tuple[dict, dict, Path]:
+    """The values of the typed FMU ``u`` bound by a scenario stating ``parameters``
+    (``first``), the system written of it (``path``), and the values bound by the written
+    system alone (``second``), each read from its FMU in initialisation mode."""
+    base = write_system(SystemSpec("typed", [Component("u", fmu)]), folder / "base")
+    scenario = parse_scenario({"system": str(base), "units": {"u": {"parameters": parameters}}})
+    first = fmu_system(scenario, no_blocks)
+    path = write_system(first, folder / "written")
     assert validate_ssd(path) == []
-    assert '<ssv:Parameter name="enum_param"><ssv:Enumeration value="high"/>' in path.read_text()
     second = fmu_system(parse_scenario({"system": str(path)}), no_blocks)
-    assert second.components[0].parameters == bound
+    return first.components[0].parameters, second.components[0].parameters, path
+
+
+def test_values_of_every_type_reach_the_fmu_of_the_written_system(
+    typed: Path, tmp_path: Path
+) -> None:
+    """Real, Integer, Boolean and String parameters: what the FMU of the written system
+    gets is what the FMU of the scenario got."""
+    stated = {"gain": 0.1, "int_offset": -7, "invert": False, "label": "w"}
+    first, second, _ = round_trip(tmp_path, typed, stated)
+    assert first == stated
+    assert second == first
+    for name, value in second.items():
+        assert type(value) is type(stated[name]), name
+
+
+def test_an_enumeration_is_bound_by_its_items_name(typed: Path, tmp_path: Path) -> None:
+    """Stated by name or by value, an Enumeration is written as ssv:Enumeration with its
+    item's name, and the FMU of the written system gets that item. (Reading it back needs
+    a reader that takes ssv:Enumeration values.)"""
+    first, second, path = round_trip(tmp_path, typed, {"enum_param": "high"})
+    assert first == {"enum_param": EnumerationItem("high", 3)}
+    assert '<ssv:Parameter name="enum_param"><ssv:Enumeration value="high"/>' in path.read_text()
+    assert second == first
+    by_value, _, _ = round_trip(tmp_path / "by_value", typed, {"enum_param": 1})
+    assert by_value == {"enum_param": EnumerationItem("off", 1)}
 
 
 def test_an_enumeration_value_that_is_no_item_is_refused() -> None:
