@@ -9,6 +9,8 @@ scenario key it comes from (:class:`~orchestrator.errors.ScenarioError`).
 
 from __future__ import annotations
 
+import dataclasses
+import warnings
 import zlib
 
 import numpy as np
@@ -16,7 +18,15 @@ import numpy as np
 from orchestrator.cosim.python_unit import python_unit_class
 from orchestrator.cosim.scenario import Scenario
 from orchestrator.cosim.ssp import Connection, SystemDescription
-from orchestrator.cosim.units import NUMERIC_KINDS, Unit, Variable, integer_range, not_settable
+from orchestrator.cosim.ssp_transforms import resolve_steps
+from orchestrator.cosim.units import (
+    NUMERIC_KINDS,
+    Unit,
+    Variable,
+    integer_range,
+    not_settable,
+    split_signal,
+)
 from orchestrator.errors import ScenarioError, UnitError
 
 #: the TOML types a value of each kind of variable may have in a scenario (an Enumeration
@@ -114,9 +124,22 @@ def apply_parameters(scenario: Scenario, units: dict[str, Unit]) -> dict[str, in
     for name, unit in units.items():
         override = scenario.units.get(name)
         values: dict[str, object] = {}
+        unmatched = []
         for key, value in (override.parameters if override else {}).items():
+            if override and key in override.origins:
+                if key not in unit.interface.variables:  # ignored, as SSP 1.0 says
+                    unmatched.append(f"{key} ({override.origins[key]})")
+                    continue
+                _check_bound_unit(scenario.file, name, unit, key, override.bound_units.get(key))
             var_name, value_si = _typed_value(scenario.file, name, unit, key, value)
             values[var_name] = value_si
+        if unmatched:
+            warnings.warn(
+                f"{scenario.system}: values bound to unit '{name}' that are no variable of "
+                f"it, ignored as SSP 1.0 says: {'; '.join(unmatched)}",
+                RuntimeWarning,
+                stacklevel=3,
+            )
         seed_var = unit.interface.variables.get("seed")
         if seed_var is not None and seed_var.causality == "parameter" and "seed" not in values:
             values["seed"] = derive_seed(scenario.run.seed, name)
@@ -129,6 +152,19 @@ def apply_parameters(scenario: Scenario, units: dict[str, Unit]) -> dict[str, in
                 where = f"units.{name}.parameters.{var_name}"
                 raise ScenarioError(scenario.file, where, str(exc)) from exc
     return seeds
+
+
+def _check_bound_unit(file: str, name: str, unit: Unit, key: str, bound: str | None) -> None:
+    """A value the system binds in a unit (``ssv:Real unit``) other than its variable's is
+    refused: bound values are not converted."""
+    declared = unit.interface.variables[key].unit
+    if bound and declared and bound != declared:
+        raise ScenarioError(
+            file,
+            f"units.{name}.parameters.{key}",
+            f"the system binds it in {bound}, the variable is in {declared}: bound values "
+            "are not converted",
+        )
 
 
 def _typed_value(file: str, name: str, unit: Unit, key: str, value: object) -> tuple[str, object]:
@@ -212,8 +248,10 @@ def _enumeration_value(file: str, where: str, var: Variable, item: str) -> int:
 TEXT_KINDS = frozenset({"string", "binary"})
 
 
-def connectable(source: Variable, target: Variable) -> str | None:
-    """Why an output ``source`` cannot feed an input ``target``, or None when it can:
+def connectable(source: Variable, target: Variable, check_units: bool = True) -> str | None:
+    """Why an output ``source`` cannot feed an input ``target``, or None when it can
+    (``check_units`` False: their units are not compared, the system converted them or
+    asked for no conversion):
     scalars of the same type; reals of either FMI version (Real, Float64, Float32: a
     Float32 input takes the nearest float); an integer into an integer type that holds
     every value of the source's (Integer -> Int64, not Int32 -> Int8); an integer
@@ -224,7 +262,7 @@ def connectable(source: Variable, target: Variable) -> str | None:
             return f"{var.name} is an array: arrays are not connected"
         if var.kind not in NUMERIC_KINDS | TEXT_KINDS:
             return f"{var.name} is {var.type}: not connectable"
-    if source.unit and target.unit and source.unit != target.unit:
+    if check_units and source.unit and target.unit and source.unit != target.unit:
         return (
             f"the units differ ({source.unit} -> {target.unit}): unit conversion is not supported"
         )
@@ -244,6 +282,15 @@ def connectable(source: Variable, target: Variable) -> str | None:
     return f"type mismatch: {source.type} -> {target.type}"
 
 
+def _units_problem(c: Connection, source: Variable, target: Variable) -> str | None:
+    """Why the units a system declares for a connection's connectors contradict its FMU
+    variables' units, or None (a connector unit is the FMU variable's, where both say)."""
+    for declared, var in zip(c.units, (source, target), strict=True):
+        if declared and var.unit and declared != var.unit:
+            return f"the system declares {var.name} in {declared}, its FMU in {var.unit}"
+    return None
+
+
 def text_connections(
     connections: list[Connection], units: dict[str, Unit]
 ) -> tuple[list[Connection], list[Connection]]:
@@ -260,13 +307,15 @@ def collect_connections(
     scenario: Scenario, units: dict[str, Unit], from_system: list[Connection]
 ) -> list[Connection]:
     """The system's connections and the scenario's, checked: known units and
-    variables, output to input, types that connect (:func:`connectable`), every input
-    fed once."""
+    variables, output to input, types that connect (:func:`connectable`), units that
+    agree or are converted (:func:`_units_problem`), the steps on a connection's way
+    that apply to its ends (:func:`~orchestrator.cosim.ssp_transforms.resolve_steps`;
+    an Enumeration mapping resolved to values), every input fed once."""
     file = scenario.file
     conns = list(from_system)
     for src, dst in scenario.connections:
-        su, sv = src.split(".", 1)
-        du, dv = dst.split(".", 1)
+        su, sv = split_signal(src, units)
+        du, dv = split_signal(dst, units)
         conns.append(Connection(su, sv, du, dv))
     targets: dict[tuple[str, str], Connection] = {}
     for i, c in enumerate(conns):
@@ -288,9 +337,16 @@ def collect_connections(
             raise ScenarioError(file, key, f"{c.source_unit}.{c.source_var} is not an output")
         if dv.causality != "input":
             raise ScenarioError(file, key, f"{c.target_unit}.{c.target_var} is not an input")
-        problem = connectable(sv, dv)
+        problem = _units_problem(c, sv, dv) or connectable(
+            sv, dv, check_units=not (c.suppress_unit_conversion or all(c.units))
+        )
         if problem:
             raise ScenarioError(file, key, f"{c}: {problem}")
+        if c.steps:
+            steps, problem = resolve_steps(c.steps, sv, dv)
+            if problem:
+                raise ScenarioError(file, key, f"{c}: {problem}")
+            conns[i] = c = dataclasses.replace(c, steps=steps)
         if (c.target_unit, c.target_var) in targets:
             fed_by = targets[(c.target_unit, c.target_var)]
             raise ScenarioError(

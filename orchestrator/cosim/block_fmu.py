@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from orchestrator.cosim.ssp_transforms import BASE_UNITS
 from orchestrator.errors import InvalidValueError
 from orchestrator.paths import REPO_ROOT
 
@@ -90,7 +91,6 @@ class FmuSources:
 
 # -- units --------------------------------------------------------------------------
 
-_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 _DERIVED: dict[str, dict[str, int]] = {
     "N": {"kg": 1, "m": 1, "s": -2},
     "J": {"kg": 1, "m": 2, "s": -2},
@@ -142,7 +142,7 @@ def _factor(unit: str, tokens: list) -> tuple[dict[str, int], list]:
         return {}, tokens[1:]
     if kind != "name":
         raise InvalidValueError("unit", unit, f"'{kind}' where a unit was expected")
-    if name in _BASE:
+    if name in BASE_UNITS:
         return {name: exponent}, tokens[1:]
     if name in _DERIVED:
         return {k: v * exponent for k, v in _DERIVED[name].items()}, tokens[1:]
@@ -458,7 +458,7 @@ def _units(root: ET.Element, block: FunctionBlock) -> None:
         exponents = base_units(unit)
         if exponents:
             ET.SubElement(
-                element, "BaseUnit", {k: str(exponents[k]) for k in _BASE if k in exponents}
+                element, "BaseUnit", {k: str(exponents[k]) for k in BASE_UNITS if k in exponents}
             )
 
 

@@ -59,7 +59,7 @@ from orchestrator.cosim.scenario import RunSettings, Scenario
 from orchestrator.cosim.schedule import Group, Plan, make_plan, strongly_connected_components
 from orchestrator.cosim.ssp import read_ssd
 from orchestrator.cosim.state import SystemState
-from orchestrator.cosim.units import Unit, Variable, typed_value
+from orchestrator.cosim.units import Unit, Variable, split_signal, typed_value
 from orchestrator.errors import LoopError, UnitError, UnitTerminated
 
 
@@ -111,7 +111,7 @@ class Master:
             self.plan: Plan = make_plan(interfaces, signal_connections, extrapolating)
             for name, unit in self.units.items():
                 unit.select_inputs(self.plan.inputs[name])
-            self.state = SystemState.build(self.units, self.plan, texts)
+            self.state = SystemState.build(self.units, self.plan, texts, signal_connections)
         except BaseException:
             self.close()
             raise
@@ -336,7 +336,7 @@ class Master:
 
     def _variable_of_signal(self, signal: str) -> Variable:
         """The variable of ``unit.variable``."""
-        unit, _, var = signal.partition(".")
+        unit, var = split_signal(signal, self.units)
         return self.units[unit].interface.variables[var]
 
     def close(self) -> None:

@@ -25,7 +25,7 @@ from orchestrator.cosim.scenario import (
     Scenario,
     StopCondition,
 )
-from orchestrator.cosim.units import NUMERIC_KINDS, Unit
+from orchestrator.cosim.units import NUMERIC_KINDS, Unit, split_signal
 from orchestrator.errors import ScenarioError, UnitTerminated
 
 
@@ -143,7 +143,7 @@ class RunState:
 
     def value(self, signal: str) -> object:
         """The current value of ``unit.variable`` (any type), asked of the unit."""
-        unit, _, var = signal.partition(".")
+        unit, var = split_signal(signal, self.units)
         return self.units[unit].get_value(var)
 
     def stop(self, index: int) -> None:
@@ -253,7 +253,7 @@ def _record_plan(
                     names.append(f"{unit_name}.{var.name}")
         if arrays:
             warnings.warn(
-                f"record = \"all\" leaves out the array outputs {', '.join(arrays)} "
+                f'record = "all" leaves out the array outputs {", ".join(arrays)} '
                 "(String and Binary arrays are not recorded)",
                 RuntimeWarning,
                 stacklevel=4,
@@ -265,7 +265,7 @@ def _record_plan(
         if sig in signal_index:
             real.append(sig)
             continue
-        unit, _, var = sig.partition(".")
+        unit, var = split_signal(sig, units)
         if unit not in units or var not in units[unit].interface.variables:
             raise ScenarioError(scenario.file, f"record.signals[{i}]", f"unknown signal '{sig}'")
         other.append(sig)

@@ -143,10 +143,28 @@ class RunSettings:
 
 @dataclass
 class UnitOverride:
-    """Changes to one component of the system."""
+    """Changes to one component of the system, and the values its system binds.
+
+    Attributes
+    ----------
+    parameters : dict
+        Variable (or ``<angle>_deg``) -> value: the system's bound values, then the
+        scenario's own over them.
+    origins : dict
+        For each of ``parameters`` bound by the system and not given by the scenario:
+        where the system binds it (:attr:`SystemDescription.parameter_origins`); a key
+        missing here is the scenario's own.
+    overridden : dict
+        Each scenario key that replaces a value the system binds -> that value's origin.
+    bound_units : dict
+        The unit a system's ``ssv:Real`` gives its value in, where it says.
+    """
 
     fmu: Path | None = None
     parameters: dict[str, object] = field(default_factory=dict)
+    origins: dict[str, str] = field(default_factory=dict)
+    overridden: dict[str, str] = field(default_factory=dict)
+    bound_units: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -311,7 +329,20 @@ def parse_scenario(data: dict, path: Path | None = None) -> Scenario:
     for component, values in described.parameters.items():
         # the system's ParameterBindings first: the scenario's own values are set after them
         override = units.setdefault(component, UnitOverride())
-        override.parameters = {**values, **override.parameters}
+        origins = described.parameter_origins.get(component, {})
+        own = set(override.parameters)
+        for key in values:
+            if key in own or f"{key}_deg" in own:
+                override.overridden[key if key in own else f"{key}_deg"] = origins.get(key, "")
+            else:
+                override.origins[key] = origins.get(key, str(described.source))
+                unit = described.parameter_units.get(component, {}).get(key)
+                if unit:
+                    override.bound_units[key] = unit
+        override.parameters = {
+            **{k: v for k, v in values.items() if f"{k}_deg" not in own},
+            **override.parameters,
+        }
     python_units = _python_units(c, data.get("python_units", {}), base)
     connections = _connections(c, data.get("connections", []))
     stop = _stop_conditions(c, data.get("stop", []))
@@ -453,10 +484,40 @@ def _default_experiment(fmu: Path) -> dict[str, float | None]:
     return _EXPERIMENTS[key]
 
 
+#: the keys of a ``[units.<unit>]`` table
+_UNIT_KEYS = frozenset({"fmu", "parameters"})
+
+
+def _flat_unit_tables(value: object) -> object:
+    """The ``[units]`` table with the tables of units of nested systems by their flat name:
+    ``[units.inner.b.parameters]`` (TOML: ``{"inner": {"b": {...}}}``) is unit ``inner.b``,
+    as ``[units."inner.b".parameters]`` is. A table is a unit's if it is empty or holds a
+    key of a unit's table; one that holds only tables of other names is a system's."""
+    if not isinstance(value, dict):
+        return value
+    flat: dict[str, object] = {}
+
+    def visit(prefix: str, table: dict) -> None:
+        for name, sub in table.items():
+            is_system = (
+                isinstance(sub, dict)
+                and sub
+                and not set(sub) & _UNIT_KEYS
+                and all(isinstance(v, dict) for v in sub.values())
+            )
+            if is_system:
+                visit(f"{prefix}{name}.", sub)  # type: ignore[arg-type]
+            else:
+                flat[f"{prefix}{name}"] = sub
+
+    visit("", value)
+    return flat
+
+
 def _unit_overrides(c: _Checker, value: object, base: Path) -> dict[str, UnitOverride]:
-    """The ``[units.<unit>]`` tables."""
+    """The ``[units.<unit>]`` tables (a nested system's unit by its flat name)."""
     overrides = {}
-    for unit, key, table in c.named_tables(value, "units", {"fmu", "parameters"}):
+    for unit, key, table in c.named_tables(_flat_unit_tables(value), "units", _UNIT_KEYS):
         override = UnitOverride()
         if "fmu" in table:
             override.fmu = c.path(table["fmu"], f"{key}.fmu", base)
@@ -595,6 +656,16 @@ def load_scenario(path: Path | str) -> Scenario:
     return parse_scenario(data, path)
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def _toml_key(key: str) -> str:
+    """A TOML key: bare where it may be, else quoted (``"inner.b"``, a flat unit name)."""
+    if _BARE_KEY.fullmatch(key):
+        return key
+    return '"' + key.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
 def _toml_value(value: object, key: str) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -612,7 +683,9 @@ def _toml_value(value: object, key: str) -> str:
     if isinstance(value, dict):
         return (
             "{ "
-            + ", ".join(f"{k} = {_toml_value(v, f'{key}.{k}')}" for k, v in value.items())
+            + ", ".join(
+                f"{_toml_key(k)} = {_toml_value(v, f'{key}.{k}')}" for k, v in value.items()
+            )
             + " }"
         )
     raise ScenarioError("<scenario>", key, f"{type(value).__name__} cannot be written to TOML")
@@ -636,16 +709,16 @@ def dump_scenario(data: dict) -> str:
         if prefix and (scalars or not body):
             lines.append(f"\n[{prefix}]")
         for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v, f'{prefix}.{k}' if prefix else k)}")
+            lines.append(f"{_toml_key(k)} = {_toml_value(v, f'{prefix}.{k}' if prefix else k)}")
         for k, v in body.items():
-            name = f"{prefix}.{k}" if prefix else k
+            name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
             if isinstance(v, dict):
                 table(name, v)
             elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
                 for item in v:
                     lines.append(f"\n[[{name}]]")
                     for ik, iv in item.items():
-                        lines.append(f"{ik} = {_toml_value(iv, f'{name}.{ik}')}")
+                        lines.append(f"{_toml_key(ik)} = {_toml_value(iv, f'{name}.{ik}')}")
 
     table("", data)
     return "\n".join(lines).lstrip("\n") + "\n"

@@ -221,7 +221,8 @@ def _schedule_point(
             for o, deps in interface.feedthrough.items()
             if deps & connected and o in interface.output_names
         }
-    nodes = [f"{n}.{o}" for n in interfaces for o in ft_inputs[n]]
+    owner = {f"{n}.{o}": n for n in interfaces for o in ft_inputs[n]}
+    nodes = list(owner)
     node_set = set(nodes)
     edges: dict[str, set[str]] = {v: set() for v in nodes}
     for c in connections:
@@ -240,7 +241,7 @@ def _schedule_point(
     actions: list[_Action] = []
     for comp in components:
         members = set(comp)
-        owners = list(dict.fromkeys(v.split(".", 1)[0] for v in comp))
+        owners = list(dict.fromkeys(owner[v] for v in comp))
         loop = None
         if len(comp) > 1 or comp[0] in edges[comp[0]]:
             src = [signal_index[s] for u in owners for s in sources[u] if s in members]

@@ -1,21 +1,45 @@
 """System structure: components (FMUs), connections and parameter values, read from
-SSP 1.0 ``.ssd``.
+SSP 1.0 (``.ssd`` files, folders holding one, ``.ssp`` archives).
 
-The plant's ``systems/kite_plant/SystemStructure.ssd`` is the same file that
-libcosim loads. Read are: components with their ``source``, connections between
-connectors, each component's ``ssd:ParameterBindings`` (inline
-``ssd:ParameterValues`` or an ``.ssv`` file beside the ``.ssd``, applied in the
-order given) and the ``ssd:DefaultExperiment``. A scenario's own parameter values
-and ``[run]`` times take precedence over the system's
-(:func:`orchestrator.cosim.scenario.parse_scenario`). An ``.ssp`` archive is read from
-its unpacked copy (once per archive version). What kitecosim cannot honour is an error
-naming the element and the file, never ignored (:func:`check_supported`): a nested
-system, system connectors, signal dictionaries, a connection transformation, a unit
-conversion on a connection, a source that is no file (``proxyfmu://``), a component that
-is no FMU or is model exchange, a parameter mapping, a binding with a ``prefix``,
-system-level bindings, an enumeration or binary value. Annotations are skipped with one
-warning naming their types; layout (geometry, graphical elements) does not change a run
-and is read past. ``docs/ssp-support.md`` is the feature table.
+The plant's ``systems/kite_plant/SystemStructure.ssd`` is the same file that libcosim
+loads. The reader flattens a system into what the master runs: a set of FMU components
+and connections between their variables (:class:`SystemDescription`).
+
+- **Nested systems** (an ``ssd:System`` among the elements, or a component whose source
+  is another ``.ssd`` or ``.ssp``) are flattened: a component ``pump`` of the subsystem
+  ``hydraulics`` is the unit ``hydraulics.pump``, and its variable ``p`` the signal
+  ``hydraulics.pump.p``. A connection through system connectors (a subsystem's, or the
+  system's own) becomes a connection of the two FMU variables at its ends; one output
+  may feed several inputs through them. The top-level system's own connectors are its
+  interface to the outside: in a run nothing drives them (a component input fed only by
+  one keeps its start value, or the value bound to the connector).
+- **ParameterBindings** in every form of SSP 1.0: inline ``ssd:ParameterValues`` or a
+  ``source`` file (``.ssv``; ``sourceBase="component"``: a file inside the component's
+  FMU), on components and on systems (names relative to the system: ``element.variable``,
+  ``subsystem.element.variable``, or a connector of the system, whose value goes to the
+  variables it feeds), with a ``prefix`` prepended to every name and an ``ssd:ParameterMapping``
+  (inline, or an ``.ssm`` file) renaming names and transforming values. Precedence is the
+  standard's: later bindings of an element over earlier ones; a system's over those of
+  its elements (the higher level wins); a component that references another SSD binds
+  after that SSD's own top-level bindings. A name that matches no variable of a system is
+  ignored as the standard says, with one warning naming it
+  (:attr:`SystemDescription.unmatched`); a component's own names are checked against its
+  FMU when the units are built (:func:`orchestrator.cosim.assembly.apply_parameters`).
+  Every value remembers where it was bound (:attr:`SystemDescription.parameter_origins`).
+- **Connections** carry the steps a value takes on its way
+  (:mod:`orchestrator.cosim.ssp_transforms`): the conversion between the units the
+  connectors declare (the file's ``ssd:Units``; none with ``suppressUnitConversion``),
+  then the connection's transformation.
+- The ``ssd:DefaultExperiment``'s start and stop time. A scenario's own parameter values
+  and ``[run]`` times take precedence over the system's
+  (:func:`orchestrator.cosim.scenario.parse_scenario`).
+
+What kitecosim cannot honour is an error naming the element and the file, never ignored
+(:func:`check_supported`): signal dictionaries, a source that is no file (``proxyfmu://``,
+``http://``), a component that is no FMU, SSD or SSP or is model exchange, a binding of
+another MIME type. Annotations are skipped with one warning naming their types; layout
+(geometry, graphical elements) does not change a run and is read past.
+``docs/ssp-support.md`` is the feature table.
 """
 
 from __future__ import annotations
@@ -24,29 +48,66 @@ import dataclasses
 import hashlib
 import math
 import tempfile
+import urllib.parse
 import warnings
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orchestrator.cosim.ssp_transforms import (
+    TRANSFORMATIONS,
+    LinearTransformation,
+    MappingTransformation,
+    Step,
+    UnitDefinition,
+    read_transformation,
+    read_units,
+    unit_conversion,
+)
 from orchestrator.cosim.units import XML_BOOLEANS
 from orchestrator.errors import ScenarioError
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
-_NS = {"ssd": SSD_NS, "ssv": SSV_NS}
+SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
+_NS = {"ssd": SSD_NS, "ssv": SSV_NS, "ssc": SSC_NS, "ssm": SSM_NS}
+SYSTEM_FILE = "SystemStructure.ssd"
+#: the MIME types of components and bindings (SSP 1.0)
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+SSD_TYPE = "application/x-ssp-definition"
+SSP_TYPE = "application/x-ssp-package"
+PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
+PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
+#: the kinds of system connector that take a bound value (a start value of what they feed)
+_BINDABLE_KINDS = frozenset({"input", "parameter", "inout"})
 
 
 @dataclass(frozen=True)
 class Connection:
-    """``source_unit.source_var -> target_unit.target_var``."""
+    """``source_unit.source_var -> target_unit.target_var``, with the steps a value takes
+    on its way (:mod:`~orchestrator.cosim.ssp_transforms`: unit conversions and
+    transformations, in order).
+
+    Attributes
+    ----------
+    units : tuple of (str or None)
+        The units the system declares for the two connectors (None: not declared).
+    suppress_unit_conversion : bool
+        The system asks for no conversion on the way (values passed as they are).
+    origin : str
+        The file and element the connection comes from ("" for a scenario's).
+    """
 
     source_unit: str
     source_var: str
     target_unit: str
     target_var: str
+    steps: tuple[Step, ...] = ()
+    units: tuple[str | None, str | None] = field(default=(None, None), compare=False)
+    suppress_unit_conversion: bool = field(default=False, compare=False)
+    origin: str = field(default="", compare=False)
 
     def __str__(self) -> str:
         return f"{self.source_unit}.{self.source_var} -> {self.target_unit}.{self.target_var}"
@@ -54,13 +115,25 @@ class Connection:
 
 @dataclass
 class SystemDescription:
-    """Components (instance name -> FMU path), connections and bound parameter values.
+    """Components (unit name -> FMU path), connections and bound parameter values.
 
     Attributes
     ----------
     parameters : dict
-        Component -> {variable: value} of its ``ParameterBindings`` (SI, as
-        written; float, int, bool or str by the ``ssv`` type).
+        Unit -> {variable: value} of the ``ParameterBindings`` that apply to it, after
+        precedence (SI as written; float, int, bool or str by the ``ssv`` type: an
+        Enumeration by its item's name, a Binary as hexadecimal text).
+    parameter_origins : dict
+        Unit -> {variable: where its value was bound (file, element, parameter file)}.
+    parameter_units : dict
+        Unit -> {variable: the unit an ``ssv:Real`` gives} where one is given.
+    unmatched : list of str
+        Names of system-level bindings that matched no variable (each with its origin).
+    interface : dict
+        The top-level system's own connectors: name -> kind.
+    files : list of Path
+        Every file read (the .ssd, referenced .ssd, .ssv and .ssm files, FMUs read for
+        parameter sets inside them).
     start_time, stop_time : float or None
         The ``DefaultExperiment`` [s]; None where not given.
     """
@@ -70,6 +143,11 @@ class SystemDescription:
     connections: list[Connection] = field(default_factory=list)
     source: Path | None = None
     parameters: dict[str, dict[str, object]] = field(default_factory=dict)
+    parameter_origins: dict[str, dict[str, str]] = field(default_factory=dict)
+    parameter_units: dict[str, dict[str, str]] = field(default_factory=dict)
+    unmatched: list[str] = field(default_factory=list)
+    interface: dict[str, str] = field(default_factory=dict)
+    files: list[Path] = field(default_factory=list)
     start_time: float | None = None
     stop_time: float | None = None
 
@@ -90,27 +168,40 @@ def _copy(desc: SystemDescription) -> SystemDescription:
         components=dict(desc.components),
         connections=list(desc.connections),
         parameters={name: dict(values) for name, values in desc.parameters.items()},
+        parameter_origins={n: dict(v) for n, v in desc.parameter_origins.items()},
+        parameter_units={n: dict(v) for n, v in desc.parameter_units.items()},
+        unmatched=list(desc.unmatched),
+        interface=dict(desc.interface),
+        files=list(desc.files),
     )
 
 
-def read_ssd(path: Path) -> SystemDescription:
-    """Read an SSP 1.0 SystemStructure.ssd (a file, or a folder holding one).
+def system_file(path: Path) -> Path:
+    """The ``.ssd`` of a system given as a file, a folder holding ``SystemStructure.ssd``,
+    or an ``.ssp`` archive (its unpacked copy)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / SYSTEM_FILE
+    if not path.exists():
+        raise ScenarioError(str(path), "", "no such system file")
+    if path.suffix == ".ssp":
+        path = unpacked_archive(path) / SYSTEM_FILE
+    return path
 
-    A file read before and unchanged since (neither the .ssd nor an .ssv it binds) is
-    not parsed again; every call returns a description of its own.
+
+def read_ssd(path: Path) -> SystemDescription:
+    """Read an SSP 1.0 system (an ``.ssd``, a folder holding one, or an ``.ssp``).
+
+    A system read before and unchanged since (none of the files it was read from) is not
+    parsed again; every call returns a description of its own. Names of system-level
+    bindings that match nothing give one warning.
 
     Raises
     ------
     ScenarioError
         Naming the file and the element for every problem found.
     """
-    path = Path(path)
-    if path.is_dir():
-        path = path / "SystemStructure.ssd"
-    if not path.exists():
-        raise ScenarioError(str(path), "", "no such system file")
-    if path.suffix == ".ssp":
-        path = unpacked_archive(path) / "SystemStructure.ssd"
+    path = system_file(path)
     key = path.resolve()
     cached = _READ.get(key)
     if cached is not None:
@@ -119,9 +210,8 @@ def read_ssd(path: Path) -> SystemDescription:
                 return _copy(cached[1])
         except OSError:
             pass
-    files = [path]
-    desc = _read_ssd(path, files)
-    _READ[key] = (tuple(_version(f) for f in files), desc)
+    desc = _Reader().read(path)
+    _READ[key] = (tuple(_version(f) for f in desc.files), desc)
     return _copy(desc)
 
 
@@ -152,60 +242,476 @@ def unpacked_archive(archive: Path) -> Path:
     return folder
 
 
-def _read_ssd(path: Path, files: list[Path]) -> SystemDescription:
-    root = _parse_xml(path)
-    system = root.find("ssd:System", _NS)
-    if root.tag != f"{{{SSD_NS}}}SystemStructureDescription" or system is None:
-        raise ScenarioError(
-            str(path), "", "not an SSP 1.0 SystemStructureDescription with a System"
-        )
-    skipped = check_supported(path, root)
-    if skipped:
-        warnings.warn(
-            f"{path}: annotations not understood, skipped: {', '.join(sorted(skipped))}",
-            RuntimeWarning,
-            stacklevel=4,
-        )
-    desc = SystemDescription(name=system.get("name", path.stem), source=path)
-    if system.find("ssd:ParameterBindings", _NS) is not None:
-        raise ScenarioError(
-            str(path), f"System {desc.name}", "system-level ParameterBindings are not supported"
-        )
-    for comp in system.findall("ssd:Elements/ssd:Component", _NS):
-        name, source = comp.get("name"), comp.get("source")
-        if not name or not source:
-            raise ScenarioError(str(path), "Component", "needs 'name' and 'source'")
-        if name in desc.components:
-            raise ScenarioError(str(path), f"Component {name}", "duplicate component name")
-        desc.components[name] = (path.parent / source).resolve()
-        values = _bound_values(path, name, comp, files)
-        if values:
-            desc.parameters[name] = values
-    for conn in system.findall("ssd:Connections/ssd:Connection", _NS):
-        keys = ("startElement", "startConnector", "endElement", "endConnector")
-        values = [conn.get(k) for k in keys]
-        if values[1] and values[3] and not (values[0] and values[2]):
-            raise ScenarioError(
-                str(path),
-                f"Connection {values[0] or '(system)'}.{values[1]} -> "
-                f"{values[2] or '(system)'}.{values[3]}",
-                "a connection to the system's own connector is not supported",
+#: an end of a connection: ("leaf", unit, variable) of an FMU component, or ("sys",
+#: system prefix, connector) of a system's own connector ("" is the top-level system)
+_Endpoint = tuple[str, str, str]
+
+
+@dataclass
+class _Scope:
+    """One system as its bindings see it: its prefix in the flat names, its elements
+    (name -> the flat unit name of a component, or the subsystem's scope) and its own
+    connectors (name -> kind)."""
+
+    prefix: str
+    elements: dict[str, str | _Scope] = field(default_factory=dict)
+    connectors: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Hop:
+    """One ``ssd:Connection`` as written, between two endpoints."""
+
+    start: _Endpoint
+    end: _Endpoint
+    transformation: Step | None
+    suppress: bool
+    file: Path
+    origin: str
+
+
+@dataclass
+class _Bound:
+    """One bound value, as read: the name it is bound to, where it comes from, its unit."""
+
+    name: str
+    value: object
+    origin: str
+    unit: str | None = None
+
+
+class _Reader:
+    """One read of a system: the files read, the flat components, the connections as
+    written (hops), connector units, bound values."""
+
+    def __init__(self) -> None:
+        self.files: list[Path] = []
+        self.components: dict[str, Path] = {}
+        self.hops: list[_Hop] = []
+        self.out_hops: dict[_Endpoint, list[_Hop]] = {}
+        self.endpoint_units: dict[_Endpoint, str] = {}
+        self.units: dict[str, UnitDefinition] = {}
+        self.values: dict[str, dict[str, _Bound]] = {}
+        self.unmatched: list[str] = []
+        self.skipped: dict[Path, set[str]] = {}
+
+    # ------------------------------------------------------------------ files
+
+    def read(self, path: Path) -> SystemDescription:
+        root, system = self._system_root(path, "")
+        top = self._system(path, system, "", [path.resolve()])
+        desc = SystemDescription(name=system.get("name", path.stem), source=path)
+        desc.components = dict(self.components)
+        desc.connections = self._flatten()
+        for unit, values in self.values.items():
+            desc.parameters[unit] = {v: b.value for v, b in values.items()}
+            desc.parameter_origins[unit] = {v: b.origin for v, b in values.items()}
+            units = {v: b.unit for v, b in values.items() if b.unit}
+            if units:
+                desc.parameter_units[unit] = units
+        desc.unmatched = list(self.unmatched)
+        desc.interface = dict(top.connectors)
+        desc.files = list(dict.fromkeys(self.files))
+        experiment = root.find("ssd:DefaultExperiment", _NS)
+        if experiment is not None:
+            for attribute in ("startTime", "stopTime"):
+                text = experiment.get(attribute)
+                if text is not None:
+                    value = _number(path, "DefaultExperiment", attribute, text)
+                    setattr(desc, "start_time" if attribute == "startTime" else "stop_time", value)
+        for file, skipped in self.skipped.items():
+            warnings.warn(
+                f"{file}: annotations not understood, skipped: {', '.join(sorted(skipped))}",
+                RuntimeWarning,
+                stacklevel=4,
             )
-        if not all(values):
-            raise ScenarioError(str(path), "Connection", f"needs {', '.join(keys)}")
-        c = Connection(*values)  # type: ignore[arg-type]
-        for unit in (c.source_unit, c.target_unit):
-            if unit not in desc.components:
-                raise ScenarioError(str(path), f"Connection {c}", f"unknown component '{unit}'")
-        desc.connections.append(c)
-    experiment = root.find("ssd:DefaultExperiment", _NS)
-    if experiment is not None:
-        for attribute in ("startTime", "stopTime"):
-            text = experiment.get(attribute)
-            if text is not None:
-                value = _number(path, "DefaultExperiment", attribute, text)
-                setattr(desc, "start_time" if attribute == "startTime" else "stop_time", value)
-    return desc
+        if self.unmatched:
+            warnings.warn(
+                f"{path}: bound values that match no variable of the system, ignored as SSP "
+                f"1.0 says: {'; '.join(self.unmatched)}",
+                RuntimeWarning,
+                stacklevel=4,
+            )
+        return desc
+
+    def _system_root(self, path: Path, where: str) -> tuple[ET.Element, ET.Element]:
+        """The checked root of an .ssd and its System."""
+        self.files.append(path)
+        root = _parse_xml(path)
+        system = root.find("ssd:System", _NS)
+        if root.tag != f"{{{SSD_NS}}}SystemStructureDescription" or system is None:
+            raise ScenarioError(
+                str(path), where, "not an SSP 1.0 SystemStructureDescription with a System"
+            )
+        skipped = check_supported(path, root)
+        if skipped:
+            self.skipped.setdefault(path, set()).update(skipped)
+        for name, unit in read_units(path, root.find("ssd:Units", _NS)).items():
+            known = self.units.get(name)
+            if known is not None and known != unit:
+                raise ScenarioError(
+                    str(path),
+                    f"Units/Unit {name}",
+                    f"defined as {unit} here and as {known} in another "
+                    "file of the system",
+                )
+            self.units[name] = unit
+        return root, system
+
+    def _source(self, path: Path, source: str, where: str) -> Path:
+        """A ``source`` URI resolved against the .ssd (a relative path or a file: URI)."""
+        parsed = urllib.parse.urlparse(source)
+        if parsed.scheme and len(parsed.scheme) > 1 and parsed.scheme != "file":
+            raise ScenarioError(
+                str(path), where, f"source {source!r}: a {parsed.scheme}:// source is not a file"
+            )
+        text = urllib.parse.unquote(parsed.path if parsed.scheme == "file" else source)
+        return (path.parent / text.partition("#")[0]).resolve()
+
+    # ------------------------------------------------------------------ systems
+
+    def _system(
+        self, path: Path, system: ET.Element, prefix: str, stack: list[Path], parent: str = ""
+    ) -> _Scope:
+        """Read one system (and, depth first, the systems in it) at ``prefix``; its
+        bindings are applied after those of its elements (the higher level wins).
+        ``parent``: the label of the enclosing system in the same file."""
+        scope = _Scope(prefix)
+        label = f"{parent}System {system.get('name', '')}".rstrip()
+        for connector in system.findall("ssd:Connectors/ssd:Connector", _NS):
+            name = connector.get("name")
+            if not name:
+                raise ScenarioError(str(path), f"{label}/Connectors", "a Connector needs 'name'")
+            scope.connectors[name] = connector.get("kind", "")
+            self._connector_unit(("sys", prefix, name), connector)
+        elements = system.find("ssd:Elements", _NS)
+        for element in [] if elements is None else list(elements):
+            kind = _local(element)
+            if kind not in ("Component", "System"):
+                continue  # refused or read past by check_supported
+            name = element.get("name")
+            where = f"{label}/{kind} {name or ''}".rstrip()
+            if not name:
+                raise ScenarioError(str(path), where, "needs 'name'")
+            if name in scope.elements:
+                raise ScenarioError(str(path), where, "duplicate element name")
+            if kind == "System":
+                scope.elements[name] = self._system(
+                    path, element, f"{prefix}{name}.", stack, f"{label}/"
+                )
+            else:
+                scope.elements[name] = self._component(path, element, prefix, where, stack)
+        for i, connection in enumerate(system.findall("ssd:Connections/ssd:Connection", _NS)):
+            self._hop(path, scope, connection, f"{label}/Connection[{i}]")
+        self._bind_system(path, system, scope, label, None)
+        return scope
+
+    def _component(
+        self, path: Path, component: ET.Element, prefix: str, where: str, stack: list[Path]
+    ) -> str | _Scope:
+        source = component.get("source")
+        if not source:
+            raise ScenarioError(str(path), where, "needs 'source'")
+        name = component.get("name", "")
+        kind = component.get("type", FMU_TYPE)
+        if kind == FMU_TYPE:
+            flat = prefix + name
+            fmu = self._source(path, source, where)
+            self.components[flat] = fmu
+            for connector in component.findall("ssd:Connectors/ssd:Connector", _NS):
+                self._connector_unit(("leaf", flat, connector.get("name", "")), connector)
+            for bound in self._bindings(path, component, where, fmu):
+                self._set(flat, bound.name, bound)
+            return flat
+        # another SSD or SSP: its top-level system in place of the component
+        file = self._source(path, source, where)
+        fragment = urllib.parse.urlparse(source).fragment
+        if not file.exists():
+            raise ScenarioError(str(path), where, f"no such system file: {file}")
+        if kind == SSP_TYPE or file.suffix == ".ssp":
+            self.files.append(file)
+            file = unpacked_archive(file) / (fragment or SYSTEM_FILE)
+        if file.resolve() in stack:
+            raise ScenarioError(str(path), where, f"{file} includes itself")
+        _, system = self._system_root(file, where)
+        scope = self._system(file, system, f"{prefix}{name}.", [*stack, file.resolve()])
+        # the component's own bindings: as if in the referenced top-level system, after its own
+        self._bind_system(path, component, scope, where, None)
+        return scope
+
+    def _connector_unit(self, endpoint: _Endpoint, connector: ET.Element) -> None:
+        for typed in connector:
+            if _local(typed) == "Real" and typed.get("unit"):
+                self.endpoint_units[endpoint] = typed.get("unit")  # type: ignore[assignment]
+
+    def _endpoint(
+        self, path: Path, scope: _Scope, element: str | None, connector: str, where: str
+    ) -> _Endpoint:
+        if not element:
+            if connector not in scope.connectors:
+                raise ScenarioError(str(path), where, f"the system has no connector '{connector}'")
+            return ("sys", scope.prefix, connector)
+        target = scope.elements.get(element)
+        if target is None:
+            raise ScenarioError(str(path), where, f"unknown component '{element}'")
+        if isinstance(target, str):
+            return ("leaf", target, connector)
+        if connector not in target.connectors:
+            raise ScenarioError(
+                str(path), where, f"system '{element}' has no connector '{connector}'"
+            )
+        return ("sys", target.prefix, connector)
+
+    def _hop(self, path: Path, scope: _Scope, connection: ET.Element, where: str) -> None:
+        keys = ("startElement", "startConnector", "endElement", "endConnector")
+        start_element, start, end_element, end = (connection.get(k) for k in keys)
+        if not start or not end:
+            raise ScenarioError(str(path), where, "needs startConnector and endConnector")
+        label = (
+            f"Connection {start_element or '(system)'}.{start} -> {end_element or '(system)'}.{end}"
+        )
+        hop = _Hop(
+            self._endpoint(path, scope, start_element, start, label),
+            self._endpoint(path, scope, end_element, end, label),
+            read_transformation(path, connection, label),
+            connection.get("suppressUnitConversion", "false").strip() in ("true", "1"),
+            path,
+            label,
+        )
+        self.hops.append(hop)
+        self.out_hops.setdefault(hop.start, []).append(hop)
+
+    def _flatten(self) -> list[Connection]:
+        """Every connection between two FMU variables, through any system connectors,
+        with the unit conversions and transformations on its way."""
+        flat: list[Connection] = []
+        for hop in self.hops:
+            if hop.start[0] == "leaf":
+                unit = self.endpoint_units.get(hop.start)
+                self._walk(hop.start, hop, unit, (), False, {hop.start}, flat)
+        return flat
+
+    def _walk(
+        self,
+        source: _Endpoint,
+        hop: _Hop,
+        unit: str | None,
+        steps: tuple[Step, ...],
+        suppressed: bool,
+        seen: set[_Endpoint],
+        out: list[Connection],
+    ) -> None:
+        end_unit = self.endpoint_units.get(hop.end)
+        if not hop.suppress and unit and end_unit and unit != end_unit:
+            conversion = unit_conversion(hop.file, hop.origin, self.units, unit, end_unit)
+            if conversion is not None:
+                steps = (*steps, conversion)
+        if hop.transformation is not None:
+            steps = (*steps, hop.transformation)
+        suppressed = suppressed or hop.suppress
+        unit = end_unit or unit
+        if hop.end[0] == "leaf":
+            out.append(
+                Connection(
+                    source[1],
+                    source[2],
+                    hop.end[1],
+                    hop.end[2],
+                    steps,
+                    (self.endpoint_units.get(source), end_unit),
+                    suppressed,
+                    f"{hop.file}: {hop.origin}",
+                )
+            )
+            return
+        if hop.end in seen:
+            raise ScenarioError(
+                str(hop.file), hop.origin, "the connections through system connectors form a cycle"
+            )
+        for following in self.out_hops.get(hop.end, []):
+            self._walk(source, following, unit, steps, suppressed, seen | {hop.end}, out)
+
+    # ------------------------------------------------------------------ bindings
+
+    def _set(self, unit: str, variable: str, bound: _Bound) -> None:
+        self.values.setdefault(unit, {})[variable] = bound
+
+    def _bind_system(
+        self, path: Path, element: ET.Element, scope: _Scope, where: str, fmu: Path | None
+    ) -> None:
+        """Apply the bindings of a system (or of a component referencing one) in ``scope``."""
+        for bound in self._bindings(path, element, where, fmu):
+            targets = self._resolve(path, scope, bound)
+            if not targets:
+                self.unmatched.append(f"{bound.name} ({bound.origin})")
+            for unit, variable in targets:
+                self._set(unit, variable, bound)
+
+    def _resolve(self, path: Path, scope: _Scope, bound: _Bound) -> list[tuple[str, str]]:
+        """The (unit, variable) pairs a system-level name binds: ``element.variable``, a
+        subsystem's names behind its name and a dot, or a connector of the system (the
+        inputs and parameters it feeds)."""
+        name = bound.name
+        if name in scope.connectors:
+            kind = scope.connectors[name]
+            if kind not in _BINDABLE_KINDS:
+                raise ScenarioError(
+                    str(path),
+                    bound.origin,
+                    f"'{name}' is a connector of kind {kind!r}: only input, parameter and "
+                    "inout connectors take a bound value",
+                )
+            return self._fed(("sys", scope.prefix, name), set())
+        for element in sorted(scope.elements, key=len, reverse=True):
+            if name.startswith(element + ".") and len(name) > len(element) + 1:
+                rest = name[len(element) + 1 :]
+                target = scope.elements[element]
+                if isinstance(target, str):
+                    return [(target, rest)]
+                return self._resolve(path, target, dataclasses.replace(bound, name=rest))
+        return []
+
+    def _fed(self, endpoint: _Endpoint, seen: set[_Endpoint]) -> list[tuple[str, str]]:
+        """The FMU variables a system connector feeds (through further connectors)."""
+        fed = []
+        for hop in self.out_hops.get(endpoint, []):
+            if hop.end[0] == "leaf":
+                fed.append((hop.end[1], hop.end[2]))
+            elif hop.end not in seen:
+                fed += self._fed(hop.end, seen | {endpoint})
+        return fed
+
+    def _bindings(
+        self, path: Path, element: ET.Element, where: str, fmu: Path | None
+    ) -> list[_Bound]:
+        """The values of an element's ParameterBindings in order, names with their
+        ``prefix`` and after their ``ParameterMapping`` (``fmu``: the component's FMU,
+        the base of ``sourceBase="component"``)."""
+        found: list[_Bound] = []
+        bindings = element.findall("ssd:ParameterBindings/ssd:ParameterBinding", _NS)
+        for i, binding in enumerate(bindings):
+            label = f"{where}/ParameterBinding[{i}]"
+            kind = binding.get("type", PARAMETER_SET_TYPE)
+            if kind != PARAMETER_SET_TYPE:
+                raise ScenarioError(
+                    str(path), label, f"type {kind!r}: only {PARAMETER_SET_TYPE} is supported"
+                )
+            inline = binding.find("ssd:ParameterValues", _NS)
+            source = binding.get("source")
+            if inline is not None and source:
+                raise ScenarioError(str(path), label, "has both 'source' and ParameterValues")
+            if inline is not None:
+                values_file, parameter_set = path, inline.find("ssv:ParameterSet", _NS)
+                if parameter_set is None:
+                    raise ScenarioError(str(path), label, "no ssv:ParameterSet")
+            elif source:
+                values_file, parameter_set = self._load(
+                    path, binding, label, fmu, f"{{{SSV_NS}}}ParameterSet"
+                )
+            else:
+                raise ScenarioError(str(path), label, "needs 'source' or ParameterValues")
+            prefix = binding.get("prefix", "")
+            mapping = self._mapping(path, binding, label, fmu)
+            origin = f"{path.name} {label}" + (
+                f" ({values_file.name})" if values_file != path else ""
+            )
+            for name, value, unit in _parameters(values_file, label, parameter_set):
+                name = prefix + name
+                for target, transformation in mapping.get(name, [(name, None)]):
+                    if transformation is not None:
+                        value_where = f"{label}/ParameterMapping {name} -> {target}"
+                        mapped = _transform_value(path, value_where, transformation, value)
+                    else:
+                        mapped = value
+                    found.append(_Bound(target, mapped, origin, unit))
+        return found
+
+    def _load(
+        self, path: Path, element: ET.Element, where: str, fmu: Path | None, tag: str
+    ) -> tuple[Path, ET.Element]:
+        """The root of the file an element's ``source`` names (``sourceBase`` SSD: beside
+        the .ssd; component: inside the component's FMU), which must be a ``tag``."""
+        source = element.get("source", "")
+        base = element.get("sourceBase", "SSD")
+        if base not in ("SSD", "component"):
+            raise ScenarioError(str(path), where, f"sourceBase {base!r}: not SSD or component")
+        if base == "component":
+            if fmu is None:
+                raise ScenarioError(
+                    str(path), where, "sourceBase 'component' needs an FMU component"
+                )
+            if "://" in source:
+                raise ScenarioError(str(path), where, f"source {source!r} is not inside the FMU")
+            self.files.append(fmu)
+            label = Path(f"{fmu}!/{source}")
+            try:
+                with zipfile.ZipFile(fmu) as zipped:
+                    root = ET.fromstring(zipped.read(source.lstrip("/")))
+            except (OSError, KeyError, zipfile.BadZipFile) as exc:
+                raise ScenarioError(str(path), where, f"cannot read {label}: {exc}") from exc
+            except ET.ParseError as exc:
+                raise ScenarioError(str(label), "", f"not valid XML: {exc}") from exc
+            file = label
+        else:
+            file = self._source(path, source, where)
+            if not file.is_file():
+                raise ScenarioError(str(path), where, f"no such parameter file: {file}")
+            self.files.append(file)
+            root = _parse_xml(file)
+        if root.tag != tag:
+            raise ScenarioError(
+                str(file),
+                where,
+                f"not an SSP 1.0 {tag.rpartition('}')[2]} (the root is "
+                f"{root.tag.rpartition('}')[2]})",
+            )
+        return file, root
+
+    def _mapping(
+        self, path: Path, binding: ET.Element, where: str, fmu: Path | None
+    ) -> dict[str, list[tuple[str, Step | None]]]:
+        """A binding's ParameterMapping: source name -> [(target name, transformation)]."""
+        element = binding.find("ssd:ParameterMapping", _NS)
+        if element is None:
+            return {}
+        label = f"{where}/ParameterMapping"
+        kind = element.get("type", PARAMETER_MAPPING_TYPE)
+        if kind != PARAMETER_MAPPING_TYPE:
+            raise ScenarioError(
+                str(path), label, f"type {kind!r}: only {PARAMETER_MAPPING_TYPE} is supported"
+            )
+        if element.get("source"):
+            file, mapping = self._load(path, element, label, fmu, f"{{{SSM_NS}}}ParameterMapping")
+        else:
+            file, mapping = path, element.find("ssm:ParameterMapping", _NS)  # type: ignore[assignment]
+            if mapping is None:
+                raise ScenarioError(str(path), label, "needs 'source' or an ssm:ParameterMapping")
+        entries: dict[str, list[tuple[str, Step | None]]] = {}
+        for i, entry in enumerate(mapping.findall("ssm:MappingEntry", _NS)):
+            entry_where = f"{label}/MappingEntry[{i}]"
+            source, target = entry.get("source"), entry.get("target")
+            if not source or not target:
+                raise ScenarioError(str(file), entry_where, "needs 'source' and 'target'")
+            transformation = read_transformation(file, entry, entry_where)
+            entries.setdefault(source, []).append((target, transformation))
+        return entries
+
+
+def _transform_value(path: Path, where: str, step: Step, value: object) -> object:
+    """A bound value through a mapping entry's transformation."""
+    if isinstance(step, LinearTransformation):
+        if not isinstance(value, float):
+            raise ScenarioError(
+                str(path), where, f"a LinearTransformation of {value!r}: not a Real"
+            )
+        return step.apply(value)
+    assert isinstance(step, MappingTransformation)
+    expected = {"Boolean": bool, "Integer": int, "Enumeration": str}[step.kind]
+    if type(value) is not expected:
+        raise ScenarioError(
+            str(path), where, f"a {step.kind}MappingTransformation of {value!r}: not a {step.kind}"
+        )
+    return step.apply(value)
 
 
 #: elements that do not change what runs (layout): read past
@@ -218,24 +724,24 @@ _CONNECTOR_TYPES = frozenset({"Real", "Integer", "Boolean", "String", "Enumerati
 #: what each element may hold, as kitecosim reads it
 _CHILDREN = {
     "SystemStructureDescription": {"System", "Enumerations", "Units", "DefaultExperiment"},
-    "System": {"Elements", "Connections", "ParameterBindings"},
-    "Elements": {"Component"},
+    "System": {"Connectors", "Elements", "Connections", "ParameterBindings"},
+    "Elements": {"Component", "System"},
     "Component": {"Connectors", "ParameterBindings"},
     "Connectors": {"Connector"},
     "Connector": _CONNECTOR_TYPES,
     "Connections": {"Connection"},
-    "Connection": set(),
+    "Connection": set(TRANSFORMATIONS),
+    "LinearTransformation": set(),
+    "BooleanMappingTransformation": {"MapEntry"},
+    "IntegerMappingTransformation": {"MapEntry"},
+    "EnumerationMappingTransformation": {"MapEntry"},
+    "MapEntry": set(),
     "DefaultExperiment": set(),
 }
 #: why an element kitecosim does not run is refused
 _REFUSED = {
-    "System": "a nested system is not supported (flatten it into one system)",
     "SignalDictionaries": "signal dictionaries are not supported",
     "SignalDictionaryReference": "signal dictionaries are not supported",
-    "LinearTransformation": "connection transformations are not supported",
-    "BooleanMappingTransformation": "connection transformations are not supported",
-    "IntegerMappingTransformation": "connection transformations are not supported",
-    "EnumerationMappingTransformation": "connection transformations are not supported",
 }
 
 
@@ -258,19 +764,12 @@ def check_supported(path: Path, root: ET.Element) -> set[str]:
                 continue
             if child_name in _LAYOUT or name in ("Enumerations", "Units", "ParameterBindings"):
                 continue  # layout; definitions; bindings (checked where they are read)
-            if child_name in _REFUSED and not (name == "SystemStructureDescription"):
+            if child_name in _REFUSED:
                 raise ScenarioError(str(path), label, _REFUSED[child_name])
-            if child_name == "Connectors" and name == "System" and len(child):
-                raise ScenarioError(
-                    str(path), label, "system connectors are not supported (a system's own "
-                    "inputs and outputs: connect its components directly)"
-                )
             if child_name not in _CHILDREN.get(name, set()) and name != "Connector":
                 raise ScenarioError(str(path), label, "not an element kitecosim reads")
             if child_name == "Component":
                 _check_component(path, child, label)
-            if child_name == "Connection":
-                _check_connection(path, child, label, root)
             walk(child, label)
 
     walk(root, "")
@@ -278,9 +777,11 @@ def check_supported(path: Path, root: ET.Element) -> set[str]:
 
 
 def _check_component(path: Path, component: ET.Element, where: str) -> None:
-    kind = component.get("type", "application/x-fmu-sharedlibrary")
-    if kind != "application/x-fmu-sharedlibrary":
-        raise ScenarioError(str(path), where, f"type {kind!r}: only FMU components are supported")
+    kind = component.get("type", FMU_TYPE)
+    if kind not in (FMU_TYPE, SSD_TYPE, SSP_TYPE):
+        raise ScenarioError(
+            str(path), where, f"type {kind!r}: only FMU, SSD and SSP components are supported"
+        )
     if component.get("implementation", "CoSimulation") == "ModelExchange":
         raise ScenarioError(str(path), where, "implementation 'ModelExchange' is not supported")
     source = component.get("source", "")
@@ -288,35 +789,6 @@ def _check_component(path: Path, component: ET.Element, where: str) -> None:
     if scheme and scheme != "file":
         raise ScenarioError(
             str(path), where, f"source {source!r}: a {scheme}:// source is not a file we can load"
-        )
-
-
-def _connector_unit(root: ET.Element, element: str | None, connector: str | None) -> str | None:
-    """The unit an .ssd declares for a component's connector (ssc:Real unit), if any."""
-    for component in root.iterfind("ssd:System/ssd:Elements/ssd:Component", _NS):
-        if component.get("name") != element:
-            continue
-        for item in component.iterfind("ssd:Connectors/ssd:Connector", _NS):
-            if item.get("name") == connector:
-                for typed in item:
-                    if _local(typed) == "Real":
-                        return typed.get("unit")
-    return None
-
-
-def _check_connection(path: Path, connection: ET.Element, where: str, root: ET.Element) -> None:
-    """A connection whose ends declare different units needs a conversion: refused unless
-    the file asks for none (``suppressUnitConversion="true"``)."""
-    if connection.get("suppressUnitConversion", "false") in ("true", "1"):
-        return
-    start = _connector_unit(root, connection.get("startElement"), connection.get("startConnector"))
-    end = _connector_unit(root, connection.get("endElement"), connection.get("endConnector"))
-    if start and end and start != end:
-        raise ScenarioError(
-            str(path),
-            where,
-            f"the units differ ({start} -> {end}): unit conversion is not supported (set "
-            "suppressUnitConversion=\"true\" to pass the values as they are)",
         )
 
 
@@ -339,46 +811,22 @@ def _number(path: Path, element: str, attribute: str, text: str) -> float:
     return value
 
 
-def _bound_values(
-    path: Path, component: str, element: ET.Element, files: list[Path]
-) -> dict[str, object]:
-    """{variable: value} of a component's ParameterBindings, later bindings winning (the
-    .ssv files read are added to ``files``)."""
-    values: dict[str, object] = {}
-    for i, binding in enumerate(element.findall("ssd:ParameterBindings/ssd:ParameterBinding", _NS)):
-        where = f"Component {component} ParameterBinding[{i}]"
-        if binding.get("prefix"):
-            raise ScenarioError(str(path), where, "a 'prefix' is not supported")
-        if binding.find("ssd:ParameterMapping", _NS) is not None:
-            raise ScenarioError(str(path), where, "a ParameterMapping is not supported")
-        inline = binding.find("ssd:ParameterValues", _NS)
-        source = binding.get("source")
-        if inline is not None and source:
-            raise ScenarioError(str(path), where, "has both 'source' and ParameterValues")
-        if inline is not None:
-            values_file, parameter_set = path, inline.find("ssv:ParameterSet", _NS)
-        elif source:
-            values_file = (path.parent / source).resolve()
-            if not values_file.is_file():
-                raise ScenarioError(str(path), where, f"no such parameter file: {values_file}")
-            files.append(values_file)
-            parameter_set = _parse_xml(values_file)
-            if parameter_set.tag != f"{{{SSV_NS}}}ParameterSet":
-                parameter_set = None
-        else:
-            raise ScenarioError(str(path), where, "needs 'source' or ParameterValues")
-        if parameter_set is None:
-            raise ScenarioError(str(values_file), where, "no ssv:ParameterSet")
-        for parameter in parameter_set.findall("ssv:Parameters/ssv:Parameter", _NS):
-            name = parameter.get("name")
-            if not name:
-                raise ScenarioError(str(values_file), where, "a Parameter needs 'name'")
-            values[name] = _parameter_value(values_file, f"{where} {name}", parameter)
-    return values
+def _parameters(
+    path: Path, where: str, parameter_set: ET.Element
+) -> list[tuple[str, object, str | None]]:
+    """(name, value, unit) of every ``ssv:Parameter`` of a parameter set, in order."""
+    found = []
+    for parameter in parameter_set.findall("ssv:Parameters/ssv:Parameter", _NS):
+        name = parameter.get("name")
+        if not name:
+            raise ScenarioError(str(path), where, "a Parameter needs 'name'")
+        found.append((name, *_parameter_value(path, f"{where} {name}", parameter)))
+    return found
 
 
-def _parameter_value(path: Path, where: str, parameter: ET.Element) -> object:
-    """The value of one ``ssv:Parameter`` (Real, Integer, Boolean or String)."""
+def _parameter_value(path: Path, where: str, parameter: ET.Element) -> tuple[object, str | None]:
+    """(value, unit) of one ``ssv:Parameter``: a Real (with its unit, if it says), Integer,
+    Boolean, String, Enumeration (its item's name) or Binary (hexadecimal text)."""
     for typed in parameter:
         kind = typed.tag.rpartition("}")[2]
         if typed.tag.partition("}")[0] != "{" + SSV_NS:
@@ -387,17 +835,37 @@ def _parameter_value(path: Path, where: str, parameter: ET.Element) -> object:
         if text is None:
             raise ScenarioError(str(path), where, f"ssv:{kind} needs 'value'")
         if kind == "Real":
-            return _number(path, where, "value", text)
+            return _number(path, where, "value", text), typed.get("unit")
         if kind == "Integer":
             try:
-                return int(text)
+                return int(text), None
             except ValueError:
                 raise ScenarioError(str(path), where, f"not an integer: {text!r}") from None
         if kind == "Boolean":
             if text.strip() not in XML_BOOLEANS:
                 raise ScenarioError(str(path), where, f"not a boolean: {text!r}")
-            return XML_BOOLEANS[text.strip()]
-        if kind == "String":
-            return text
+            return XML_BOOLEANS[text.strip()], None
+        if kind in ("String", "Enumeration"):
+            return text, None
+        if kind == "Binary":
+            try:
+                bytes.fromhex(text)
+            except ValueError:
+                raise ScenarioError(str(path), where, f"not hexadecimal: {text!r}") from None
+            return text, None
         raise ScenarioError(str(path), where, f"ssv:{kind} values are not supported")
-    raise ScenarioError(str(path), where, "no value (ssv:Real, Integer, Boolean or String)")
+    raise ScenarioError(str(path), where, "no value (ssv:Real, Integer, Boolean, String, ...)")
+
+
+__all__ = [
+    "Connection",
+    "SSC_NS",
+    "SSD_NS",
+    "SSM_NS",
+    "SSV_NS",
+    "SystemDescription",
+    "check_supported",
+    "read_ssd",
+    "system_file",
+    "unpacked_archive",
+]

@@ -71,6 +71,7 @@ from orchestrator.cosim.function_unit import FunctionUnit
 from orchestrator.cosim.master import Master
 from orchestrator.cosim.scenario import Scenario
 from orchestrator.cosim.ssp import SSC_NS, SSD_NS, SSV_NS, Connection
+from orchestrator.cosim.ssp_transforms import UnitDefinition
 from orchestrator.cosim.units import Variable, integer_range
 from orchestrator.errors import InvalidValueError, ScenarioError
 
@@ -91,65 +92,8 @@ SYSTEM_FILE = "SystemStructure.ssd"
 #: the kind of an FMI variable (:attr:`Variable.kind`) -> its ``ssc`` connector and
 #: ``ssv`` value element (an Enumeration, of kind integer, is told apart by its type)
 _SSP_TYPES = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
-#: the SI base units of FMI's and SSP's BaseUnit, in the order the XSD lists them
-BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 #: the range of ``xs:int``, the type of ``ssv:Integer``'s value
 _XS_INT = integer_range("Int32")
-
-
-@dataclass(frozen=True)
-class UnitDefinition:
-    """One ``ssc:Unit``: a value ``v`` in it is ``factor * v + offset`` in the SI base
-    units ``kg^kg m^m s^s A^A K^K mol^mol cd^cd rad^rad`` (FMI's and SSP's BaseUnit).
-
-    Attributes
-    ----------
-    kg, m, s, A, K, mol, cd, rad : int
-        The exponent of each base unit.
-    factor : float
-        [base units / unit].
-    offset : float
-        [base units].
-    """
-
-    kg: int = 0
-    m: int = 0
-    s: int = 0
-    A: int = 0  # noqa: N815 - the SI symbol, as FMI and SSP name the attribute
-    K: int = 0  # noqa: N815 - the SI symbol, as FMI and SSP name the attribute
-    mol: int = 0
-    cd: int = 0
-    rad: int = 0
-    factor: float = 1.0
-    offset: float = 0.0
-
-    @classmethod
-    def of(cls, base_unit: object) -> UnitDefinition:
-        """The definition of an fmpy ``BaseUnit`` (or anything with its attributes)."""
-        exponents = {name: int(getattr(base_unit, name)) for name in BASE_UNITS}
-        return cls(
-            **exponents,
-            factor=float(base_unit.factor),  # type: ignore[attr-defined]
-            offset=float(base_unit.offset),  # type: ignore[attr-defined]
-        )
-
-    def attributes(self) -> dict[str, str]:
-        """The ``ssc:BaseUnit`` attributes that differ from the schema's defaults."""
-        out = {name: str(getattr(self, name)) for name in BASE_UNITS if getattr(self, name)}
-        if self.factor != 1.0:
-            out["factor"] = repr(self.factor)
-        if self.offset != 0.0:
-            out["offset"] = repr(self.offset)
-        return out
-
-    def __str__(self) -> str:
-        """``kg m2 s-3 (factor 1.0, offset 0.0)``: the exponents that are not 0 (``1``: none)."""
-        powers = [
-            name if power == 1 else f"{name}{power}"
-            for name in BASE_UNITS
-            if (power := getattr(self, name))
-        ]
-        return f"{' '.join(powers) or '1'} (factor {self.factor!r}, offset {self.offset!r})"
 
 
 @dataclass(frozen=True)

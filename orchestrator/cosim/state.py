@@ -8,6 +8,7 @@ input buffers. The arrays are allocated once; native kernels point into them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -15,6 +16,7 @@ import numpy as np
 from orchestrator.cosim.loops import LoopMember, LoopState
 from orchestrator.cosim.schedule import Plan
 from orchestrator.cosim.ssp import Connection
+from orchestrator.cosim.ssp_transforms import Step, apply_steps
 from orchestrator.cosim.units import Unit
 
 
@@ -42,6 +44,10 @@ class SystemState:
         The algebraic loops of the plan, with their solver state.
     text_links : list of Connection
         String and Binary connections, passed by name before every step (outside ``y``).
+    input_steps : dict of str to list
+        Per unit with transformed connected inputs: (position in its inputs, the steps of
+        the connection: unit conversions and transformations), applied as the inputs are
+        set (:meth:`input_setter`; on the Python path only).
     retried_steps : int
         Steps rejected by a unit and redone in halves so far.
     """
@@ -57,13 +63,19 @@ class SystemState:
     loops: list[LoopState] = field(default_factory=list)
     retried_steps: int = 0
     text_links: list[Connection] = field(default_factory=list)
+    input_steps: dict[str, list[tuple[int, tuple[Step, ...]]]] = field(default_factory=dict)
 
     @classmethod
     def build(
-        cls, units: dict[str, Unit], plan: Plan, text_links: list[Connection] | None = None
+        cls,
+        units: dict[str, Unit],
+        plan: Plan,
+        text_links: list[Connection] | None = None,
+        signal_links: list[Connection] | None = None,
     ) -> SystemState:
         """Allocate the buffers of ``plan`` for ``units``; ``text_links`` are the String
-        and Binary connections."""
+        and Binary connections, ``signal_links`` the others (those with steps on their
+        way give :attr:`input_steps`)."""
         y = np.zeros(plan.n_signals)
         names = plan.names
         inputs = plan.inputs
@@ -78,6 +90,10 @@ class SystemState:
             in_slope={n: np.zeros(len(inputs[n])) for n in names},
             text_links=list(text_links or []),
         )
+        for c in signal_links or []:
+            if c.steps:
+                position = inputs[c.target_unit].index(c.target_var)
+                state.input_steps.setdefault(c.target_unit, []).append((position, c.steps))
         state.loops = [
             LoopState(
                 units=loop.units,
@@ -107,11 +123,27 @@ class SystemState:
             if not changed:
                 return
 
+    def input_setter(self, name: str) -> Callable[[np.ndarray], None]:
+        """Unit ``name``'s ``set_inputs``; for a unit with transformed inputs, one that
+        first takes each of them through its connection's steps, in the buffer (which
+        then holds the inputs as the unit got them)."""
+        set_inputs = self.units[name].set_inputs
+        transformed = self.input_steps.get(name)
+        if not transformed:
+            return set_inputs
+
+        def set_transformed_inputs(values: np.ndarray) -> None:
+            for position, steps in transformed:
+                values[position] = apply_steps(steps, float(values[position]))
+            set_inputs(values)
+
+        return set_transformed_inputs
+
     def loop_member(self, name: str) -> LoopMember:
         """Unit ``name``'s calls and buffers as a loop solve uses them (a ``LoopMember``)."""
         unit = self.units[name]
         return (
-            unit.set_inputs,
+            self.input_setter(name),
             self.in_index[name],
             self.in_buf[name],
             unit.get_outputs,

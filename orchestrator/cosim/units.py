@@ -29,6 +29,7 @@ not connected; they are read with ``get_value`` for recording.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -73,6 +74,24 @@ def kind_of(type_name: str) -> str:
     """The kind (``real``, ``integer``, ``boolean``, ``string``, ``binary``, ``clock``) of
     an FMI variable type name; ``unknown`` for a name FMI does not define."""
     return TYPE_KINDS.get(type_name, "unknown")
+
+
+def split_signal(signal: str, unit_names: Collection[str]) -> tuple[str, str]:
+    """(unit, variable) of a signal ``unit.variable``. Variable names may hold dots
+    (``body.frame_a.r``), and so may the names of units flattened from nested SSP systems
+    (``hydraulics.pump``): the unit is the text before the first dot if a unit has that
+    name, else the longest unit name followed by a dot, else the text before the first dot
+    (an unknown unit, for the caller to name)."""
+    unit, _, variable = signal.partition(".")
+    if unit in unit_names:
+        return unit, variable
+    best = ""
+    for name in unit_names:
+        if len(name) > len(best) and signal.startswith(name + "."):
+            best = name
+    if best:
+        return best, signal[len(best) + 1 :]
+    return unit, variable
 
 
 def not_settable(var: Variable) -> str | None:

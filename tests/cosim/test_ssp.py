@@ -113,14 +113,18 @@ def test_scenario_takes_the_system_values_under_its_own(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("edit", "problem"),
     [
-        (("<ssd:ParameterBinding>", '<ssd:ParameterBinding prefix="x.">'), "prefix"),
         (
             ("</ssd:ParameterValues>", "</ssd:ParameterValues><ssd:ParameterMapping/>"),
-            "ParameterMapping",
+            "ParameterMapping: needs 'source' or an ssm:ParameterMapping",
+        ),
+        (
+            ("<ssd:ParameterBinding>", '<ssd:ParameterBinding type="text/csv">'),
+            "type 'text/csv'",
         ),
         (('<ssv:Real value="1.0"/>', '<ssv:Real value="fast"/>'), "not a finite number"),
         (('<ssv:Real value="1.0"/>', '<ssv:Real value="nan"/>'), "not a finite number"),
-        (('<ssv:Real value="1.0"/>', '<ssv:Enumeration value="1"/>'), "not supported"),
+        (('<ssv:Real value="1.0"/>', '<ssv:Complex value="1"/>'), "ssv:Complex values are not"),
+        (('<ssv:Real value="1.0"/>', '<ssv:Binary value="xyz"/>'), "not hexadecimal"),
         (('<ssv:Integer value="3"/>', '<ssv:Integer value="3.5"/>'), "not an integer"),
         (("<ssd:ParameterBinding>", '<ssd:ParameterBinding source="none.ssv">'), "both"),
         (('stopTime="36.35"', 'stopTime="soon"'), "DefaultExperiment stopTime"),

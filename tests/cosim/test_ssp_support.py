@@ -86,35 +86,10 @@ def test_an_ssp_archive_runs_as_its_folder(typed: Path, tmp_path: Path) -> None:
     ("old", "new", "element", "problem"),
     [
         (
-            "</ssd:Elements>",
-            '<ssd:System name="inner"><ssd:Elements/></ssd:System></ssd:Elements>',
-            "System inner",
-            "nested system",
-        ),
-        (
-            "<ssd:Elements>",
-            '<ssd:Connectors><ssd:Connector name="x" kind="input"><ssc:Real/></ssd:Connector>'
-            "</ssd:Connectors><ssd:Elements>",
-            "Connectors",
-            "system connectors",
-        ),
-        (
-            'startElement="a" ',
-            "",
-            "(system).real_out",
-            "the system's own connector",
-        ),
-        (
-            'endConnector="real_in"/>',
-            'endConnector="real_in"><ssc:LinearTransformation factor="2"/></ssd:Connection>',
-            "LinearTransformation",
-            "connection transformations",
-        ),
-        (
             'type="application/x-fmu-sharedlibrary"',
-            'type="application/x-ssp-package"',
+            'type="application/x-modelica"',
             "Component a",
-            "only FMU components",
+            "only FMU, SSD and SSP components",
         ),
         (
             'type="application/x-fmu-sharedlibrary"',
@@ -135,17 +110,56 @@ def test_an_ssp_archive_runs_as_its_folder(typed: Path, tmp_path: Path) -> None:
             "signal",
         ),
         ("<ssd:Connections>", "<ssd:Shortcuts/><ssd:Connections>", "Shortcuts", "not an element"),
+        (
+            'startElement="a" ',
+            "",
+            "Connection (system).real_out -> b.real_in",
+            "the system has no connector 'real_out'",
+        ),
+        (
+            'endConnector="real_in"/>',
+            'endConnector="real_in"><ssc:LinearTransformation factor="x"/></ssd:Connection>',
+            "LinearTransformation factor",
+            "not a finite number",
+        ),
+        (
+            'endConnector="real_in"/>',
+            'endConnector="real_in"><ssc:IntegerMappingTransformation/></ssd:Connection>',
+            "IntegerMappingTransformation",
+            "needs at least one MapEntry",
+        ),
+        (
+            "</ssd:Elements>",
+            '<ssd:Component name="s" source="sub.ssd" type="application/x-ssp-definition"/>'
+            "</ssd:Elements>",
+            "Component s",
+            "no such system file",
+        ),
+        (
+            "<ssd:ParameterBindings>",
+            '<ssd:ParameterBindings><ssd:ParameterBinding source="https://example.org/p.ssv"/>',
+            "ParameterBinding[0]",
+            "https:// source is not a file",
+        ),
+        (
+            "<ssd:ParameterBindings>",
+            '<ssd:ParameterBindings><ssd:ParameterBinding source="p.ssv" sourceBase="fmu"/>',
+            "ParameterBinding[0]",
+            "sourceBase 'fmu'",
+        ),
     ],
     ids=[
-        "nested-system",
-        "system-connectors",
-        "system-connection",
-        "transformation",
         "not-an-fmu",
         "model-exchange",
         "proxyfmu",
         "signal-dictionary",
         "unknown",
+        "no-such-system-connector",
+        "bad-linear-factor",
+        "empty-mapping",
+        "missing-referenced-ssd",
+        "http-parameter-source",
+        "bad-source-base",
     ],
 )
 def test_what_a_run_cannot_honour_is_refused_naming_element_and_file(
@@ -162,15 +176,25 @@ def test_what_a_run_cannot_honour_is_refused_naming_element_and_file(
     assert "\n" not in message
 
 
-def test_connector_units_that_differ_are_refused_unless_conversion_is_suppressed(
+def test_connector_units_that_cannot_convert_are_refused_unless_suppressed(
     typed: Path, tmp_path: Path
 ) -> None:
-    """a.real_out [m] -> b.real_in [km] needs a conversion: refused naming both units;
-    with suppressUnitConversion="true" the values pass as they are (and the run runs)."""
+    """a.real_out [m] -> b.real_in [km]: with no ssd:Units defining them, refused naming
+    the unit; defined, of different dimensions (m -> s), refused naming both; with
+    suppressUnitConversion="true" the values pass as they are."""
     path = two_units(tmp_path, typed, real_unit="m")
     text = path.read_text().replace('<ssc:Real unit="m"/>', '<ssc:Real unit="km"/>', 2)
     path.write_text(text.replace('<ssc:Real unit="km"/>', '<ssc:Real unit="m"/>', 1))
-    with pytest.raises(ScenarioError, match=r"units differ \(m -> km\)"):
+    with pytest.raises(ScenarioError, match=r"unit 'm' is not defined.*from m to km"):
+        read_ssd(path)
+    units = (
+        '<ssd:Units><ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit>'
+        '<ssc:Unit name="km"><ssc:BaseUnit s="1" factor="1000"/></ssc:Unit></ssd:Units>'
+    )
+    path.write_text(
+        path.read_text().replace("<ssd:DefaultExperiment", units + "<ssd:DefaultExperiment")
+    )
+    with pytest.raises(ScenarioError, match=r"m \(m \(factor.*and km \(s .*not of the same"):
         read_ssd(path)
     path.write_text(
         path.read_text().replace(
@@ -178,6 +202,38 @@ def test_connector_units_that_differ_are_refused_unless_conversion_is_suppressed
         )
     )
     assert read_ssd(path).connections == [Connection("a", "real_out", "b", "real_in")]
+
+
+def test_what_the_system_asks_of_a_connection_that_its_ends_cannot_take_is_refused(
+    typed: Path, tmp_path: Path
+) -> None:
+    """A transformation is checked against the two FMU variables when the units are built:
+    a BooleanMapping between Reals, an Enumeration item that does not exist; and a
+    connector unit that contradicts the FMU variable's."""
+    path = two_units(tmp_path, typed)
+    text = path.read_text()
+    real = 'startConnector="real_out" endElement="b" endConnector="real_in"/>'
+    enum = 'startConnector="enum_out" endElement="b" endConnector="enum_in">'
+    cases = [
+        (
+            real.replace("/>", ">"),
+            '<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/>'
+            "</ssc:BooleanMappingTransformation>",
+            "real_out -> b.real_in: BooleanMappingTransformation does not apply to Real -> Real",
+        ),
+        (
+            enum,
+            '<ssc:EnumerationMappingTransformation><ssc:MapEntry source="off" target="on"/>'
+            "</ssc:EnumerationMappingTransformation>",
+            "enum_out -> b.enum_in: 'on' is no item of enum_in's Enumeration",
+        ),
+    ]
+    for connection, transformation, problem in cases:
+        path.write_text(text.replace(real, f"{connection}{transformation}</ssd:Connection>"))
+        scenario = scenario_on(tmp_path / "run", path)
+        with pytest.raises(ScenarioError) as caught:
+            Master(load_scenario(scenario))
+        assert problem in str(caught.value), str(caught.value)
 
 
 def test_annotations_are_skipped_with_one_warning_and_layout_is_read_past(

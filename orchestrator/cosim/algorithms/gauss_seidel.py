@@ -34,7 +34,7 @@ class GaussSeidel(SteppedAlgorithm):
         units, plan = state.units, state.plan
 
         def setter(n: str) -> tuple:
-            return (units[n].set_inputs, state.in_index[n], state.in_buf[n])
+            return (state.input_setter(n), state.in_index[n], state.in_buf[n])
 
         def getter(n: str) -> tuple:
             return (units[n].get_outputs, state.out_views[n])
@@ -122,6 +122,7 @@ class GaussSeidel(SteppedAlgorithm):
             or run.other_names
             or run.ended
             or self.state.text_links
+            or self.state.input_steps
         ):
             return None
         from orchestrator.cosim.algorithms.native import NativeGaussSeidel

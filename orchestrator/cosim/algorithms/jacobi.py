@@ -25,7 +25,7 @@ class Jacobi(SteppedAlgorithm):
         super().__init__(state, settings)
         units, order = state.units, state.plan.order
         self._transfers = [
-            (units[n].set_inputs, state.in_index[n], state.in_buf[n])
+            (state.input_setter(n), state.in_index[n], state.in_buf[n])
             for n in order
             if state.in_buf[n].size
         ]
@@ -101,7 +101,7 @@ class Jacobi(SteppedAlgorithm):
     def native(self, run: RunState) -> Algorithm | None:
         """The C kernel (``jacobi_kernel.c``), where it applies: every unit an FMU unit
         (:meth:`~orchestrator.cosim.native.jacobi.JacobiKernel.build`)."""
-        if self.state.text_links:  # passed by name, on the Python path
+        if self.state.text_links or self.state.input_steps:  # on the Python path only
             return None
         from orchestrator.cosim.algorithms.native import NativeJacobi
 

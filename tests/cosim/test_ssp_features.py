@@ -1,0 +1,336 @@
+"""SSP 1.0 features the reader honours (issue 14), each on test material of our own
+(``tests/data/ssp/<feature>/``) around the typed test FMU (``tests/support/typed_fmu.c``):
+
+- nested systems, inline or referenced (``.ssd``, ``.ssp``), flattened: units
+  ``inner.b``, signals ``inner.b.real_out``, connections through system connectors; the
+  same run, to the last bit, as the flat chain;
+- ParameterBindings in every form (inline, ``.ssv``, system level, ``prefix``, ``.ssm``
+  mappings with transformations, a system parameter connector, a set inside the FMU) with
+  the standard's precedence; names that match nothing ignored with one warning;
+- connection transformations (linear, Boolean, Integer, Enumeration mappings) and unit
+  conversion (a factor, an offset, ``suppressUnitConversion``), each value checked against
+  the typed FMU's exact arithmetic (``typed_fmu.c``'s header comment).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import warnings
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support import typed_fmu
+from support.fmpy_parity import run_scenario
+
+from orchestrator.cosim.master import Master
+from orchestrator.cosim.scenario import dump_scenario, load_scenario
+from orchestrator.cosim.ssp import read_ssd
+from orchestrator.errors import ScenarioError
+
+MATERIAL = Path(__file__).resolve().parents[1] / "data" / "ssp"
+STEP = 0.125  # a power of two: t_k = k * STEP exactly, as the FMU's t_seen is
+
+pytestmark = pytest.mark.skipif(
+    shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"
+)
+
+
+@pytest.fixture(scope="module")
+def typed(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return typed_fmu.build(tmp_path_factory.mktemp("typed_fmu"))
+
+
+def material(name: str, typed: Path, folder: Path) -> Path:
+    """A copy of ``tests/data/ssp/<name>`` with the typed FMU beside its files."""
+    target = folder / name
+    shutil.copytree(MATERIAL / name, target)
+    shutil.copyfile(typed, target / "TypedUnit.fmu")
+    return target
+
+
+def run_system(system: Path, folder: Path, record: str | list[str] = "all", **units: dict):
+    """A scenario on ``system`` (record ``record``, ``units`` as ``[units.<name>]``), run."""
+    folder.mkdir(parents=True, exist_ok=True)
+    data: dict = {"name": "ssp", "system": str(system), "run": {"step": STEP}}
+    data["record"] = {"signals": record}
+    if units:
+        data["units"] = units
+    path = folder / "scenario.toml"
+    path.write_text(dump_scenario(data))
+    result = run_scenario(path)
+    assert result.status == "completed", result.message
+    return result
+
+
+# ---------------------------------------------------------------- nested systems
+
+
+def pack(folder: Path, archive: Path, ssd: str) -> Path:
+    """``folder/ssd`` as the ``SystemStructure.ssd`` of an .ssp, with the typed FMU."""
+    with zipfile.ZipFile(archive, "w") as zipped:
+        zipped.write(folder / ssd, "SystemStructure.ssd")
+        zipped.write(folder / "TypedUnit.fmu", "TypedUnit.fmu")
+    return archive
+
+
+@pytest.mark.parametrize("form", ["nested", "referenced", "packaged"])
+def test_a_nested_system_runs_as_the_flat_chain_to_the_last_bit(
+    typed: Path, tmp_path: Path, form: str
+) -> None:
+    """a -> b -> c with b inside ``inner`` (an inline System, a component referencing an
+    .ssd, or one referencing an .ssp): the units a, inner.b, c; b's value bound inside;
+    every column the flat chain's, bit for bit."""
+    flat = material("flat", typed, tmp_path)
+    if form == "packaged":
+        system = material("referenced", typed, tmp_path)
+        pack(system, tmp_path / "inner.ssp", "inner.ssd")
+        ssd = system / "SystemStructure.ssd"
+        text = ssd.read_text().replace('source="inner.ssd"', 'source="../inner.ssp"')
+        ssd.write_text(text.replace("application/x-ssp-definition", "application/x-ssp-package"))
+    else:
+        system = material(form, typed, tmp_path)
+    description = read_ssd(system)
+    assert list(description.components) == ["a", "inner.b", "c"]
+    assert {str(c) for c in description.connections} == {
+        "a.real_out -> inner.b.real_in",
+        "inner.b.real_out -> c.real_in",
+    }
+    assert description.parameters == {"inner.b": {"gain": 0.5}}
+    reference = run_system(flat, tmp_path / "run-flat")
+    nested = run_system(system, tmp_path / "run-nested")
+    assert len(reference.data) == 9  # t = 0, 0.125, ..., 1
+    for column in reference.data.columns:
+        name = column.replace("b.", "inner.b.", 1) if column.startswith("b.") else column
+        np.testing.assert_array_equal(nested.data[name], reference.data[column], err_msg=name)
+    # the chain's values: b.real_in = a.real_out = 1.5 * 2 + t; c.real_in = b.real_out
+    t = reference.data["time"].to_numpy()
+    np.testing.assert_array_equal(nested.data["inner.b.real_out"], (1.5 * 2 + t) * 0.5 + t)
+
+
+def test_a_nested_unit_takes_the_scenarios_values_by_its_flat_name(
+    typed: Path, tmp_path: Path
+) -> None:
+    system = material("nested", typed, tmp_path)
+    result = run_system(
+        system,
+        tmp_path / "run",
+        ["inner.b.real_out"],
+        **{"inner.b": {"parameters": {"gain": 0.25}}},
+    )
+    t = result.data["time"].to_numpy()
+    np.testing.assert_array_equal(result.data["inner.b.real_out"], (1.5 * 2 + t) * 0.25 + t)
+
+
+# ---------------------------------------------------------------- bindings
+
+
+def test_bindings_in_every_form_take_the_standards_precedence(typed: Path, tmp_path: Path) -> None:
+    """``bindings/``: each value and why it wins.
+
+    - a.gain: the component's 6, the top system's ``component.ssv`` with prefix "a." 7:
+      the system level wins;
+    - inner.b.gain: the component's 9, inner's 8, the top's inline 3, the top's later
+      ``later.ssv`` 5: the higher level wins, and at one level the later binding;
+    - inner.d.gain: the top binds inner's parameter connector k = 4, which feeds d.gain;
+    - c: ``mapped.ssv`` through ``rename.ssm``: g2 = 0.5 -> 4 * 0.5 + 0.25, n = 1 -> 42,
+      invert true -> false; an inline mapping: level "off" -> enum_param "high";
+    - ``nothing.here`` matches no variable: ignored, with one warning naming it.
+    """
+    system = material("bindings", typed, tmp_path)
+    with pytest.warns(RuntimeWarning, match=r"match no variable.*nothing\.here.*mapped\.ssv"):
+        description = read_ssd(system)
+    assert description.parameters == {
+        "a": {"gain": 7.0, "int_offset": 7, "label": "from the top"},
+        "inner.b": {"gain": 5.0, "int_offset": 9, "invert": False},
+        "inner.d": {"gain": 4.0},
+        "c": {"gain": 2.25, "int_offset": 42, "invert": False, "enum_param": "high"},
+    }
+    origins = description.parameter_origins
+    assert "ParameterBinding[1] (later.ssv)" in origins["inner.b"]["gain"]
+    assert "ParameterBinding[2] (component.ssv)" in origins["a"]["gain"]
+    assert "System bound/System inner/Component b" in origins["inner.b"]["int_offset"]
+    signals = ["a.real_out", "inner.b.real_out", "inner.d.gain2", "c.gain2", "c.int_out"]
+    signals += ["c.bool_out", "c.enum_out", "a.str_out"]
+    result = run_system(system, tmp_path / "run", signals)
+    data, t = result.data, result.data["time"].to_numpy()
+    np.testing.assert_array_equal(data["a.real_out"], 1.5 * 7.0 + t)
+    np.testing.assert_array_equal(data["inner.b.real_out"], (1.5 * 7.0 + t) * 5.0 + t)
+    assert set(data["inner.d.gain2"]) == {8.0} and set(data["c.gain2"]) == {4.5}
+    counter = np.arange(len(t))
+    np.testing.assert_array_equal(data["c.int_out"], 5 + 42 + counter)
+    # bool_out = bool_in (false) xor invert (false) xor counter odd
+    np.testing.assert_array_equal(data["c.bool_out"], counter % 2 == 1)
+    # enum_out = 1 + (enum_param - 1 + enum_in - 1 + counter) mod 3, enum_param high = 3
+    np.testing.assert_array_equal(data["c.enum_out"], 1 + (3 - 1 + 0 + counter) % 3)
+    assert data["a.str_out"].iloc[0] == "from the top:in:0"
+
+
+def test_a_scenario_overrides_a_bound_value_and_says_over_what(typed: Path, tmp_path: Path) -> None:
+    system = material("bindings", typed, tmp_path)
+    path = tmp_path / "scenario.toml"
+    data = {"system": str(system), "units": {"inner.b": {"parameters": {"gain": 1.0}}}}
+    path.write_text(dump_scenario(data))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # nothing.here, told above
+        scenario = load_scenario(path)
+    override = scenario.units["inner.b"]
+    assert override.parameters["gain"] == 1.0
+    assert "(later.ssv)" in override.overridden["gain"]
+    assert "gain" not in override.origins and "int_offset" in override.origins
+
+
+def test_a_parameter_set_inside_the_fmu_binds_with_source_base_component(
+    typed: Path, tmp_path: Path
+) -> None:
+    system = material("inside", typed, tmp_path)
+    with_set = system / "TypedUnitWithSet.fmu"
+    shutil.copyfile(typed, with_set)
+    with zipfile.ZipFile(with_set, "a") as zipped:
+        zipped.write(system / "inside.ssv", "resources/inside.ssv")
+    description = read_ssd(system)
+    assert description.parameters == {"a": {"gain": -3.0}}
+    assert with_set in description.files  # a new FMU version is read again
+    result = run_system(system, tmp_path / "run", ["a.real_out"])
+    t = result.data["time"].to_numpy()
+    np.testing.assert_array_equal(result.data["a.real_out"], 1.5 * -3.0 + t)
+
+
+def test_a_component_value_that_is_no_variable_is_ignored_with_one_warning(
+    typed: Path, tmp_path: Path
+) -> None:
+    system = material("flat", typed, tmp_path)
+    ssd = system / "SystemStructure.ssd"
+    ssd.write_text(
+        ssd.read_text().replace(
+            '<ssv:Parameter name="gain">',
+            '<ssv:Parameter name="no_such"><ssv:Real value="1.0"/></ssv:Parameter>'
+            '<ssv:Parameter name="gain">',
+        )
+    )
+    with pytest.warns(RuntimeWarning, match=r"unit 'b' that are no variable.*no_such"):
+        result = run_system(system, tmp_path / "run", ["b.real_out"])
+    t = result.data["time"].to_numpy()
+    np.testing.assert_array_equal(result.data["b.real_out"], (1.5 * 2 + t) * 0.5 + t)
+
+
+# ---------------------------------------------------------------- transformations and units
+
+
+def test_each_connection_transformation_changes_the_value_on_its_way(
+    typed: Path, tmp_path: Path
+) -> None:
+    """``transforms/``: b's inputs are a's outputs transformed; b's outputs show them
+    (typed_fmu.c: real_out = real_in * gain + t, int_out = int_in + 100 + counter,
+    bool_out = bool_in xor true xor odd(counter), enum_out = 1 + (1 + enum_in - 1 +
+    counter) mod 3)."""
+    system = material("transforms", typed, tmp_path)
+    outputs = ["real_out", "int_out", "bool_out", "enum_out"]
+    result = run_system(system, tmp_path / "run", [f"{u}.{o}" for u in "ab" for o in outputs])
+    data, t = result.data, result.data["time"].to_numpy()
+    counter = np.arange(len(t))
+    real_in = data["a.real_out"].to_numpy() * -2.5 + 0.125  # the LinearTransformation
+    np.testing.assert_array_equal(data["b.real_out"], real_in * 2.0 + t)
+    a_int = data["a.int_out"].to_numpy()
+    int_in = np.where(a_int == 106, -1, np.where(a_int == 108, 0, a_int))
+    assert {106, 108} <= set(a_int)  # both entries of the map were used
+    np.testing.assert_array_equal(data["b.int_out"], int_in + 100 + counter)
+    bool_in = ~data["a.bool_out"].to_numpy()
+    np.testing.assert_array_equal(data["b.bool_out"], bool_in ^ True ^ (counter % 2 == 1))
+    a_enum = data["a.enum_out"].to_numpy()  # off 1, low 2, high 3: off <-> high
+    enum_in = np.choose(a_enum - 1, [3, 2, 1])
+    assert set(a_enum) == {1, 2, 3}
+    np.testing.assert_array_equal(data["b.enum_out"], 1 + (1 + enum_in - 1 + counter) % 3)
+
+
+def test_a_transformed_system_runs_on_the_python_path_with_either_algorithm(
+    typed: Path, tmp_path: Path
+) -> None:
+    """The kernels do not apply transformations: a run with them stays on the Python
+    path; Jacobi's results show the same transformation, one step later (its inputs are
+    the previous point's outputs)."""
+    system = material("transforms", typed, tmp_path)
+    path = tmp_path / "scenario.toml"
+    data = {"system": str(system), "run": {"step": STEP, "algorithm": "jacobi"}}
+    data["record"] = {"signals": ["a.real_out", "b.real_out"]}
+    path.write_text(dump_scenario(data))
+    with Master(load_scenario(path)) as master:
+        assert master.state.input_steps == {"b": master.state.input_steps["b"]}
+        assert len(master.state.input_steps["b"]) == 4
+        result = master.run(progress=False)
+        assert master.algorithm.kernel_name is None
+    t, a_out = result.data["time"].to_numpy(), result.data["a.real_out"].to_numpy()
+    held = np.concatenate([[1.5], a_out[:-1] * -2.5 + 0.125])  # b.real_in, from the start
+    np.testing.assert_array_equal(result.data["b.real_out"].to_numpy()[1:], (held * 2.0 + t)[1:])
+
+
+def test_units_are_converted_on_connections_unless_suppressed(typed: Path, tmp_path: Path) -> None:
+    """``units/``: deg -> rad multiplies by the factor; degC -> K adds the offset;
+    suppressUnitConversion passes the value as it is."""
+    system = material("units", typed, tmp_path)
+    signals = ["a.real_out", "a.t_seen", "a.h_seen", "b.real_out", "c.real_out", "d.real_out"]
+    result = run_system(system, tmp_path / "run", signals)
+    data, t = result.data, result.data["time"].to_numpy()
+    degree = 0.017453292519943295  # the file's factor: pi / 180 as a double
+    assert degree == math.pi / 180
+    b_in = (degree * data["a.real_out"].to_numpy() + 0.0 - 0.0) / 1.0
+    np.testing.assert_array_equal(data["b.real_out"], b_in * 2.0 + t)
+    c_in = (1.0 * data["a.t_seen"].to_numpy() + 273.15 - 0.0) / 1.0
+    np.testing.assert_array_equal(data["c.real_out"], c_in * 2.0 + t)
+    np.testing.assert_array_equal(data["d.real_out"], data["a.h_seen"].to_numpy() * 2.0 + t)
+
+
+_TOP_BINDING = (
+    "<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>"
+    '<ssv:ParameterSet version="1.0" name="top"><ssv:Parameters>'
+    '<ssv:Parameter name="{name}"><ssv:Real value="1.0"/></ssv:Parameter>'
+    "</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>"
+    "</ssd:ParameterBindings>"
+)
+
+
+@pytest.mark.parametrize(
+    ("form", "old", "new", "problem"),
+    [
+        (
+            "nested",
+            '<ssd:System name="nested">',
+            '<ssd:System name="nested">' + _TOP_BINDING.format(name="inner.y"),
+            "'y' is a connector of kind 'output'",
+        ),
+        (
+            "referenced",
+            'source="inner.ssd"',
+            'source="SystemStructure.ssd"',
+            "includes itself",
+        ),
+        (
+            "nested",
+            '<ssd:Connection startElement="b" startConnector="real_out" endConnector="y2"/>',
+            '<ssd:Connection startConnector="y2" endConnector="y"/>'
+            '<ssd:Connection startConnector="y" endConnector="y2"/>'
+            '<ssd:Connection startElement="b" startConnector="real_out" endConnector="y2"/>',
+            "form a cycle",
+        ),
+        (
+            "nested",
+            'endElement="inner" endConnector="u"',
+            'endElement="inner" endConnector="v"',
+            "system 'inner' has no connector 'v'",
+        ),
+    ],
+    ids=["bound-output-connector", "self-reference", "connector-cycle", "unknown-connector"],
+)
+def test_a_nested_system_that_cannot_be_flattened_is_refused(
+    typed: Path, tmp_path: Path, form: str, old: str, new: str, problem: str
+) -> None:
+    system = material(form, typed, tmp_path)
+    ssd = system / "SystemStructure.ssd"
+    assert old in ssd.read_text()
+    ssd.write_text(ssd.read_text().replace(old, new, 1))
+    with pytest.raises(ScenarioError) as caught:
+        read_ssd(system)
+    assert problem in str(caught.value) and "SystemStructure.ssd" in str(caught.value)
+    assert "\n" not in str(caught.value)
