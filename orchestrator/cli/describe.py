@@ -128,6 +128,19 @@ def _describe_scenario(path: Path, strict: bool) -> Description:
     return describe_scenario(file, strict, setup.document, derived)
 
 
+def provenance_lines(path: Path, strict: bool) -> list[str]:
+    """What comes from where in a scenario, as ``validate --scenario`` prints it: its
+    connections (the system's or its own, with the steps on their way), every value set
+    (by the scenario, over which of the system's bindings, by the system and where, or
+    derived) and the run settings (scenario, the system's or an FMU's DefaultExperiment,
+    default)."""
+    lines = []
+    for title, body in _sections(_describe_scenario(Path(path), strict)):
+        if title.startswith(("connections", "values set", "run")):
+            lines += [title, *("  " + text for text in body or ["(none)"])]
+    return lines
+
+
 def _states(document: dict, dotted: str) -> bool:
     """Does the scenario document state the key ``a.b.c`` (or ``a.b.c_deg``) itself?"""
     *tables, key = dotted.split(".")
@@ -307,7 +320,11 @@ def _sections(desc: Description) -> list[tuple[str, list[str]]]:
 
     if desc.kind == "fmu":
         return []
-    links = [f"{c['from']} -> {c['to']}  ({c['origin']})" for c in desc.connections]
+    links = [
+        f"{c['from']} -> {c['to']}  ({c['origin']})"
+        + (f"  [{'; '.join(c['steps'])}]" if c.get("steps") else "")
+        for c in desc.connections
+    ]
     values = [
         f"{row.signal} = {variable_literal(row.value)}  ({row.set_by}"
         + (f": {row.set_as}" if row.set_as else "")

@@ -102,6 +102,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
                 f"{scenario_path}: ok ({len(master.units)} units, "
                 f"{len(master.connections)} connections; evaluation order {groups})"
             )
+        from orchestrator.cli.describe import provenance_lines
+
+        for line in provenance_lines(Path(scenario_path), args.strict):
+            print(f"  {line}")
     return 1 if failures else 0
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from orchestrator.cosim.python_unit import python_unit_class
 from orchestrator.cosim.scenario import Scenario
 from orchestrator.cosim.ssp import Connection, SystemDescription
-from orchestrator.cosim.ssp_transforms import resolve_steps
+from orchestrator.cosim.ssp_transforms import UnitConversion, resolve_steps
 from orchestrator.cosim.units import (
     NUMERIC_KINDS,
     Unit,
@@ -36,7 +36,7 @@ _VALUE_TYPES = {
     "integer": (int,),
     "boolean": (bool,),
     "string": (str,),
-    "binary": (str,),
+    "binary": (str, bytes),  # bytes: an SSP ssv:Binary
 }
 
 
@@ -156,8 +156,16 @@ def apply_parameters(scenario: Scenario, units: dict[str, Unit]) -> dict[str, in
 
 def _check_bound_unit(file: str, name: str, unit: Unit, key: str, bound: str | None) -> None:
     """A value the system binds in a unit (``ssv:Real unit``) other than its variable's is
-    refused: bound values are not converted."""
+    refused (bound values are not converted); one bound in a unit to a variable that
+    declares none is taken as it is, with a warning."""
     declared = unit.interface.variables[key].unit
+    if bound and not declared:
+        warnings.warn(
+            f"{file}: units.{name}.parameters.{key}: the system binds it in {bound}, the "
+            "variable declares no unit: taken as it is",
+            RuntimeWarning,
+            stacklevel=4,
+        )
     if bound and declared and bound != declared:
         raise ScenarioError(
             file,
@@ -282,6 +290,35 @@ def connectable(source: Variable, target: Variable, check_units: bool = True) ->
     return f"type mismatch: {source.type} -> {target.type}"
 
 
+def _fmu_unit_conversion(
+    units: dict[str, Unit], c: Connection, source: Variable, target: Variable
+) -> tuple[UnitConversion | None, str | None]:
+    """The conversion between two FMU variables' own units where they differ and the
+    system declares none for the connectors: (conversion, None) from the FMUs'
+    ``UnitDefinitions`` (None when the two are the same unit under two names), or
+    (None, why not): a unit its FMU does not define, units of different dimensions."""
+    if not (source.unit and target.unit) or source.unit == target.unit:
+        return None, None
+    ends = ((c.source_unit, source.unit), (c.target_unit, target.unit))
+    definitions = []
+    for unit_name, unit in ends:
+        definition = units[unit_name].interface.unit_definitions.get(unit)
+        if definition is None:
+            return None, (
+                f"the units differ ({source.unit} -> {target.unit}) and unit '{unit_name}' "
+                f"does not define {unit} (its UnitDefinitions): no unit conversion"
+            )
+        definitions.append(definition)
+    if definitions[0].exponents != definitions[1].exponents:
+        return None, (
+            f"the units differ ({source.unit} -> {target.unit}) and are not of the same "
+            f"dimension ({definitions[0]} and {definitions[1]}): no unit conversion"
+        )
+    if definitions[0] == definitions[1]:
+        return None, None
+    return UnitConversion(source.unit, target.unit, *definitions), None
+
+
 def _units_problem(c: Connection, source: Variable, target: Variable) -> str | None:
     """Why the units a system declares for a connection's connectors contradict its FMU
     variables' units, or None (a connector unit is the FMU variable's, where both say)."""
@@ -337,9 +374,15 @@ def collect_connections(
             raise ScenarioError(file, key, f"{c.source_unit}.{c.source_var} is not an output")
         if dv.causality != "input":
             raise ScenarioError(file, key, f"{c.target_unit}.{c.target_var} is not an input")
-        problem = _units_problem(c, sv, dv) or connectable(
-            sv, dv, check_units=not (c.suppress_unit_conversion or all(c.units))
-        )
+        problem = _units_problem(c, sv, dv)
+        if problem is None and not (c.suppress_unit_conversion or any(c.units)):
+            conversion, problem = _fmu_unit_conversion(units, c, sv, dv)
+            if conversion is not None:  # before the system's own steps, as SSP orders them
+                conns[i] = c = dataclasses.replace(c, steps=(conversion, *c.steps))
+        # units compared here only where one connector declares a unit: with both the
+        # system converted them, with none the FMUs' definitions did (above)
+        one_declared = any(c.units) and not all(c.units) and not c.suppress_unit_conversion
+        problem = problem or connectable(sv, dv, check_units=one_declared)
         if problem:
             raise ScenarioError(file, key, f"{c}: {problem}")
         if c.steps:

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from orchestrator.cosim.ssp_transforms import BASE_UNITS
+from orchestrator.cosim.physical_units import BASE_UNITS
 from orchestrator.errors import InvalidValueError
 from orchestrator.paths import REPO_ROOT
 

@@ -22,17 +22,23 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import os
 import re
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from orchestrator.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from orchestrator.cosim.ssp import SystemDescription
 
 MANIFEST = "SHA256SUMS"
 SCENARIO_FILE = "scenario.toml"
 SYSTEM_FILE = "SystemStructure.ssd"
 FMU_DIR = "fmus"
+SYSTEM_DIR = "system"
 DATA_DIR = "files"
 #: a String parameter with this prefix is a path relative to the scenario file
 RELATIVE_PREFIXES = ("./", "../")
@@ -41,7 +47,7 @@ FILE_OPTION_SUFFIX = "_file"
 
 _COMPONENT_TAG = re.compile(r"<(?:[\w.-]+:)?Component\b[^>]*>")
 _SOURCE_ATTRIBUTE = re.compile(r"""(\bsource\s*=\s*)(["'])(.*?)\2""")
-_NAME_ATTRIBUTE = re.compile(r"""(\bname\s*=\s*)(["'])(.*?)\2""")
+_COMMENT = re.compile(r"<!--.*?-->", re.DOTALL)
 
 
 @dataclass
@@ -87,19 +93,11 @@ class _Copier:
         self.files: dict[str, str] = {}
         self._by_source: dict[Path, str] = {}
 
-    def add(self, source: Path, folder: str, key: str) -> str:
-        """Copy ``source`` into ``folder``; return its path relative to the out folder."""
+    def add_as(self, source: Path, relative: str, key: str) -> str:
+        """Copy ``source`` to ``relative`` (a path in the out folder) exactly."""
         source = source.resolve()
-        if source in self._by_source:
-            return self._by_source[source]
         if not source.is_file():
             raise ScenarioError(self.file, key, f"file not found: {source}")
-        stem, suffix = source.stem, source.suffix
-        relative = f"{folder}/{source.name}"
-        n = 2
-        while relative in self.files:
-            relative = f"{folder}/{stem}-{n}{suffix}"
-            n += 1
         copied = source
         if self.write:
             copied = self.out_dir / relative
@@ -109,8 +107,21 @@ class _Copier:
                 shutil.copyfile(source, tmp)
                 tmp.replace(copied)
         self.files[relative] = sha256_of(copied)
-        self._by_source[source] = relative  # a file used twice is copied once
+        self._by_source[source] = relative
         return relative
+
+    def add(self, source: Path, folder: str, key: str) -> str:
+        """Copy ``source`` into ``folder``; return its path relative to the out folder."""
+        resolved = source.resolve()
+        if resolved in self._by_source:  # a file used twice is copied once
+            return self._by_source[resolved]
+        stem, suffix = resolved.stem, resolved.suffix
+        relative = f"{folder}/{resolved.name}"
+        n = 2
+        while relative in self.files:
+            relative = f"{folder}/{stem}-{n}{suffix}"
+            n += 1
+        return self.add_as(resolved, relative, key)
 
 
 def bundle_scenario(data: dict, source: Path | None, out_dir: Path, write: bool = True) -> Bundle:
@@ -135,7 +146,7 @@ def bundle_scenario(data: dict, source: Path | None, out_dir: Path, write: bool 
     Bundle
         The written ``scenario.toml``, the copied files and their sha256.
     """
-    from orchestrator.cosim.scenario import parse_scenario
+    from orchestrator.cosim.scenario import flat_unit_tables, parse_scenario
     from orchestrator.cosim.ssp import read_ssd
 
     out_dir = Path(out_dir)
@@ -145,22 +156,24 @@ def bundle_scenario(data: dict, source: Path | None, out_dir: Path, write: bool 
     scenario = parse_scenario(data, Path(source).resolve() if source is not None else None)
     doc = copy.deepcopy(data)
     copier = _Copier(out_dir, scenario.file, write)
-    system_path = scenario.system / SYSTEM_FILE if scenario.system.is_dir() else scenario.system
-    system = read_ssd(system_path)
-    units = doc.get("units", {})
-    sources: dict[str, str] = {}  # component -> bundled path of its FMU
-    for name, fmu_path in system.components.items():
-        override = scenario.units.get(name)
-        if override is not None and override.fmu is not None:
-            sources[name] = units[name]["fmu"] = copier.add(
-                override.fmu, FMU_DIR, f"units.{name}.fmu"
-            )
-        else:
-            sources[name] = copier.add(fmu_path, FMU_DIR, f"{system_path}: Component {name}")
+    units = flat_unit_tables(doc.get("units", {}))
+    if "units" in doc:
+        doc["units"] = units
+    system = read_ssd(scenario.system)
+    texts: dict[str, str] = {}  # bundled path -> text of the system's .ssd files
+    if scenario.system.suffix == ".ssp":  # an archive holds its FMUs and files
+        doc["system"] = copier.add(scenario.system, SYSTEM_DIR, "system")
+        for name, override in scenario.units.items():
+            if override.fmu is not None:
+                units[name]["fmu"] = copier.add(override.fmu, FMU_DIR, f"units.{name}.fmu")
+    else:
+        texts = _system_texts(scenario, system, copier, units)
+        doc["system"] = SYSTEM_FILE
     for name, override in scenario.units.items():
         for key, value in override.parameters.items():
-            # "./x" (resolved by the parser) or an absolute path: a file the FMU reads
-            if isinstance(value, str) and Path(value).is_absolute():
+            # "./x" (resolved by the parser) or an absolute path: a file the FMU reads (a
+            # value the system binds travels in the system's files)
+            if isinstance(value, str) and Path(value).is_absolute() and key not in override.origins:
                 where = f"units.{name}.parameters.{key}"
                 units[name]["parameters"][key] = "./" + copier.add(Path(value), DATA_DIR, where)
     for name, spec in scenario.python_units.items():
@@ -168,31 +181,105 @@ def bundle_scenario(data: dict, source: Path | None, out_dir: Path, write: bool 
             if key.endswith(FILE_OPTION_SUFFIX) and isinstance(value, str):
                 where = f"python_units.{name}.options.{key}"
                 doc["python_units"][name]["options"][key] = copier.add(Path(value), DATA_DIR, where)
-    ssd_text = system_path.read_text(encoding="utf-8")
-    ssd_text = _rewrite_sources(ssd_text, sources)
-    copier.files[SYSTEM_FILE] = hashlib.sha256(ssd_text.encode("utf-8")).hexdigest()
-    doc["system"] = SYSTEM_FILE
+    for rel, text in texts.items():
+        copier.files[rel] = hashlib.sha256(text.encode("utf-8")).hexdigest()
     from orchestrator.cosim.scenario import dump_scenario
 
     scenario_file = out_dir / SCENARIO_FILE
     files = dict(sorted(copier.files.items()))
     if write:
-        _write_text(out_dir / SYSTEM_FILE, ssd_text)
+        for rel, text in texts.items():
+            (out_dir / rel).parent.mkdir(parents=True, exist_ok=True)
+            _write_text(out_dir / rel, text)
         _write_text(scenario_file, dump_scenario(doc))
         manifest = "".join(f"{sha}  {rel}\n" for rel, sha in files.items())
         _write_text(out_dir / MANIFEST, manifest)
     return Bundle(scenario_file=scenario_file, files=files, document=doc)
 
 
-def _rewrite_sources(ssd_text: str, sources: dict[str, str]) -> str:
-    """The .ssd text with each named Component's ``source`` replaced (all else as it was)."""
+def _system_texts(
+    scenario: object, system: SystemDescription, copier: _Copier, units: dict
+) -> dict[str, str]:
+    """The system's .ssd files as bundled (path in the folder -> text), every FMU copied
+    into ``fmus/`` and each component's ``source`` rewritten to it; the top-level .ssd is
+    ``SystemStructure.ssd``, the other files of the system (referenced .ssd and .ssp,
+    .ssv, .ssm) keep their place relative to it. A unit's ``fmu`` swap is copied too,
+    and a top-level component points at it."""
+    top = system.source
+    assert top is not None
+    home = top.parent.resolve()
+    layout = {top.resolve(): SYSTEM_FILE}
+    for file in system.files[1:]:
+        file = file.resolve()
+        if file.suffix == ".fmu" or _in_unpacked_archive(file) or file in layout:
+            continue  # an FMU is bundled as a component; an archive brings its own files
+        try:
+            rel = file.relative_to(home).as_posix()
+        except ValueError:
+            raise ScenarioError(
+                scenario.file,  # type: ignore[attr-defined]
+                "system",
+                f"{file} is a file of the system outside its folder {home}: a run folder "
+                "cannot hold it (move it beside the system's .ssd)",
+            ) from None
+        layout[file] = rel
+    sources: dict[Path, dict[int, str]] = {}  # .ssd -> {component position: bundled FMU}
+    shared: dict[tuple[Path, int], set[str]] = {}
+    for name, fmu_path in system.components.items():
+        file, position = system.declared_in[name]
+        file = file.resolve()
+        override = scenario.units.get(name)  # type: ignore[attr-defined]
+        swapped = override is not None and override.fmu is not None
+        if swapped:
+            units[name]["fmu"] = copier.add(override.fmu, FMU_DIR, f"units.{name}.fmu")
+        if file not in layout:
+            continue  # inside an archive, which is copied as it is
+        target = units[name]["fmu"] if swapped and file == top.resolve() else None
+        if target is None:
+            target = copier.add(fmu_path, FMU_DIR, f"{file}: Component {name}")
+        shared.setdefault((file, position), set()).add(target)
+        sources.setdefault(file, {})[position] = target
+    for (file, position), targets in shared.items():
+        if len(targets) > 1:  # one declaration, two units (an .ssd used twice): the original
+            name = next(n for n, d in system.declared_in.items() if d == (file, position))
+            sources[file][position] = copier.add(
+                system.components[name], FMU_DIR, f"{file}: Component {name}"
+            )
+    texts = {}
+    for file, rel in layout.items():
+        if file.suffix != ".ssd":
+            copier.add_as(file, rel, "system")
+            continue
+        base = Path(rel).parent
+        relative = {
+            i: Path(os.path.relpath(target, base)).as_posix()
+            for i, target in sources.get(file, {}).items()
+        }
+        texts[rel] = _rewrite_sources(file.read_text(encoding="utf-8"), relative)
+    return texts
+
+
+def _in_unpacked_archive(file: Path) -> bool:
+    from orchestrator.cosim.ssp import UNPACKED_ROOT
+
+    return UNPACKED_ROOT in file.parents
+
+
+def _rewrite_sources(ssd_text: str, sources: dict[int, str]) -> str:
+    """The .ssd text with the ``source`` of the components at the given positions (in
+    document order, comments skipped) replaced; all else as it was."""
+    comments = [(m.start(), m.end()) for m in _COMMENT.finditer(ssd_text)]
+    position = -1
 
     def component(tag: re.Match) -> str:
+        nonlocal position
         text = tag.group(0)
-        name = _NAME_ATTRIBUTE.search(text)
-        if name is None or name.group(3) not in sources:
+        if any(start <= tag.start() < end for start, end in comments):
             return text
-        new = sources[name.group(3)]
+        position += 1
+        if position not in sources:
+            return text
+        new = sources[position]
         return _SOURCE_ATTRIBUTE.sub(lambda m: f"{m.group(1)}{m.group(2)}{new}{m.group(2)}", text)
 
     return _COMPONENT_TAG.sub(component, ssd_text)

@@ -41,6 +41,7 @@ from orchestrator.cosim.scenario import (
     Scenario,
     UnitOverride,
     dump_scenario,
+    flat_unit_tables,
     parse_scenario,
     read_scenario_document,
 )
@@ -341,7 +342,14 @@ def describe_system(path: Path | str, strict: bool = False) -> Description:
     """
     system = read_ssd(Path(path))
     # the bound values go through the master's checks and conversions, as a scenario's
-    overrides = {name: UnitOverride(parameters=dict(v)) for name, v in system.parameters.items()}
+    overrides = {
+        name: UnitOverride(
+            parameters=dict(values),
+            origins=dict(system.parameter_origins.get(name, {})),
+            bound_units=dict(system.parameter_units.get(name, {})),
+        )
+        for name, values in system.parameters.items()
+    }
     scenario = Scenario(system.name, system.source, Path(path), units=overrides)
     return _assemble(scenario, system, strict, "system", {}, ())
 
@@ -460,15 +468,17 @@ def _assemble(
     finally:
         for name in owned:
             built[name].close()
-    written = data.get("units", {})
+    written = flat_unit_tables(data.get("units", {}))
     for unit in units:
         values = declared[unit.name].values
+        override = scenario.units.get(unit.name) or UnitOverride()
         for row in unit.variables:
             if row.name in values:
                 origin = _origin(
                     written.get(unit.name, {}).get("parameters", {}),
                     derived,
-                    system.parameters.get(unit.name, {}),
+                    system.parameter_origins.get(unit.name, {}),
+                    override.overridden,
                     bool(data),
                     row,
                 )
@@ -493,6 +503,7 @@ def _assemble(
                 "from": f"{c.source_unit}.{c.source_var}",
                 "to": f"{c.target_unit}.{c.target_var}",
                 "origin": "system" if i < n_system else "scenario",
+                "steps": [str(step) for step in c.steps],
             }
             for i, c in enumerate(connections)
         ],
@@ -500,17 +511,26 @@ def _assemble(
 
 
 def _origin(
-    written: dict, derived: Collection[str], bound: dict, scenario: bool, row: VariableRow
+    written: dict,
+    derived: Collection[str],
+    bound: dict[str, str],
+    overridden: dict[str, str],
+    scenario: bool,
+    row: VariableRow,
 ) -> tuple[str, str] | None:
     """(set_by, set_as) of a value the assembly sets in ``row``'s variable: ``written`` is the
-    scenario's ``[units.<unit>.parameters]``, ``bound`` the system's bindings of the unit."""
+    scenario's ``[units.<unit>.parameters]``, ``bound`` where the system binds each of the
+    unit's values, ``overridden`` the scenario keys that replace one of them (-> where)."""
     for key in (row.name, f"{row.name}_deg"):
         if key in written:
             dotted = f"units.{row.unit_name}.parameters.{key}"
             label = "derived" if dotted in derived else "scenario"
-            return label, "" if key == row.name else f"{key} = {variable_literal(written[key])}"
+            details = [] if key == row.name else [f"{key} = {variable_literal(written[key])}"]
+            if key in overridden:
+                details.append(f"over the system's, {overridden[key]}")
+            return label, ", ".join(details)
     if row.name in bound:
-        return "system", ""
+        return "system", bound[row.name]
     if scenario and row.name == "seed":
         return "run.seed", ""
     return None

@@ -18,6 +18,7 @@ import numpy as np
 from fmpy import read_model_description
 from fmpy.model_description import ValidationError
 
+from orchestrator.cosim.physical_units import UnitDefinition
 from orchestrator.cosim.units import NUMERIC_KINDS, UnitInterface, Variable
 from orchestrator.errors import ScenarioError
 
@@ -221,7 +222,12 @@ def read_interface(model_description: object) -> UnitInterface:
                     depends.update(elements.get(d.name, [d.name]))
         for output in elements.get(name, [name]):
             feedthrough[output] = depends
-    return UnitInterface(variables, inputs, outputs, feedthrough)
+    definitions = {
+        unit.name: UnitDefinition.of(unit.baseUnit)
+        for unit in getattr(md, "unitDefinitions", None) or []
+        if getattr(unit, "baseUnit", None) is not None
+    }
+    return UnitInterface(variables, inputs, outputs, feedthrough, definitions)
 
 
 __all__ = [

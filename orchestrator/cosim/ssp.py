@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import math
 import tempfile
 import urllib.parse
 import warnings
@@ -55,31 +54,36 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orchestrator.cosim.physical_units import UnitDefinition
+from orchestrator.cosim.ssp_bindings import BindingReader, BoundValue
 from orchestrator.cosim.ssp_transforms import (
     TRANSFORMATIONS,
-    LinearTransformation,
-    MappingTransformation,
     Step,
-    UnitDefinition,
     read_transformation,
     read_units,
     unit_conversion,
 )
-from orchestrator.cosim.units import XML_BOOLEANS
+from orchestrator.cosim.ssp_xml import (
+    NAMESPACES,
+    SSC_NS,
+    SSD_NS,
+    SSM_NS,
+    SSV_NS,
+    finite_number,
+    local_name,
+    parse_xml,
+    resolve_source,
+)
 from orchestrator.errors import ScenarioError
 
-SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
-SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
-_NS = {"ssd": SSD_NS, "ssv": SSV_NS, "ssc": SSC_NS, "ssm": SSM_NS}
+_NS = NAMESPACES
 SYSTEM_FILE = "SystemStructure.ssd"
 #: the MIME types of components and bindings (SSP 1.0)
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSD_TYPE = "application/x-ssp-definition"
 SSP_TYPE = "application/x-ssp-package"
-PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
-PARAMETER_MAPPING_TYPE = "application/x-ssp-parameter-mapping"
+#: where .ssp archives are unpacked (:func:`unpacked_archive`)
+UNPACKED_ROOT = Path(tempfile.gettempdir()).resolve() / "kitecosim-ssp"
 #: the kinds of system connector that take a bound value (a start value of what they feed)
 _BINDABLE_KINDS = frozenset({"input", "parameter", "inout"})
 
@@ -122,7 +126,7 @@ class SystemDescription:
     parameters : dict
         Unit -> {variable: value} of the ``ParameterBindings`` that apply to it, after
         precedence (SI as written; float, int, bool or str by the ``ssv`` type: an
-        Enumeration by its item's name, a Binary as hexadecimal text).
+        Enumeration by its item's name, a Binary as bytes).
     parameter_origins : dict
         Unit -> {variable: where its value was bound (file, element, parameter file)}.
     parameter_units : dict
@@ -132,8 +136,11 @@ class SystemDescription:
     interface : dict
         The top-level system's own connectors: name -> kind.
     files : list of Path
-        Every file read (the .ssd, referenced .ssd, .ssv and .ssm files, FMUs read for
-        parameter sets inside them).
+        Every file read (the .ssd, referenced .ssd, .ssp, .ssv and .ssm files, FMUs read
+        for parameter sets inside them).
+    declared_in : dict
+        Unit -> (the .ssd file that declares its component, the position of that
+        ``ssd:Component`` among the file's components in document order).
     start_time, stop_time : float or None
         The ``DefaultExperiment`` [s]; None where not given.
     """
@@ -148,6 +155,7 @@ class SystemDescription:
     unmatched: list[str] = field(default_factory=list)
     interface: dict[str, str] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
+    declared_in: dict[str, tuple[Path, int]] = field(default_factory=dict)
     start_time: float | None = None
     stop_time: float | None = None
 
@@ -173,6 +181,7 @@ def _copy(desc: SystemDescription) -> SystemDescription:
         unmatched=list(desc.unmatched),
         interface=dict(desc.interface),
         files=list(desc.files),
+        declared_in=dict(desc.declared_in),
     )
 
 
@@ -221,7 +230,7 @@ def unpacked_archive(archive: Path) -> Path:
     under the system's temporary folder."""
     try:
         digest = hashlib.sha256(archive.read_bytes()).hexdigest()[:16]
-        folder = Path(tempfile.gettempdir()) / "kitecosim-ssp" / f"{archive.stem}-{digest}"
+        folder = UNPACKED_ROOT / f"{archive.stem}-{digest}"
         if not (folder / "SystemStructure.ssd").is_file():
             with zipfile.ZipFile(archive) as zipped:
                 names = zipped.namelist()
@@ -270,28 +279,22 @@ class _Hop:
     origin: str
 
 
-@dataclass
-class _Bound:
-    """One bound value, as read: the name it is bound to, where it comes from, its unit."""
-
-    name: str
-    value: object
-    origin: str
-    unit: str | None = None
-
-
 class _Reader:
     """One read of a system: the files read, the flat components, the connections as
     written (hops), connector units, bound values."""
 
     def __init__(self) -> None:
         self.files: list[Path] = []
+        self.binding_reader = BindingReader(self.files)
         self.components: dict[str, Path] = {}
+        self.declared_in: dict[str, tuple[Path, int]] = {}
+        self.component_index: dict[int, int] = {}  # id of an ssd:Component -> its position
+        self.roots: list[ET.Element] = []  # kept: the ids above stay theirs
         self.hops: list[_Hop] = []
         self.out_hops: dict[_Endpoint, list[_Hop]] = {}
         self.endpoint_units: dict[_Endpoint, str] = {}
         self.units: dict[str, UnitDefinition] = {}
-        self.values: dict[str, dict[str, _Bound]] = {}
+        self.values: dict[str, dict[str, BoundValue]] = {}
         self.unmatched: list[str] = []
         self.skipped: dict[Path, set[str]] = {}
 
@@ -302,6 +305,7 @@ class _Reader:
         top = self._system(path, system, "", [path.resolve()])
         desc = SystemDescription(name=system.get("name", path.stem), source=path)
         desc.components = dict(self.components)
+        desc.declared_in = dict(self.declared_in)
         desc.connections = self._flatten()
         for unit, values in self.values.items():
             desc.parameters[unit] = {v: b.value for v, b in values.items()}
@@ -317,7 +321,7 @@ class _Reader:
             for attribute in ("startTime", "stopTime"):
                 text = experiment.get(attribute)
                 if text is not None:
-                    value = _number(path, "DefaultExperiment", attribute, text)
+                    value = finite_number(path, f"DefaultExperiment {attribute}", text)
                     setattr(desc, "start_time" if attribute == "startTime" else "stop_time", value)
         for file, skipped in self.skipped.items():
             warnings.warn(
@@ -337,12 +341,15 @@ class _Reader:
     def _system_root(self, path: Path, where: str) -> tuple[ET.Element, ET.Element]:
         """The checked root of an .ssd and its System."""
         self.files.append(path)
-        root = _parse_xml(path)
+        root = parse_xml(path)
         system = root.find("ssd:System", _NS)
         if root.tag != f"{{{SSD_NS}}}SystemStructureDescription" or system is None:
             raise ScenarioError(
                 str(path), where, "not an SSP 1.0 SystemStructureDescription with a System"
             )
+        self.roots.append(root)
+        for i, element in enumerate(root.iter(f"{{{SSD_NS}}}Component")):
+            self.component_index[id(element)] = i
         skipped = check_supported(path, root)
         if skipped:
             self.skipped.setdefault(path, set()).update(skipped)
@@ -352,21 +359,10 @@ class _Reader:
                 raise ScenarioError(
                     str(path),
                     f"Units/Unit {name}",
-                    f"defined as {unit} here and as {known} in another "
-                    "file of the system",
+                    f"defined as {unit} here and as {known} in another file of the system",
                 )
             self.units[name] = unit
         return root, system
-
-    def _source(self, path: Path, source: str, where: str) -> Path:
-        """A ``source`` URI resolved against the .ssd (a relative path or a file: URI)."""
-        parsed = urllib.parse.urlparse(source)
-        if parsed.scheme and len(parsed.scheme) > 1 and parsed.scheme != "file":
-            raise ScenarioError(
-                str(path), where, f"source {source!r}: a {parsed.scheme}:// source is not a file"
-            )
-        text = urllib.parse.unquote(parsed.path if parsed.scheme == "file" else source)
-        return (path.parent / text.partition("#")[0]).resolve()
 
     # ------------------------------------------------------------------ systems
 
@@ -386,7 +382,7 @@ class _Reader:
             self._connector_unit(("sys", prefix, name), connector)
         elements = system.find("ssd:Elements", _NS)
         for element in [] if elements is None else list(elements):
-            kind = _local(element)
+            kind = local_name(element)
             if kind not in ("Component", "System"):
                 continue  # refused or read past by check_supported
             name = element.get("name")
@@ -416,15 +412,16 @@ class _Reader:
         kind = component.get("type", FMU_TYPE)
         if kind == FMU_TYPE:
             flat = prefix + name
-            fmu = self._source(path, source, where)
+            fmu = resolve_source(path, source, where)
             self.components[flat] = fmu
+            self.declared_in[flat] = (path, self.component_index[id(component)])
             for connector in component.findall("ssd:Connectors/ssd:Connector", _NS):
                 self._connector_unit(("leaf", flat, connector.get("name", "")), connector)
-            for bound in self._bindings(path, component, where, fmu):
+            for bound in self.binding_reader.bindings(path, component, where, fmu):
                 self._set(flat, bound.name, bound)
             return flat
         # another SSD or SSP: its top-level system in place of the component
-        file = self._source(path, source, where)
+        file = resolve_source(path, source, where)
         fragment = urllib.parse.urlparse(source).fragment
         if not file.exists():
             raise ScenarioError(str(path), where, f"no such system file: {file}")
@@ -441,7 +438,7 @@ class _Reader:
 
     def _connector_unit(self, endpoint: _Endpoint, connector: ET.Element) -> None:
         for typed in connector:
-            if _local(typed) == "Real" and typed.get("unit"):
+            if local_name(typed) == "Real" and typed.get("unit"):
                 self.endpoint_units[endpoint] = typed.get("unit")  # type: ignore[assignment]
 
     def _endpoint(
@@ -533,21 +530,21 @@ class _Reader:
 
     # ------------------------------------------------------------------ bindings
 
-    def _set(self, unit: str, variable: str, bound: _Bound) -> None:
+    def _set(self, unit: str, variable: str, bound: BoundValue) -> None:
         self.values.setdefault(unit, {})[variable] = bound
 
     def _bind_system(
         self, path: Path, element: ET.Element, scope: _Scope, where: str, fmu: Path | None
     ) -> None:
         """Apply the bindings of a system (or of a component referencing one) in ``scope``."""
-        for bound in self._bindings(path, element, where, fmu):
+        for bound in self.binding_reader.bindings(path, element, where, fmu):
             targets = self._resolve(path, scope, bound)
             if not targets:
                 self.unmatched.append(f"{bound.name} ({bound.origin})")
             for unit, variable in targets:
                 self._set(unit, variable, bound)
 
-    def _resolve(self, path: Path, scope: _Scope, bound: _Bound) -> list[tuple[str, str]]:
+    def _resolve(self, path: Path, scope: _Scope, bound: BoundValue) -> list[tuple[str, str]]:
         """The (unit, variable) pairs a system-level name binds: ``element.variable``, a
         subsystem's names behind its name and a dot, or a connector of the system (the
         inputs and parameters it feeds)."""
@@ -581,138 +578,6 @@ class _Reader:
                 fed += self._fed(hop.end, seen | {endpoint})
         return fed
 
-    def _bindings(
-        self, path: Path, element: ET.Element, where: str, fmu: Path | None
-    ) -> list[_Bound]:
-        """The values of an element's ParameterBindings in order, names with their
-        ``prefix`` and after their ``ParameterMapping`` (``fmu``: the component's FMU,
-        the base of ``sourceBase="component"``)."""
-        found: list[_Bound] = []
-        bindings = element.findall("ssd:ParameterBindings/ssd:ParameterBinding", _NS)
-        for i, binding in enumerate(bindings):
-            label = f"{where}/ParameterBinding[{i}]"
-            kind = binding.get("type", PARAMETER_SET_TYPE)
-            if kind != PARAMETER_SET_TYPE:
-                raise ScenarioError(
-                    str(path), label, f"type {kind!r}: only {PARAMETER_SET_TYPE} is supported"
-                )
-            inline = binding.find("ssd:ParameterValues", _NS)
-            source = binding.get("source")
-            if inline is not None and source:
-                raise ScenarioError(str(path), label, "has both 'source' and ParameterValues")
-            if inline is not None:
-                values_file, parameter_set = path, inline.find("ssv:ParameterSet", _NS)
-                if parameter_set is None:
-                    raise ScenarioError(str(path), label, "no ssv:ParameterSet")
-            elif source:
-                values_file, parameter_set = self._load(
-                    path, binding, label, fmu, f"{{{SSV_NS}}}ParameterSet"
-                )
-            else:
-                raise ScenarioError(str(path), label, "needs 'source' or ParameterValues")
-            prefix = binding.get("prefix", "")
-            mapping = self._mapping(path, binding, label, fmu)
-            origin = f"{path.name} {label}" + (
-                f" ({values_file.name})" if values_file != path else ""
-            )
-            for name, value, unit in _parameters(values_file, label, parameter_set):
-                name = prefix + name
-                for target, transformation in mapping.get(name, [(name, None)]):
-                    if transformation is not None:
-                        value_where = f"{label}/ParameterMapping {name} -> {target}"
-                        mapped = _transform_value(path, value_where, transformation, value)
-                    else:
-                        mapped = value
-                    found.append(_Bound(target, mapped, origin, unit))
-        return found
-
-    def _load(
-        self, path: Path, element: ET.Element, where: str, fmu: Path | None, tag: str
-    ) -> tuple[Path, ET.Element]:
-        """The root of the file an element's ``source`` names (``sourceBase`` SSD: beside
-        the .ssd; component: inside the component's FMU), which must be a ``tag``."""
-        source = element.get("source", "")
-        base = element.get("sourceBase", "SSD")
-        if base not in ("SSD", "component"):
-            raise ScenarioError(str(path), where, f"sourceBase {base!r}: not SSD or component")
-        if base == "component":
-            if fmu is None:
-                raise ScenarioError(
-                    str(path), where, "sourceBase 'component' needs an FMU component"
-                )
-            if "://" in source:
-                raise ScenarioError(str(path), where, f"source {source!r} is not inside the FMU")
-            self.files.append(fmu)
-            label = Path(f"{fmu}!/{source}")
-            try:
-                with zipfile.ZipFile(fmu) as zipped:
-                    root = ET.fromstring(zipped.read(source.lstrip("/")))
-            except (OSError, KeyError, zipfile.BadZipFile) as exc:
-                raise ScenarioError(str(path), where, f"cannot read {label}: {exc}") from exc
-            except ET.ParseError as exc:
-                raise ScenarioError(str(label), "", f"not valid XML: {exc}") from exc
-            file = label
-        else:
-            file = self._source(path, source, where)
-            if not file.is_file():
-                raise ScenarioError(str(path), where, f"no such parameter file: {file}")
-            self.files.append(file)
-            root = _parse_xml(file)
-        if root.tag != tag:
-            raise ScenarioError(
-                str(file),
-                where,
-                f"not an SSP 1.0 {tag.rpartition('}')[2]} (the root is "
-                f"{root.tag.rpartition('}')[2]})",
-            )
-        return file, root
-
-    def _mapping(
-        self, path: Path, binding: ET.Element, where: str, fmu: Path | None
-    ) -> dict[str, list[tuple[str, Step | None]]]:
-        """A binding's ParameterMapping: source name -> [(target name, transformation)]."""
-        element = binding.find("ssd:ParameterMapping", _NS)
-        if element is None:
-            return {}
-        label = f"{where}/ParameterMapping"
-        kind = element.get("type", PARAMETER_MAPPING_TYPE)
-        if kind != PARAMETER_MAPPING_TYPE:
-            raise ScenarioError(
-                str(path), label, f"type {kind!r}: only {PARAMETER_MAPPING_TYPE} is supported"
-            )
-        if element.get("source"):
-            file, mapping = self._load(path, element, label, fmu, f"{{{SSM_NS}}}ParameterMapping")
-        else:
-            file, mapping = path, element.find("ssm:ParameterMapping", _NS)  # type: ignore[assignment]
-            if mapping is None:
-                raise ScenarioError(str(path), label, "needs 'source' or an ssm:ParameterMapping")
-        entries: dict[str, list[tuple[str, Step | None]]] = {}
-        for i, entry in enumerate(mapping.findall("ssm:MappingEntry", _NS)):
-            entry_where = f"{label}/MappingEntry[{i}]"
-            source, target = entry.get("source"), entry.get("target")
-            if not source or not target:
-                raise ScenarioError(str(file), entry_where, "needs 'source' and 'target'")
-            transformation = read_transformation(file, entry, entry_where)
-            entries.setdefault(source, []).append((target, transformation))
-        return entries
-
-
-def _transform_value(path: Path, where: str, step: Step, value: object) -> object:
-    """A bound value through a mapping entry's transformation."""
-    if isinstance(step, LinearTransformation):
-        if not isinstance(value, float):
-            raise ScenarioError(
-                str(path), where, f"a LinearTransformation of {value!r}: not a Real"
-            )
-        return step.apply(value)
-    assert isinstance(step, MappingTransformation)
-    expected = {"Boolean": bool, "Integer": int, "Enumeration": str}[step.kind]
-    if type(value) is not expected:
-        raise ScenarioError(
-            str(path), where, f"a {step.kind}MappingTransformation of {value!r}: not a {step.kind}"
-        )
-    return step.apply(value)
-
 
 #: elements that do not change what runs (layout): read past
 _LAYOUT = frozenset(
@@ -745,19 +610,15 @@ _REFUSED = {
 }
 
 
-def _local(element: ET.Element) -> str:
-    return element.tag.rpartition("}")[2]
-
-
 def check_supported(path: Path, root: ET.Element) -> set[str]:
     """Refuse, naming the element and ``path``, what a run of the system could not honour;
     return the types of the annotations found (to be skipped with a warning)."""
     skipped: set[str] = set()
 
     def walk(element: ET.Element, where: str) -> None:
-        name = _local(element)
+        name = local_name(element)
         for child in element:
-            child_name = _local(child)
+            child_name = local_name(child)
             label = f"{where}/{child_name}" + (f" {child.get('name')}" if child.get("name") else "")
             if child_name == "Annotations":
                 skipped.update(a.get("type", "?") for a in child)
@@ -790,71 +651,6 @@ def _check_component(path: Path, component: ET.Element, where: str) -> None:
         raise ScenarioError(
             str(path), where, f"source {source!r}: a {scheme}:// source is not a file we can load"
         )
-
-
-def _parse_xml(path: Path) -> ET.Element:
-    try:
-        return ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise ScenarioError(str(path), "", f"not valid XML: {exc}") from exc
-    except OSError as exc:
-        raise ScenarioError(str(path), "", f"cannot read: {exc}") from exc
-
-
-def _number(path: Path, element: str, attribute: str, text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        raise ScenarioError(str(path), f"{element} {attribute}", f"not a finite number: {text!r}")
-    return value
-
-
-def _parameters(
-    path: Path, where: str, parameter_set: ET.Element
-) -> list[tuple[str, object, str | None]]:
-    """(name, value, unit) of every ``ssv:Parameter`` of a parameter set, in order."""
-    found = []
-    for parameter in parameter_set.findall("ssv:Parameters/ssv:Parameter", _NS):
-        name = parameter.get("name")
-        if not name:
-            raise ScenarioError(str(path), where, "a Parameter needs 'name'")
-        found.append((name, *_parameter_value(path, f"{where} {name}", parameter)))
-    return found
-
-
-def _parameter_value(path: Path, where: str, parameter: ET.Element) -> tuple[object, str | None]:
-    """(value, unit) of one ``ssv:Parameter``: a Real (with its unit, if it says), Integer,
-    Boolean, String, Enumeration (its item's name) or Binary (hexadecimal text)."""
-    for typed in parameter:
-        kind = typed.tag.rpartition("}")[2]
-        if typed.tag.partition("}")[0] != "{" + SSV_NS:
-            continue  # annotations and other namespaces
-        text = typed.get("value")
-        if text is None:
-            raise ScenarioError(str(path), where, f"ssv:{kind} needs 'value'")
-        if kind == "Real":
-            return _number(path, where, "value", text), typed.get("unit")
-        if kind == "Integer":
-            try:
-                return int(text), None
-            except ValueError:
-                raise ScenarioError(str(path), where, f"not an integer: {text!r}") from None
-        if kind == "Boolean":
-            if text.strip() not in XML_BOOLEANS:
-                raise ScenarioError(str(path), where, f"not a boolean: {text!r}")
-            return XML_BOOLEANS[text.strip()], None
-        if kind in ("String", "Enumeration"):
-            return text, None
-        if kind == "Binary":
-            try:
-                bytes.fromhex(text)
-            except ValueError:
-                raise ScenarioError(str(path), where, f"not hexadecimal: {text!r}") from None
-            return text, None
-        raise ScenarioError(str(path), where, f"ssv:{kind} values are not supported")
-    raise ScenarioError(str(path), where, "no value (ssv:Real, Integer, Boolean, String, ...)")
 
 
 __all__ = [

@@ -24,17 +24,15 @@ variables' items are known.
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+from orchestrator.cosim.physical_units import BASE_UNITS, UnitDefinition
+from orchestrator.cosim.ssp_xml import SSC_NS, finite_number, local_name
 from orchestrator.cosim.units import XML_BOOLEANS, Variable
 from orchestrator.errors import ScenarioError
 
-SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
-#: the SI base units of ``ssc:BaseUnit``, in the order of :attr:`UnitDefinition.exponents`
-BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 #: the transformations of ``ssc:GTransformationChoice``
 TRANSFORMATIONS = frozenset(
     {
@@ -44,67 +42,6 @@ TRANSFORMATIONS = frozenset(
         "EnumerationMappingTransformation",
     }
 )
-
-
-@dataclass(frozen=True)
-class UnitDefinition:
-    """One ``ssc:Unit`` (or an FMU's ``UnitDefinitions`` entry): a value ``v`` in it is
-    ``factor * v + offset`` in the SI base units ``kg^kg m^m s^s A^A K^K mol^mol cd^cd
-    rad^rad`` (FMI's and SSP's BaseUnit).
-
-    Attributes
-    ----------
-    kg, m, s, A, K, mol, cd, rad : int
-        The exponent of each base unit.
-    factor : float
-        [base units / unit].
-    offset : float
-        [base units].
-    """
-
-    kg: int = 0
-    m: int = 0
-    s: int = 0
-    A: int = 0  # noqa: N815 - the SI symbol, as FMI and SSP name the attribute
-    K: int = 0  # noqa: N815 - the SI symbol, as FMI and SSP name the attribute
-    mol: int = 0
-    cd: int = 0
-    rad: int = 0
-    factor: float = 1.0
-    offset: float = 0.0
-
-    @classmethod
-    def of(cls, base_unit: object) -> UnitDefinition:
-        """The definition of an fmpy ``BaseUnit`` (or anything with its attributes)."""
-        exponents = {name: int(getattr(base_unit, name)) for name in BASE_UNITS}
-        return cls(
-            **exponents,
-            factor=float(base_unit.factor),  # type: ignore[attr-defined]
-            offset=float(base_unit.offset),  # type: ignore[attr-defined]
-        )
-
-    @property
-    def exponents(self) -> tuple[int, ...]:
-        """The exponents in :data:`BASE_UNITS` order."""
-        return tuple(getattr(self, name) for name in BASE_UNITS)
-
-    def attributes(self) -> dict[str, str]:
-        """The ``ssc:BaseUnit`` attributes that differ from the schema's defaults."""
-        out = {name: str(getattr(self, name)) for name in BASE_UNITS if getattr(self, name)}
-        if self.factor != 1.0:
-            out["factor"] = repr(self.factor)
-        if self.offset != 0.0:
-            out["offset"] = repr(self.offset)
-        return out
-
-    def __str__(self) -> str:
-        """``kg m2 s-3 (factor 1.0, offset 0.0)``: the exponents that are not 0 (``1``: none)."""
-        powers = [
-            name if power == 1 else f"{name}{power}"
-            for name in BASE_UNITS
-            if (power := getattr(self, name))
-        ]
-        return f"{' '.join(powers) or '1'} (factor {self.factor!r}, offset {self.offset!r})"
 
 
 @dataclass(frozen=True)
@@ -170,23 +107,11 @@ class MappingTransformation:
 Step = UnitConversion | LinearTransformation | MappingTransformation
 
 
-def _local(element: ET.Element) -> str:
-    return element.tag.rpartition("}")[2]
-
-
 def _attribute_number(
     path: Path, where: str, element: ET.Element, name: str, default: float
 ) -> float:
     text = element.get(name)
-    if text is None:
-        return default
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        raise ScenarioError(str(path), f"{where} {name}", f"not a finite number: {text!r}")
-    return value
+    return default if text is None else finite_number(path, f"{where} {name}", text)
 
 
 def read_units(path: Path, units: ET.Element | None) -> dict[str, UnitDefinition]:
@@ -195,7 +120,7 @@ def read_units(path: Path, units: ET.Element | None) -> dict[str, UnitDefinition
     if units is None:
         return found
     for unit in units:
-        if _local(unit) != "Unit":
+        if local_name(unit) != "Unit":
             continue
         name = unit.get("name")
         where = f"Units/Unit {name}"
@@ -274,13 +199,13 @@ def _map_value(path: Path, where: str, kind: str, text: str | None) -> object:
 
 def read_transformation(path: Path, element: ET.Element, where: str) -> Step | None:
     """The transformation a ``ssd:Connection`` or ``ssm:MappingEntry`` holds, if any."""
-    found = [child for child in element if _local(child) in TRANSFORMATIONS]
+    found = [child for child in element if local_name(child) in TRANSFORMATIONS]
     if not found:
         return None
     if len(found) > 1:
         raise ScenarioError(str(path), where, "more than one transformation")
     transformation = found[0]
-    name = _local(transformation)
+    name = local_name(transformation)
     label = f"{where}/{name}"
     if name == "LinearTransformation":
         return LinearTransformation(
@@ -290,7 +215,7 @@ def read_transformation(path: Path, element: ET.Element, where: str) -> Step | N
     kind = name.removesuffix("MappingTransformation")
     entries = []
     for i, entry in enumerate(transformation):
-        if _local(entry) != "MapEntry":
+        if local_name(entry) != "MapEntry":
             continue
         entry_where = f"{label}/MapEntry[{i}]"
         source = _map_value(path, entry_where, kind, entry.get("source"))
@@ -347,13 +272,11 @@ def apply_steps(steps: tuple[Step, ...], value):  # noqa: ANN001, ANN201 - float
 
 
 __all__ = [
-    "BASE_UNITS",
     "LinearTransformation",
     "MappingTransformation",
     "Step",
     "TRANSFORMATIONS",
     "UnitConversion",
-    "UnitDefinition",
     "apply_steps",
     "read_transformation",
     "read_units",

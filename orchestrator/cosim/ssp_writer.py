@@ -69,9 +69,9 @@ from orchestrator.cosim.fmu import FmuUnit
 from orchestrator.cosim.function_block import FunctionBlock
 from orchestrator.cosim.function_unit import FunctionUnit
 from orchestrator.cosim.master import Master
+from orchestrator.cosim.physical_units import UnitDefinition
 from orchestrator.cosim.scenario import Scenario
 from orchestrator.cosim.ssp import SSC_NS, SSD_NS, SSV_NS, Connection
-from orchestrator.cosim.ssp_transforms import UnitDefinition
 from orchestrator.cosim.units import Variable, integer_range
 from orchestrator.errors import InvalidValueError, ScenarioError
 

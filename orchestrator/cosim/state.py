@@ -104,13 +104,21 @@ class SystemState:
         ]
         return state
 
-    def pass_texts(self) -> None:
-        """Every String and Binary connection's source value into its target, at the end
-        of a point solve: the point is recorded, and the target steps from it, with the
-        source's value there. A target's output that depends on its text input (a chain
-        a -> b -> c) is passed on: the connections are passed until no value changes, at
-        most once per connection."""
+    def pass_texts(self, propagate: bool = True) -> None:
+        """Every String and Binary connection's source value into its target.
+
+        ``propagate`` (Gauss-Seidel, at the end of a point solve): a target's output that
+        depends on its text input (a chain a -> b -> c) is passed on: the connections are
+        passed until no value changes, at most once per connection. Without (Jacobi, at the
+        top of a step): every source is read first, then every target set, all with the
+        point's values, as libcosim passes them.
+        """
         units = self.units
+        if not propagate:
+            values = [units[c.source_unit].get_value(c.source_var) for c in self.text_links]
+            for c, value in zip(self.text_links, values, strict=True):
+                units[c.target_unit].set_value(c.target_var, value)
+            return
         passed: dict[int, object] = {}
         for _ in range(len(self.text_links)):
             changed = False

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from orchestrator.cosim.physical_units import UnitDefinition
 from orchestrator.errors import UnitError
 
 #: the kind of value of each FMI variable type (FMI 2 and FMI 3 names)
@@ -176,6 +177,8 @@ class UnitInterface:
     input_names: list[str]
     output_names: list[str]
     feedthrough: dict[str, set[str]] = field(default_factory=dict)
+    #: the unit's own definitions of the units its variables use (an FMU's UnitDefinitions)
+    unit_definitions: dict[str, UnitDefinition] = field(default_factory=dict)
 
 
 class Unit(ABC):

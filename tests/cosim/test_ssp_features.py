@@ -8,8 +8,13 @@
   mappings with transformations, a system parameter connector, a set inside the FMU) with
   the standard's precedence; names that match nothing ignored with one warning;
 - connection transformations (linear, Boolean, Integer, Enumeration mappings) and unit
-  conversion (a factor, an offset, ``suppressUnitConversion``), each value checked against
-  the typed FMU's exact arithmetic (``typed_fmu.c``'s header comment).
+  conversion (connector units: a factor, an offset, ``suppressUnitConversion``; FMU units
+  from their UnitDefinitions), each value checked against the typed FMU's exact arithmetic
+  (``typed_fmu.c``'s header comment);
+- run folders of many-file systems, ``validate --scenario``'s origins, Jacobi's String
+  passing, bound values of the wrong type or unit.
+
+The material is copied with the typed FMU beside it (:func:`support.ssp_parity.material`).
 """
 
 from __future__ import annotations
@@ -24,13 +29,13 @@ import numpy as np
 import pytest
 from support import typed_fmu
 from support.fmpy_parity import run_scenario
+from support.ssp_parity import material
 
 from orchestrator.cosim.master import Master
 from orchestrator.cosim.scenario import dump_scenario, load_scenario
 from orchestrator.cosim.ssp import read_ssd
 from orchestrator.errors import ScenarioError
 
-MATERIAL = Path(__file__).resolve().parents[1] / "data" / "ssp"
 STEP = 0.125  # a power of two: t_k = k * STEP exactly, as the FMU's t_seen is
 
 pytestmark = pytest.mark.skipif(
@@ -43,12 +48,14 @@ def typed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return typed_fmu.build(tmp_path_factory.mktemp("typed_fmu"))
 
 
-def material(name: str, typed: Path, folder: Path) -> Path:
-    """A copy of ``tests/data/ssp/<name>`` with the typed FMU beside its files."""
-    target = folder / name
-    shutil.copytree(MATERIAL / name, target)
-    shutil.copyfile(typed, target / "TypedUnit.fmu")
-    return target
+def edited(name: str, typed: Path, folder: Path, old: str, new: str) -> Path:
+    """:func:`material` ``name`` with ``old`` (which its .ssd must hold) replaced by ``new``."""
+    system = material(name, typed, folder)
+    ssd = system / "SystemStructure.ssd"
+    text = ssd.read_text()
+    assert old in text, old  # the edit changes what it says it changes
+    ssd.write_text(text.replace(old, new))
+    return system
 
 
 def run_system(system: Path, folder: Path, record: str | list[str] = "all", **units: dict):
@@ -201,14 +208,13 @@ def test_a_parameter_set_inside_the_fmu_binds_with_source_base_component(
 def test_a_component_value_that_is_no_variable_is_ignored_with_one_warning(
     typed: Path, tmp_path: Path
 ) -> None:
-    system = material("flat", typed, tmp_path)
-    ssd = system / "SystemStructure.ssd"
-    ssd.write_text(
-        ssd.read_text().replace(
-            '<ssv:Parameter name="gain">',
-            '<ssv:Parameter name="no_such"><ssv:Real value="1.0"/></ssv:Parameter>'
-            '<ssv:Parameter name="gain">',
-        )
+    system = edited(
+        "flat",
+        typed,
+        tmp_path,
+        '<ssv:Parameter name="gain">',
+        '<ssv:Parameter name="no_such"><ssv:Real value="1.0"/></ssv:Parameter>'
+        '<ssv:Parameter name="gain">',
     )
     with pytest.warns(RuntimeWarning, match=r"unit 'b' that are no variable.*no_such"):
         result = run_system(system, tmp_path / "run", ["b.real_out"])
@@ -326,11 +332,210 @@ _TOP_BINDING = (
 def test_a_nested_system_that_cannot_be_flattened_is_refused(
     typed: Path, tmp_path: Path, form: str, old: str, new: str, problem: str
 ) -> None:
-    system = material(form, typed, tmp_path)
-    ssd = system / "SystemStructure.ssd"
-    assert old in ssd.read_text()
-    ssd.write_text(ssd.read_text().replace(old, new, 1))
+    system = edited(form, typed, tmp_path, old, new)
     with pytest.raises(ScenarioError) as caught:
         read_ssd(system)
     assert problem in str(caught.value) and "SystemStructure.ssd" in str(caught.value)
     assert "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize("form", ["bindings", "referenced", "archive", "inside"])
+def test_a_run_folder_of_a_many_file_system_reruns_to_the_same_bits(
+    typed: Path, tmp_path: Path, form: str
+) -> None:
+    """The run folder holds every file the system was read from (.ssv, .ssm, referenced
+    .ssd, the .ssp itself), each component's FMU in fmus/: rerun from it (moved), the
+    results are the same to the last bit."""
+    from orchestrator.cosim.bundle import bundle_scenario
+
+    if form == "archive":
+        folder = material("flat", typed, tmp_path)
+        system = pack(folder, tmp_path / "flat.ssp", "SystemStructure.ssd")
+    else:
+        system = material(form, typed, tmp_path)
+    if form == "inside":
+        with zipfile.ZipFile(shutil.copyfile(typed, system / "TypedUnitWithSet.fmu"), "a") as z:
+            z.write(system / "inside.ssv", "resources/inside.ssv")
+    data = {"system": str(system), "run": {"step": STEP}, "record": {"signals": "all"}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # bindings/: nothing.here, told above
+        reference = run_system(system, tmp_path / "reference")
+        bundle_scenario(data, None, tmp_path / "folder")
+        moved = Path(shutil.move(tmp_path / "folder", tmp_path / "moved"))
+        for original in (system, tmp_path / form, tmp_path / "flat"):  # nothing left to read
+            if original.is_dir():
+                shutil.rmtree(original)
+            elif original.exists():
+                original.unlink()
+        again = run_scenario(moved / "scenario.toml")
+    assert again.status == "completed"
+    for column in reference.data.columns:
+        np.testing.assert_array_equal(again.data[column], reference.data[column], err_msg=column)
+    listed = (moved / "SHA256SUMS").read_text()
+    assert ".." not in listed and str(tmp_path) not in (moved / "scenario.toml").read_text()
+
+
+def test_validate_tells_what_comes_from_where(
+    typed: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """``validate --scenario`` on the bindings material with a scenario value over one of
+    them: each value with its origin (the system's binding and file, or the scenario over
+    which binding), each connection with its steps, the run settings' origins."""
+    from orchestrator.cli.main import main
+
+    system = edited(
+        "bindings",
+        typed,
+        tmp_path,
+        'endElement="inner" endConnector="u"/>',
+        'endElement="inner" endConnector="u"><ssc:LinearTransformation factor="2.0"/>'
+        "</ssd:Connection>",
+    )
+    path = tmp_path / "scenario.toml"
+    units = {"inner": {"b": {"parameters": {"gain": 1.0}}}}  # [units.inner.b.parameters]
+    path.write_text(dump_scenario({"system": str(system), "run": {"step": STEP}, "units": units}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # nothing.here, told above
+        assert main(["validate", "--scenario", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    expected = [
+        "    a.real_out -> inner.b.real_in  (system)  [LinearTransformation factor=2.0 offset=0.0]",
+        "    a.gain = 7.0  (system: SystemStructure.ssd System bound/ParameterBinding[2]"
+        " (component.ssv))",
+        "    inner.b.gain = 1.0  (scenario: over the system's, SystemStructure.ssd System"
+        " bound/ParameterBinding[1] (later.ssv))",
+        "    inner.d.gain = 4.0  (system: SystemStructure.ssd System bound/ParameterBinding[0])",
+        "    c.enum_param = 3  (system: SystemStructure.ssd System bound/ParameterBinding[4])",
+        "    stop_time = 1.0  (system)",
+        "    step = 0.125  (scenario)",
+    ]
+    for line in expected:
+        assert line in lines, "\n".join(lines)
+
+
+def with_units(typed: Path, target: Path, definitions: str, out_unit: str, in_unit: str) -> Path:
+    """A copy of the typed FMU whose real_out is in ``out_unit``, real_in in ``in_unit``,
+    and whose UnitDefinitions are ``definitions`` (XML)."""
+    with zipfile.ZipFile(typed) as source:
+        members = {name: source.read(name) for name in source.namelist()}
+    text = members["modelDescription.xml"].decode()
+    text = text.replace("<TypeDefinitions>", f"{definitions}<TypeDefinitions>", 1)
+    text = text.replace(
+        '<ScalarVariable name="real_in" valueReference="0" causality="input"'
+        ' variability="continuous"><Real start="1.5"/>',
+        '<ScalarVariable name="real_in" valueReference="0" causality="input"'
+        f' variability="continuous"><Real unit="{in_unit}" start="1.5"/>',
+    )
+    text = text.replace(
+        'description="real_in * gain + t_seen"><Real/>',
+        f'description="real_in * gain + t_seen"><Real unit="{out_unit}"/>',
+    )
+    assert text.count(f'unit="{in_unit}"') >= 1 and text.count(f'unit="{out_unit}"') >= 1
+    members["modelDescription.xml"] = text.encode()
+    return typed_fmu.write_zip(target, members)
+
+
+_DEGREE_AND_RADIAN = (
+    '<UnitDefinitions><Unit name="deg"><BaseUnit rad="1" factor="0.017453292519943295"/>'
+    '</Unit><Unit name="rad"><BaseUnit rad="1"/></Unit><Unit name="m"><BaseUnit m="1"/></Unit>'
+    "</UnitDefinitions>"
+)
+
+
+def test_fmu_units_are_converted_from_their_unit_definitions(typed: Path, tmp_path: Path) -> None:
+    """flat/ with FMUs whose real_out is in deg and real_in in rad (their UnitDefinitions
+    say so) and no connector units in the .ssd: b.real_in is a.real_out times pi / 180."""
+    system = material("flat", typed, tmp_path)
+    with_units(typed, system / "TypedUnit.fmu", _DEGREE_AND_RADIAN, "deg", "rad")
+    result = run_system(system, tmp_path / "run", ["a.real_out", "b.real_out"])
+    data, t = result.data, result.data["time"].to_numpy()
+    b_in = (0.017453292519943295 * data["a.real_out"].to_numpy() + 0.0 - 0.0) / 1.0
+    np.testing.assert_array_equal(data["b.real_out"], b_in * 0.5 + t)
+
+
+@pytest.mark.parametrize(
+    ("definitions", "in_unit", "problem"),
+    [
+        (_DEGREE_AND_RADIAN, "m", "not of the same dimension"),
+        ("", "rad", "unit 'a' does not define deg"),
+    ],
+    ids=["different-dimension", "undefined"],
+)
+def test_fmu_units_that_do_not_convert_are_refused(
+    typed: Path, tmp_path: Path, definitions: str, in_unit: str, problem: str
+) -> None:
+    system = material("flat", typed, tmp_path)
+    with_units(typed, system / "TypedUnit.fmu", definitions, "deg", in_unit)
+    path = tmp_path / "scenario.toml"
+    path.write_text(dump_scenario({"system": str(system), "run": {"step": STEP}}))
+    with pytest.raises(ScenarioError) as caught, warnings.catch_warnings():
+        # "undefined": fmpy's validation refuses the FMU's units, one warning (told elsewhere)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        Master(load_scenario(path))
+    assert "system a.real_out -> b.real_in" in str(caught.value)
+    assert f"the units differ (deg -> {in_unit})" in str(caught.value) and problem in str(
+        caught.value
+    )
+
+
+def test_jacobi_passes_strings_with_the_points_values_as_libcosim_does(
+    typed: Path, tmp_path: Path
+) -> None:
+    """flat/'s chain on the String connectors, with Jacobi: every input at the top of a step
+    is the value of the point (typed_fmu.c: str_out = label:str_in:counter). The expected
+    rows at t_1 are libcosim's on the same file (tests/integration/test_ssp_parity.py's
+    helper, run by hand: its recorder keeps Reals only)."""
+    system = material("flat", typed, tmp_path)
+    ssd = system / "SystemStructure.ssd"
+    ssd.write_text(
+        ssd.read_text()
+        .replace('Connector="real_out"', 'Connector="str_out"')
+        .replace('Connector="real_in"', 'Connector="str_in"')
+    )
+    path = tmp_path / "scenario.toml"
+    data = {"system": str(system), "run": {"step": STEP, "algorithm": "jacobi"}}
+    data["record"] = {"signals": ["a.str_out", "b.str_out", "c.str_out"]}
+    path.write_text(dump_scenario(data))
+    result = run_scenario(path)
+    rows = result.data
+    assert list(rows["a.str_out"][:2]) == ["label:in:0", "label:in:1"]
+    assert rows["b.str_out"][1] == "label:label:in:0:1"
+    assert rows["c.str_out"][1] == "label:label:label:in:0:0:1"
+    k = len(rows) - 1  # b at t_k took a's value of t_{k-1}
+    assert rows["b.str_out"][k] == f"label:{rows['a.str_out'][k - 1]}:{k}"
+
+
+@pytest.mark.parametrize(
+    ("value", "problem"),
+    [
+        ('<ssv:Binary value="4142"/>', "label is String, got b'AB'"),
+        ('<ssv:Real value="3.0"/>', "label is String, got 3.0"),
+    ],
+)
+def test_a_bound_value_of_another_type_than_its_variable_is_refused(
+    typed: Path, tmp_path: Path, value: str, problem: str
+) -> None:
+    system = edited(
+        "flat",
+        typed,
+        tmp_path,
+        '<ssv:Parameter name="gain"><ssv:Real value="0.5"/>',
+        f'<ssv:Parameter name="label">{value}',
+    )
+    path = tmp_path / "scenario.toml"
+    path.write_text(dump_scenario({"system": str(system), "run": {"step": STEP}}))
+    with pytest.raises(ScenarioError, match="units.b.parameters.label") as caught:
+        Master(load_scenario(path))
+    assert problem in str(caught.value)
+
+
+def test_a_value_bound_in_a_unit_to_a_variable_without_one_is_taken_with_a_warning(
+    typed: Path, tmp_path: Path
+) -> None:
+    system = edited(
+        "flat", typed, tmp_path, '<ssv:Real value="0.5"/>', '<ssv:Real value="0.5" unit="deg"/>'
+    )
+    with pytest.warns(RuntimeWarning, match=r"units.b.parameters.gain: the system binds it in deg"):
+        result = run_system(system, tmp_path / "run", ["b.real_out"])
+    t = result.data["time"].to_numpy()
+    np.testing.assert_array_equal(result.data["b.real_out"], (1.5 * 2 + t) * 0.5 + t)

@@ -70,10 +70,8 @@ class Jacobi(SteppedAlgorithm):
         self.read_all()
 
     def solve_point(self, time: float) -> None:
-        """Nothing to solve: the outputs were read right after the step (String and
-        Binary connections are passed, :meth:`SystemState.pass_texts`)."""
-        if self.state.text_links:
-            self.state.pass_texts()
+        """Nothing to solve: the outputs were read right after the step (and every input is
+        set at the top of the next, :meth:`transfer`)."""
 
     def step(self, k: int, time: float, step: float) -> None:
         """Transfer the outputs to the inputs, step every unit, read the outputs."""
@@ -82,11 +80,15 @@ class Jacobi(SteppedAlgorithm):
         self.read_all()
 
     def transfer(self) -> None:
-        """Every connected input set from the signal vector."""
+        """Every connected input set from the signal vector, and every String and Binary
+        input from its source (:meth:`SystemState.pass_texts`): all of them the values of
+        the same point, as libcosim passes them."""
         take = self.state.y.take  # the method: np.take's dispatch wrapper costs ~2 us a call
         for set_inputs, index, buf in self._transfers:
             take(index, out=buf)
             set_inputs(buf)
+        if self.state.text_links:
+            self.state.pass_texts(propagate=False)
 
     def read_all(self) -> None:
         """Every unit's outputs into the signal vector."""
