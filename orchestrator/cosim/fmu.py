@@ -29,6 +29,7 @@ from __future__ import annotations
 import itertools
 import os
 import shutil
+import threading
 from collections import deque
 from collections.abc import Callable
 from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p
@@ -126,6 +127,37 @@ def release_callbacks(key: int) -> None:
 #: FMUs declaring canBeInstantiatedOnlyOncePerProcess, instantiated now: (identifier,
 #: token) -> the unit's name
 _ONCE_PER_PROCESS: dict[tuple[str, str], str] = {}
+#: the extracted folder of each FMU file in use, by its path and version: [folder, users].
+#: The instances of one FMU share one folder, so that its library is loaded once: one copy
+#: of its code for all of them (a copy each makes the cost per unit grow with their number,
+#: ``bench/scaling.py``); the folder is removed with its last user
+_EXTRACTED: dict[tuple[str, int, int], list] = {}
+_EXTRACTED_LOCK = threading.Lock()
+
+
+def acquire_extraction(path: Path) -> str:
+    """The folder ``path`` (an FMU) is extracted into, shared by its live instances."""
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+    with _EXTRACTED_LOCK:
+        entry = _EXTRACTED.get(key)
+        if entry is None or not os.path.isdir(entry[0]):
+            entry = _EXTRACTED[key] = [extract(str(path)), 0]
+        entry[1] += 1
+        return entry[0]
+
+
+def release_extraction(folder: str) -> None:
+    """One user less of an extracted folder; the last one removes it."""
+    with _EXTRACTED_LOCK:
+        for key, entry in _EXTRACTED.items():
+            if entry[0] == folder:
+                entry[1] -= 1
+                if entry[1] > 0:
+                    return
+                del _EXTRACTED[key]
+                break
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 class FmuUnit(SignalAccess, NamedAccess, Unit):
@@ -187,7 +219,7 @@ class FmuUnit(SignalAccess, NamedAccess, Unit):
             raise UnitError(name, "load", "error", 0.0, problem)
         self.model_description = md
         self._claim_once_per_process()
-        self._unzip_dir = extract(str(self.path))
+        self._unzip_dir = acquire_extraction(self.path)
         try:
             self.interface = read_interface(md)
             self._vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -297,7 +329,7 @@ class FmuUnit(SignalAccess, NamedAccess, Unit):
             _ONCE_PER_PROCESS.pop(self._once_key, None)  # type: ignore[arg-type]
             self._once_key = None
         if self._unzip_dir:
-            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            release_extraction(self._unzip_dir)
             self._unzip_dir = None
 
     def _failed_call(self, function: str, exc: Exception, what: str = "") -> UnitError:
