@@ -22,10 +22,13 @@ seed 7):
   makes three foreign calls per unit and step, which the kernel goes below;
 * libcosim's own C++ loop (libcosimpy ``simulate_until``, log level WARNING,
   no observer), in a subprocess;
+* Ecos's C++ loop (ecospy ``step(n)``, one call, log level warn), in a subprocess, on
+  the same ``.ssd`` with the same start values;
 * a native C loop (``bench/native_plant_loop.c``, built here with gcc) calling
   the same three FMU binaries with libcosim's call sequence.
 
-Prints microseconds per step and the ratios to libcosim. Each figure is the
+Prints microseconds per step and the ratios to libcosim, to Ecos and to the native C
+loop. Each figure is the
 best of ``--repeat`` runs (the least disturbed by the rest of the machine);
 the median is printed beside it. ``--profile`` adds a cProfile of both master
 modes (top functions by own time).
@@ -170,20 +173,49 @@ def libcosim_child(config_path: str) -> int:
     return 0
 
 
-def time_libcosim(stop: float, tmp: Path) -> float:
-    """Seconds per step of libcosim's simulate_until loop (in a subprocess)."""
-    config = tmp / "libcosim.json"
+def ecos_child(config_path: str) -> int:
+    """In the subprocess: run Ecos's loop (ecospy, one ``step(n)`` call) and print seconds
+    per step (JSON)."""
+    from ecospy import EcosLib, EcosSimulation
+
+    EcosLib.set_log_level("warn")
+    cfg = json.loads(Path(config_path).read_text())
+    sim = EcosSimulation(ssp_path=str(Path(cfg["ssd"]).parent), step_size=STEP)
+    try:
+        for unit, values in cfg["initial"].items():
+            for name, value in values.items():  # Ecos names a variable "unit::variable"
+                setter = sim.set_integer if isinstance(value, int) else sim.set_real
+                setter(f"{unit}::{name}", value)
+        if not sim.init():
+            print(f"init failed: {EcosLib.get_last_error()}", file=sys.stderr)
+            return 1
+        steps = int(cfg["steps"])
+        sim.step(1)  # the first step after initialisation, as for libcosim
+        start = time.perf_counter()
+        sim.step(steps - 1)
+        seconds = time.perf_counter() - start
+        sim.terminate()
+    finally:
+        sim.free()
+    print(json.dumps({"seconds_per_step": seconds / (steps - 1)}))
+    return 0
+
+
+def time_child(flag: str, stop: float, tmp: Path) -> float:
+    """Seconds per step of another tool's loop, ``--libcosim-child`` or ``--ecos-child``,
+    in a subprocess (native code that may end the process)."""
+    config = tmp / "child.json"
     config.write_text(
         json.dumps({"ssd": str(SSD), "steps": int(round(stop / STEP)), "initial": INITIAL})
     )
     proc = subprocess.run(
-        [sys.executable, __file__, "--libcosim-child", str(config)],
+        [sys.executable, __file__, flag, str(config)],
         capture_output=True,
         text=True,
         timeout=600,
     )
     if proc.returncode != 0:
-        raise RuntimeError(f"libcosim run failed ({proc.returncode}): {proc.stderr[-2000:]}")
+        raise RuntimeError(f"{flag} run failed ({proc.returncode}): {proc.stderr[-2000:]}")
     return float(json.loads(proc.stdout.strip().splitlines()[-1])["seconds_per_step"])
 
 
@@ -264,9 +296,12 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--profile", action="store_true", help="cProfile the master modes")
     parser.add_argument("--libcosim-child", help=argparse.SUPPRESS)
+    parser.add_argument("--ecos-child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.libcosim_child:
         return libcosim_child(args.libcosim_child)
+    if args.ecos_child:
+        return ecos_child(args.ecos_child)
     ensure_fmus()
     steps = int(round(args.stop / STEP))
     rows: dict[str, tuple[float, float]] = {}
@@ -284,7 +319,10 @@ def main() -> int:
             args.repeat, lambda: time_fast_path(args.stop, tmp)
         )
         rows["libcosim simulate_until"] = best_of(
-            args.repeat, lambda: time_libcosim(args.stop, tmp)
+            args.repeat, lambda: time_child("--libcosim-child", args.stop, tmp)
+        )
+        rows["Ecos step(n)"] = best_of(
+            args.repeat, lambda: time_child("--ecos-child", args.stop, tmp)
         )
         system = read_ssd(SSD)
         unzip = {name: extract(str(path)) for name, path in system.components.items()}
@@ -307,12 +345,13 @@ def main() -> int:
         f"\n3-FMU kite plant, {SSD.relative_to(REPO_ROOT)}, step {STEP * 1e3:g} ms, "
         f"{steps} steps, best of {args.repeat} (median)"
     )
-    print(f"{'':44s} {'us/step':>9s} {'(median)':>10s} {'x libcosim':>11s} {'x native':>9s}")
-    native_best = rows["native C loop"][0]
+    header = ("", "us/step", "(median)", "x libcosim", "x Ecos", "x native")
+    print("{:44s} {:>9s} {:>10s} {:>11s} {:>7s} {:>9s}".format(*header))
+    native_best, ecos_best = rows["native C loop"][0], rows["Ecos step(n)"][0]
     for label, (best, median) in rows.items():
         print(
             f"{label:44s} {best * 1e6:9.2f} {f'({median * 1e6:.2f})':>10s} "
-            f"{best / reference:11.2f} {best / native_best:9.1f}"
+            f"{best / reference:11.2f} {best / ecos_best:7.2f} {best / native_best:9.1f}"
         )
     print()
     worst = 0.0
