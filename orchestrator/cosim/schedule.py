@@ -21,39 +21,47 @@ from orchestrator.cosim.units import UnitInterface
 
 
 def strongly_connected_components(nodes: list[str], edges: dict[str, set[str]]) -> list[list[str]]:
-    """Tarjan's algorithm; components come out in reverse topological order."""
+    """Tarjan's algorithm, with an explicit stack (a chain of thousands of units is as
+    deep); components come out in reverse topological order, each in ``nodes`` order."""
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     on_stack: set[str] = set()
     stack: list[str] = []
     out: list[list[str]] = []
-    counter = [0]
-
-    def visit(v: str) -> None:
-        index[v] = low[v] = counter[0]
-        counter[0] += 1
-        stack.append(v)
-        on_stack.add(v)
-        for w in sorted(edges.get(v, ())):
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on_stack:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                comp.append(w)
-                if w == v:
-                    break
-            out.append(sorted(comp, key=nodes.index))
-
-    for v in nodes:
-        if v not in index:
-            visit(v)
-    return out
+    for root in nodes:
+        if root in index:
+            continue
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        work = [(root, iter(sorted(edges.get(root, ()))))]  # (node, its edges left)
+        while work:
+            v, successors = work[-1]
+            w = next(successors, None)
+            if w is not None:
+                if w not in index:
+                    index[w] = low[w] = len(index)
+                    stack.append(w)
+                    on_stack.add(w)
+                    work.append((w, iter(sorted(edges.get(w, ())))))
+                elif w in on_stack:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:  # back in the caller: its low takes the callee's
+                caller = work[-1][0]
+                low[caller] = min(low[caller], low[v])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on_stack.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                out.append(comp)
+    position = {v: i for i, v in enumerate(nodes)}
+    return [sorted(comp, key=position.__getitem__) for comp in out]
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,10 +240,10 @@ def _schedule_point(
         for o, deps in ft_inputs[c.target_unit].items():
             if c.target_var in deps:
                 edges[src].add(f"{c.target_unit}.{o}")
-    sources = {
-        n: [f"{c.source_unit}.{c.source_var}" for c in connections if c.target_unit == n]
-        for n in interfaces
-    }
+    sources: dict[str, list[str]] = {n: [] for n in interfaces}
+    for c in connections:  # one pass: a unit's sources in connection order
+        if c.target_unit in sources:
+            sources[c.target_unit].append(f"{c.source_unit}.{c.source_var}")
     components = strongly_connected_components(nodes, edges)
     components.reverse()  # topological order
     actions: list[_Action] = []

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from orchestrator.cosim.schedule import make_plan
+from orchestrator.cosim.schedule import make_plan, strongly_connected_components
 from orchestrator.cosim.ssp import Connection
 from orchestrator.cosim.units import UnitInterface, Variable
 
@@ -72,3 +73,43 @@ def test_a_path_through_an_input_without_feedthrough_is_no_loop() -> None:
     assert plan.extrapolated == ["b"]
     assert plan.inputs == {"a": ["u"], "b": ["u"]}
     np.testing.assert_array_equal(plan.input_sources["b"], [plan.signal_index["a.y"]])
+
+
+def _reach(edges: dict[str, set[str]], start: str) -> set[str]:
+    seen, todo = {start}, [start]
+    while todo:
+        for w in edges.get(todo.pop(), ()):
+            if w not in seen:
+                seen.add(w)
+                todo.append(w)
+    return seen
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_components_are_the_strongly_connected_sets_in_reverse_topological_order(
+    seed: int,
+) -> None:
+    """Random graphs against the definition: two nodes share a component exactly when
+    each reaches the other; a component's edges lead only to components listed before it."""
+    rng = np.random.default_rng(seed)
+    nodes = [f"n{i}" for i in range(int(rng.integers(1, 40)))]
+    edges = {v: {w for w in nodes if rng.random() < 0.08} for v in nodes}
+    components = strongly_connected_components(nodes, edges)
+    assert sorted(v for c in components for v in c) == sorted(nodes)
+    reach = {v: _reach(edges, v) for v in nodes}
+    where = {v: i for i, c in enumerate(components) for v in c}
+    for v in nodes:
+        for w in nodes:
+            assert (where[v] == where[w]) == (w in reach[v] and v in reach[w])
+        for w in edges[v]:
+            assert where[w] <= where[v]  # reverse topological: successors first
+    for c in components:
+        assert c == sorted(c, key=nodes.index)
+
+
+def test_a_chain_of_thousands_of_units_is_scheduled_in_order() -> None:
+    """No recursion: a feedthrough chain far deeper than Python's recursion limit."""
+    nodes = [f"u{i}.y" for i in range(5000)]
+    edges = {v: ({nodes[i + 1]} if i + 1 < len(nodes) else set()) for i, v in enumerate(nodes)}
+    components = strongly_connected_components(nodes, edges)
+    assert [c[0] for c in reversed(components)] == nodes
