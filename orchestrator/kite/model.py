@@ -34,6 +34,7 @@ and numeric values agree to rounding.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -42,6 +43,7 @@ from typing import Any, NamedTuple
 import casadi as ca
 import numpy as np
 
+from orchestrator.cosim.native.casadi_native import BUILD_LOCK
 from orchestrator.errors import KiteModelError
 from orchestrator.kite.aero.polar import Polar, cubic, hermite_coefficients, segment_index
 from orchestrator.kite.parameters import real_start
@@ -411,6 +413,17 @@ class CasadiPolar:
         return values[0], values[1]
 
 
+class _KiteFunctions(NamedTuple):
+    """The casadi functions of :class:`KiteModel` (see its attributes)."""
+
+    forces: ca.Function
+    quasi_steady: ca.Function
+    plant_ode: ca.Function
+    winch_ode: ca.Function
+    outputs: ca.Function
+    outputs_jacobian: ca.Function
+
+
 class KiteModel:
     """casadi functions of the longitudinal kite model (the controller's model).
 
@@ -465,6 +478,22 @@ class KiteModel:
         self.params = KiteParameters() if params is None else params
         self.polar = polar
         self.casadi_polar = CasadiPolar(polar, window)
+
+    # the casadi functions are built on first use (about 1.5 s; the dive's start and the
+    # optimiser need only the polar and the parameters), once, under casadi's build lock
+    forces = property(lambda self: self._functions.forces)
+    quasi_steady = property(lambda self: self._functions.quasi_steady)
+    plant_ode = property(lambda self: self._functions.plant_ode)
+    winch_ode = property(lambda self: self._functions.winch_ode)
+    outputs = property(lambda self: self._functions.outputs)
+    outputs_jacobian = property(lambda self: self._functions.outputs_jacobian)
+
+    @functools.cached_property
+    def _functions(self) -> _KiteFunctions:
+        with BUILD_LOCK:
+            return self._build_functions()
+
+    def _build_functions(self) -> _KiteFunctions:
         p = self.params
         sx = ca.SX.sym
         theta, dtheta, alpha0, r, dr, alpha = (
@@ -475,7 +504,7 @@ class KiteModel:
         coef = self.casadi_polar.coefficients
 
         fb = force_balance(p, coef, theta, dtheta, r, dr, w, alpha0=alpha0, xp=CASADI_MATH)
-        self.forces = ca.Function(
+        forces = ca.Function(
             "kite_forces",
             [theta, dtheta, alpha0, r, dr, wind],
             [
@@ -505,7 +534,7 @@ class KiteModel:
             ],
         )
         qs = force_balance(p, coef, theta, dtheta, r, dr, w, alpha=alpha, xp=CASADI_MATH)
-        self.quasi_steady = ca.Function(
+        quasi_steady = ca.Function(
             "kite_quasi_steady",
             [theta, dtheta, r, dr, alpha, wind],
             [qs.f_theta, qs.f_r, qs.alpha0, qs.airspeed, qs.delta_alpha],
@@ -518,7 +547,7 @@ class KiteModel:
         # FMU state order [theta, dtheta, alpha0, r, dr], inputs [u_alpha, r_ddot]
         fp = force_balance(p, coef, x[0], x[1], x[3], x[4], w, alpha0=x[2], xp=CASADI_MATH)
         dx_plant = ca.vertcat(x[1], fp.f_theta / (p.mass * x[3]), p.k_alpha * u[0], x[4], u[1])
-        self.plant_ode = ca.Function(
+        plant_ode = ca.Function(
             "kite_plant_ode",
             [x, u, wind],
             [dx_plant, fp.f_r - p.mass * u[1]],
@@ -529,21 +558,23 @@ class KiteModel:
         fw = force_balance(p, coef, x[0], x[1], x[2], x[3], w, alpha0=x[4], xp=CASADI_MATH)
         ddr = p.beta_r * (fw.f_r - p.beta_e * u[1])
         dx_winch = ca.vertcat(x[1], fw.f_theta / (p.mass * x[2]), x[3], ddr, p.k_alpha * u[0])
-        self.winch_ode = ca.Function(
+        winch_ode = ca.Function(
             "kite_winch_ode",
             [x, u, wind],
             [dx_winch, fw.f_r - p.mass * ddr],
             ["x", "u", "wind"],
             ["dx", "tension"],
         )
-        self.outputs = ca.Function(
+        outputs = ca.Function(
             "kite_outputs",
             [x, wind],
             [fw.f_theta / (p.mass * x[2]), fw.f_r, fw.alpha, fw.airspeed],
             ["x", "wind"],
             ["ddtheta", "tension_no_accel", "alpha", "airspeed"],
         )
-        self.outputs_jacobian = self.outputs.jacobian()
+        return _KiteFunctions(
+            forces, quasi_steady, plant_ode, winch_ode, outputs, outputs.jacobian()
+        )
 
     def numeric_coefficients(self, alpha: Any) -> tuple[Any, Any]:
         """C_l, C_d from the :class:`Polar` (numpy, range-checked).

@@ -31,7 +31,7 @@ CASADI_FLAGS = ("-O2", "-shared", "-fPIC")
 # casadi's evaluation is thread-safe, its symbolics are not (reference counts and
 # caches of SX/MX/DM nodes; casadi/casadi#1355, #3518), and its Python calls release
 # the GIL: expressions are built by one thread at a time
-_BUILD_LOCK = threading.RLock()
+BUILD_LOCK = threading.RLock()
 _Built = TypeVar("_Built")
 
 
@@ -45,7 +45,7 @@ def built_once(maxsize: int) -> Callable[[Callable[..., _Built]], Callable[..., 
 
         @functools.wraps(build)
         def get(*args: object) -> _Built:
-            with _BUILD_LOCK:
+            with BUILD_LOCK:
                 return cached(*args)
 
         get.cache_clear = cached.cache_clear  # type: ignore[attr-defined]

@@ -16,16 +16,29 @@ are built once on first use, with up to three solvers: ``power`` (maximise P_cyc
 
 from __future__ import annotations
 
+import functools
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
 
+from orchestrator import constants
 from orchestrator.constants import DEG
+from orchestrator.cosim.native.casadi_native import BUILD_LOCK
+from orchestrator.cosim.native.function_cache import (
+    cached_function,
+    definition_digest,
+    source_digest,
+)
+from orchestrator.dive.optimizer import spec as spec_module
 from orchestrator.dive.optimizer.slots import SlotEvaluation
 from orchestrator.dive.optimizer.spec import FloatArray, OptimizerError, PassivePhaseSpec
+from orchestrator.kite import model as model_module
+from orchestrator.kite.aero import polar as polar_module
+from orchestrator.kite.aero.polar import Polar
 from orchestrator.kite.model import (
     CASADI_MATH,
     CasadiPolar,
@@ -41,6 +54,7 @@ _FORCE_SCALE = 100.0  # N, F_θ residual scaling
 _POWER_SCALE = 1e3  # W
 _END_ACTIVE = 1e-3  # m, end-of-phase bound taken as active
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_SOLVER_KINDS = ("power", "power_warm", "sigma", "sigma_rows")
 
 #: IPOPT settings of the warm-started solves (a neighbouring slot count from a
 #: converged solution and its multipliers): start close to the central path.
@@ -85,17 +99,23 @@ class NlpSolution:
 
 @dataclass(eq=False)
 class _WindowNlp:
-    """The slot NLP on one α window, and its solvers (built on first use)."""
+    """The slot NLP on one α window: its bounds, and its solvers (built on first use)."""
 
     name: str
-    power: dict[str, Any]
-    sigma: dict[str, Any]
+    alpha_bounds: tuple[float, float]  # rad
     lbx: FloatArray
     ubx: FloatArray
     lbg: FloatArray
     ubg: FloatArray
-    sigma_of_z: Any
     solvers: dict[str, Any] = field(default_factory=dict)
+
+
+class _WindowExpressions(NamedTuple):
+    """The casadi expressions of the power and the max-σ NLP, and σ of every slot."""
+
+    power: dict[str, Any]
+    sigma: dict[str, Any]
+    sigma_rows: Any
 
 
 class _SlotTerms(NamedTuple):
@@ -163,9 +183,41 @@ def _slot_terms(
     return _SlotTerms(p_kw, g_balance, g_sigma, g_tension, ends)
 
 
-def _build_window(
-    model: KiteModel, spec: PassivePhaseSpec, bounds: tuple[float, float], name: str
-) -> _WindowNlp:
+def _window_bounds(spec: PassivePhaseSpec, bounds: tuple[float, float], name: str) -> _WindowNlp:
+    """The variable and constraint bounds of the slot NLP on the α window ``bounds``
+    [rad] (the rows of :func:`_window_expressions`)."""
+    s = spec
+    p_dom = s.n_domain
+    lbg = [np.zeros(p_dom), np.array([-np.inf, s.reel_speed_bounds[0], 0.0, -np.inf, 0.0])]
+    ubg = [
+        np.zeros(p_dom),
+        np.array(
+            [
+                s.pitch_rate_max / DEG,
+                s.reel_speed_bounds[1],
+                np.inf,
+                0.0,
+                s.traction_power_mean / _POWER_SCALE,
+            ]
+        ),
+    ]
+    if s.require_positive_tension:
+        lbg.append(np.zeros(p_dom))
+        ubg.append(np.full(p_dom, np.inf))
+    lo, hi = bounds
+    return _WindowNlp(
+        name=name,
+        alpha_bounds=bounds,
+        lbx=np.concatenate([s.lower_bounds * _OMEGA_TO_SCALED, np.full(p_dom, lo / DEG)]),
+        ubx=np.concatenate([s.upper_bounds * _OMEGA_TO_SCALED, np.full(p_dom, hi / DEG)]),
+        lbg=np.concatenate([*lbg, np.zeros(p_dom)]),
+        ubg=np.concatenate([*ubg, np.full(p_dom, np.inf)]),
+    )
+
+
+def _window_expressions(
+    model: KiteModel, spec: PassivePhaseSpec, bounds: tuple[float, float]
+) -> _WindowExpressions:
     """The power and the max-σ NLP on the α window ``bounds`` [rad]."""
     s = spec
     p_dom = s.n_domain
@@ -176,44 +228,32 @@ def _build_window(
     active, sigma_ref_deg = par[2 : 2 + p_dom], par[1]
 
     g_common = [ca.vertcat(*terms.balance), ca.vertcat(*terms.ends, terms.p_kw)]
-    lbg_common = [np.zeros(p_dom)]
-    ubg_common = [np.zeros(p_dom)]
-    lbg_common.append(np.array([-np.inf, s.reel_speed_bounds[0], 0.0, -np.inf, 0.0]))
-    ubg_common.append(
-        np.array(
-            [
-                s.pitch_rate_max / DEG,
-                s.reel_speed_bounds[1],
-                np.inf,
-                0.0,
-                s.traction_power_mean / _POWER_SCALE,
-            ]
-        )
-    )
     if s.require_positive_tension:
         g_common.append(ca.vertcat(*terms.tension))
-        lbg_common.append(np.zeros(p_dom))
-        ubg_common.append(np.full(p_dom, np.inf))
-
     g_power = ca.vertcat(*g_common, ca.vertcat(*terms.sigma))
     # max-sigma: x = [z, s], constraints σ_i − s >= 0 (σ_ref not used)
     sigma_rows = [
         terms.sigma[i] + active[i] * sigma_ref_deg - active[i] * sig_var for i in range(p_dom)
     ]
     g_sig = ca.vertcat(*g_common, ca.vertcat(*sigma_rows))
-    lb_om = s.lower_bounds * _OMEGA_TO_SCALED
-    ub_om = s.upper_bounds * _OMEGA_TO_SCALED
-    lo, hi = bounds
-    return _WindowNlp(
-        name=name,
+    return _WindowExpressions(
         power={"x": z, "p": par, "f": -terms.p_kw, "g": g_power},
         sigma={"x": ca.vertcat(z, sig_var), "p": par, "f": -sig_var, "g": g_sig},
-        lbx=np.concatenate([lb_om, np.full(p_dom, lo / DEG)]),
-        ubx=np.concatenate([ub_om, np.full(p_dom, hi / DEG)]),
-        lbg=np.concatenate([*lbg_common, np.zeros(p_dom)]),
-        ubg=np.concatenate([*ubg_common, np.full(p_dom, np.inf)]),
-        sigma_of_z=ca.Function("sigma_rows", [z, par], [ca.vertcat(*terms.sigma)]),
+        sigma_rows=ca.Function("sigma_rows", [z, par], [ca.vertcat(*terms.sigma)]),
     )
+
+
+@functools.cache
+def _builder_source() -> str:
+    """Digest of the code the NLP's expressions are built by (part of the cache key)."""
+    return source_digest(
+        [sys.modules[__name__], model_module, polar_module, spec_module, constants]
+    )
+
+
+def _polar_definition(polar: Polar) -> tuple[FloatArray, ...]:
+    """What the polar expressions are built from (not its file name or provenance)."""
+    return (polar.alpha, polar.cl_knots, polar.cd_knots, polar.cl_slopes, polar.cd_slopes)
 
 
 class SlotNlp:
@@ -237,6 +277,7 @@ class SlotNlp:
         self.n_domain = spec.n_domain
         self.ipopt_options = ipopt_options
         self._windows: dict[str, _WindowNlp] = {}
+        self._expressions: dict[str, _WindowExpressions] = {}  # built on a cache miss
         lo, hi = spec.alpha_bracket
         # bounds of the whole-bracket problem (start points are clipped to them)
         self._lbx = np.concatenate(
@@ -247,7 +288,7 @@ class SlotNlp:
         )
 
     def window(self, name: str) -> _WindowNlp:
-        """The slot NLP on the α window ``"fast"`` or ``"bracket"`` (built once)."""
+        """The slot NLP on the α window ``"fast"`` or ``"bracket"`` (its bounds)."""
         if name not in self._windows:
             if name == "fast":
                 bounds = self.spec.fast_alpha_window
@@ -255,25 +296,48 @@ class SlotNlp:
                 bounds = self.spec.alpha_bracket
             else:
                 raise OptimizerError("window", name, "must be 'fast' or 'bracket'")
-            self._windows[name] = _build_window(self.model, self.spec, bounds, name)
+            self._windows[name] = _window_bounds(self.spec, bounds, name)
         return self._windows[name]
 
     def solver(self, kind: str, window: str = "bracket") -> Any:
-        """IPOPT solver ``power``, ``power_warm`` or ``sigma`` on a window (built on first use)."""
+        """IPOPT solver ``power``, ``power_warm`` or ``sigma`` on a window, or the
+        Function ``sigma_rows`` (σ of every slot [deg] from ``z, par``): loaded from the
+        function cache (:mod:`orchestrator.cosim.native.function_cache`), else built
+        (about 1 s for the expressions and 1 s per solver) and stored there."""
         nlp = self.window(window)
         if kind not in nlp.solvers:
+            if kind not in _SOLVER_KINDS:
+                raise OptimizerError("solver", kind, f"must be one of {', '.join(_SOLVER_KINDS)}")
             name = f"passive_{kind}_{window}"
-            if kind == "power":
-                nlp.solvers[kind] = ca.nlpsol(name, "ipopt", nlp.power, self.ipopt_options)
-            elif kind == "power_warm":
-                nlp.solvers[kind] = ca.nlpsol(
-                    name, "ipopt", nlp.power, {**self.ipopt_options, **WARM_OPTIONS}
-                )
-            elif kind == "sigma":
-                nlp.solvers[kind] = ca.nlpsol(name, "ipopt", nlp.sigma, self.ipopt_options)
-            else:
-                raise OptimizerError("solver", kind, "must be power, power_warm or sigma")
+            digest = definition_digest(
+                _builder_source(),
+                name,
+                nlp.alpha_bounds,
+                self.spec,
+                self.model.params,
+                _polar_definition(self.model.polar),
+                self.ipopt_options if kind != "sigma_rows" else None,
+            )
+            nlp.solvers[kind] = cached_function(
+                name, digest, lambda: self._build_solver(kind, nlp, name)
+            )
         return nlp.solvers[kind]
+
+    def _build_solver(self, kind: str, nlp: _WindowNlp, name: str) -> Any:
+        if nlp.name not in self._expressions:
+            with BUILD_LOCK:
+                self._expressions[nlp.name] = _window_expressions(
+                    self.model, self.spec, nlp.alpha_bounds
+                )
+        expressions = self._expressions[nlp.name]
+        if kind == "sigma_rows":
+            return expressions.sigma_rows
+        options = (
+            {**self.ipopt_options, **WARM_OPTIONS} if kind == "power_warm" else self.ipopt_options
+        )
+        problem = expressions.sigma if kind == "sigma" else expressions.power
+        with BUILD_LOCK:
+            return ca.nlpsol(name, "ipopt", problem, options)
 
     def parameters(self, alpha_crit: float, sigma_ref: float, n: int) -> FloatArray:
         """The NLP parameter vector for α∘, σ_ref [rad] and slot count n."""
@@ -370,7 +434,7 @@ class SlotNlp:
             mult = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
         elif maximise == "sigma":
             # start value of s: the smallest σ of the reached slots [deg]
-            rows = np.asarray(nlp.sigma_of_z(z0, par)).ravel()[:n]
+            rows = np.asarray(self.solver("sigma_rows", window)(z0, par)).ravel()[:n]
             s0 = float(rows.min()) + sigma_ref / DEG
             solver = self.solver("sigma", window)
             sol = solver(
