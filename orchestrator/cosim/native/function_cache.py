@@ -128,7 +128,7 @@ def cached_function(
 def _load(path: Path) -> ca.Function | None:
     try:
         data = path.read_bytes()
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):  # no entry (yet)
         return None
     except OSError as exc:
         return _unreadable(path, str(exc))
