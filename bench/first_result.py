@@ -1,0 +1,204 @@
+"""Seconds to the first result (issue 15): ``kitecosim dive``, ``optimize`` and
+``table1 --optimizer-only``, each in fresh processes, cold and warm.
+
+Run ``python bench/first_result.py [--repeat 3] [--cold-repeat 1]
+[--commands dive,optimize,table1]``.
+
+Every run is a new ``python -m orchestrator.cli ...`` process. *Cold*: an empty cache
+folder (``KITECOSIM_CACHE`` pointed at a new temporary folder: the casadi functions and
+the compiled C of the kernels and blocks are built again). *Warm*: the cache filled by
+one run before. Best of N each. Printed per command: cold and warm wall time, warm/cold,
+warm against the issue's goal, warm against the start-up floor ``python -c "import
+orchestrator.cli.main"`` measured in the same run. Then one more warm run per command
+with timers (``--breakdown-child``, the timers cost microseconds) says where its time
+goes: interpreter start and anything before the CLI's ``main``, imports (every module
+import, wherever it happens), cache loads (reading and deserializing casadi functions),
+the optimiser's own work, the simulation, writing result files, plots, and the rest
+(parsing, FMU loading, scenario setup); each phase without the phases and imports nested
+in it.
+
+A benchmark, not a test: the machine is shared, the numbers vary from run to run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import builtins
+import importlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PYTHON = sys.executable
+
+#: the issue's goals [s] (table1 --optimizer-only: the README's 3 s of 15 rows)
+GOALS = {"dive": 1.5, "optimize": 1.0, "table1": 3.0}
+
+
+def command_args(name: str, out: Path) -> list[str]:
+    """The CLI arguments of the benchmarked command ``name`` writing into ``out``."""
+    if name == "dive":
+        return ["dive", "--out", str(out / "dive")]
+    if name == "optimize":
+        return ["optimize", "--alpha-crit-deg", "-2", "--sigma-ref-deg", "6", "--json"]
+    if name == "table1":
+        return ["table1", "--optimizer-only", "--out", str(out / "table1")]
+    raise SystemExit(f"unknown command {name}")
+
+
+def _environment(cache: Path) -> dict[str, str]:
+    env = dict(os.environ, KITECOSIM_CACHE=str(cache))
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+def timed_process(args: list[str], cache: Path) -> float:
+    """Wall time [s] of one ``python args`` process (its output discarded)."""
+    start = time.perf_counter()
+    done = subprocess.run(
+        [PYTHON, *args], env=_environment(cache), cwd=ROOT, capture_output=True, text=True
+    )
+    elapsed = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(args)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
+    return elapsed
+
+
+def best_of(repeat: int, run: Callable[[], float]) -> float:
+    return min(run() for _ in range(repeat))
+
+
+# --- the timed child -------------------------------------------------------------------
+
+_PHASES = {
+    "cache loads": ("orchestrator.cosim.native.function_cache", None, "_load"),
+    "optimiser": ("orchestrator.dive.optimizer.strategy", "SlotOptimizer", "optimize"),
+    "simulation": ("orchestrator.cosim.master", "Master", "run"),
+    "result files": ("orchestrator.cosim.results", "RunResult", "write"),
+    "plots": ("orchestrator.cli.plots", None, "save_figure"),
+    "plots (drawing)": ("orchestrator.cli.plots.dive", None, "plot_dive"),
+    "plots (table1)": ("orchestrator.cli.plots.table1", None, "plot_table1"),
+}
+
+
+class _Clock:
+    """Exclusive time per category: a phase's time without the phases nested in it."""
+
+    def __init__(self) -> None:
+        self.totals: dict[str, float] = defaultdict(float)
+        self._stack: list[list[float]] = []  # [start, time of nested phases]
+
+    def timed(self, category: str, call: Callable, *args: object, **kwargs: object) -> object:
+        self._stack.append([time.perf_counter(), 0.0])
+        try:
+            return call(*args, **kwargs)
+        finally:
+            start, nested = self._stack.pop()
+            elapsed = time.perf_counter() - start
+            self.totals[category] += elapsed - nested
+            if self._stack:
+                self._stack[-1][1] += elapsed
+
+
+def _wrap(clock: _Clock, category: str, owner: object, name: str) -> None:
+    original = getattr(owner, name)
+
+    def wrapper(*args: object, **kwargs: object) -> object:
+        return clock.timed(category, original, *args, **kwargs)
+
+    setattr(owner, name, wrapper)
+
+
+def breakdown_child(out: Path, argv: list[str]) -> None:
+    """Run the CLI's ``main(argv)`` in this process with timers; write them to ``out``."""
+    started = time.perf_counter()
+    clock = _Clock()
+    original_import = builtins.__import__
+
+    def timed_import(*args: object, **kwargs: object) -> object:
+        return clock.timed("imports", original_import, *args, **kwargs)
+
+    builtins.__import__ = timed_import
+    for category, (module_name, owner_name, attribute) in _PHASES.items():
+        module = clock.timed("imports", importlib.import_module, module_name)
+        owner = getattr(module, owner_name) if owner_name else module
+        _wrap(clock, category.split(" (")[0], owner, attribute)
+    from orchestrator.cli.main import main
+
+    code = main(argv)
+    builtins.__import__ = original_import
+    totals = dict(clock.totals)
+    totals["in main, the rest"] = time.perf_counter() - started - sum(totals.values())
+    out.write_text(json.dumps({"code": code, "span": time.perf_counter() - started, **totals}))
+
+
+def breakdown(name: str, cache: Path, work: Path) -> dict[str, float]:
+    """The timed warm run of command ``name``: its wall time and its phases [s]."""
+    report = work / f"{name}_breakdown.json"
+    args = [__file__, "--breakdown-child", str(report), "--", *command_args(name, work)]
+    wall = timed_process(args, cache)
+    phases = json.loads(report.read_text())
+    span = phases.pop("span")
+    phases.pop("code")
+    return {"wall": wall, "interpreter start, before main": wall - span, **phases}
+
+
+# --- the driver ------------------------------------------------------------------------
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="warm runs per command (best of)")
+    parser.add_argument("--cold-repeat", type=int, default=1, help="cold runs per command")
+    parser.add_argument("--commands", default="dive,optimize,table1")
+    parser.add_argument("--breakdown-child", type=Path, help=argparse.SUPPRESS)
+    parser.add_argument("argv", nargs="*", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.breakdown_child is not None:
+        breakdown_child(args.breakdown_child, args.argv)
+        return
+    names = args.commands.split(",")
+    with tempfile.TemporaryDirectory(prefix="kitecosim_first_result_") as tmp:
+        work = Path(tmp)
+        warm_cache = work / "warm_cache"
+        floor = best_of(
+            args.repeat, lambda: timed_process(["-c", "import orchestrator.cli.main"], warm_cache)
+        )
+        rows = []
+        for name in names:
+            argv = ["-m", "orchestrator.cli", *command_args(name, work)]
+
+            def cold(argv: list[str] = argv) -> float:
+                with tempfile.TemporaryDirectory(dir=work) as empty:
+                    return timed_process(argv, Path(empty))
+
+            cold_s = best_of(args.cold_repeat, cold)
+            timed_process(argv, warm_cache)  # fills the warm cache
+            warm_s = best_of(args.repeat, lambda argv=argv: timed_process(argv, warm_cache))
+            rows.append((name, cold_s, warm_s, breakdown(name, warm_cache, work)))
+    floor_text = "start-up floor, python -c 'import orchestrator.cli.main'"
+    print(f"{floor_text}: {floor:.2f} s (best of {args.repeat})")
+    header = ("command", "cold s", "warm s", "warm/cold", "goal s", "warm/goal", "warm/floor")
+    print("{:10} {:>7} {:>7} {:>9} {:>6} {:>9} {:>10}".format(*header))
+    for name, cold_s, warm_s, _ in rows:
+        goal = GOALS[name]
+        print(
+            f"{name:10} {cold_s:7.2f} {warm_s:7.2f} {warm_s / cold_s:9.2f} {goal:6.1f} "
+            f"{warm_s / goal:9.2f} {warm_s / floor:10.1f}"
+        )
+    for name, _, _, phases in rows:
+        wall = phases.pop("wall")
+        print(f"\nwhere the warm time of {name} goes (one timed run, {wall:.2f} s):")
+        for phase, seconds in sorted(phases.items(), key=lambda item: -item[1]):
+            print(f"  {phase:32} {seconds:6.2f} s  {100 * seconds / wall:5.1f} %")
+
+
+if __name__ == "__main__":
+    main()
