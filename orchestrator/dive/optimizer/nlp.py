@@ -11,7 +11,11 @@ The end-of-phase test of eq. (9) is the pair ``r[n] ≥ r̲`` and
 Per α window (``fast`` and ``bracket``, see :class:`PassivePhaseSpec`) the expressions
 are built once on first use, with up to three solvers: ``power`` (maximise P_cyc s.t.
 σ[i] ≥ σ_ref), ``power_warm`` (the same, warm-started from multipliers) and ``sigma``
-(maximise s s.t. σ[i] ≥ s: the best σ reachable). Building takes about 1 s per solver.
+(maximise s s.t. σ[i] ≥ s: the best σ reachable). Building the expressions takes about
+1 s and each solver 1 s more; a built solver is kept on disk
+(:mod:`orchestrator.cosim.native.function_cache`, keyed by everything it is built from and
+this code's source) and loaded by later processes in a fraction of that, giving the same
+iterates bit for bit.
 """
 
 from __future__ import annotations

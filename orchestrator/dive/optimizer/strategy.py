@@ -54,7 +54,8 @@ class SlotOptimizer:
     Notes
     -----
     The NLP and its solvers (:class:`~orchestrator.dive.optimizer.nlp.SlotNlp`) are
-    built on first use, about 1 s per solver; :func:`get_optimizer` caches the optimiser.
+    built on first use (or loaded from the on-disk function cache); :func:`get_optimizer`
+    caches the optimiser in the process.
     """
 
     def __init__(
