@@ -9,7 +9,8 @@ caller states it (the inputs that define its expressions, its options, the sourc
 the modules that build it) plus casadi's version. Entries are written to a temporary
 file and renamed into place (concurrent writers agree: each rename installs a whole
 entry); an entry that cannot be read or whose checksum does not match is rebuilt
-with one warning, never used.
+with one warning, never used. Loads and builds hold casadi's build lock
+(:data:`~orchestrator.cosim.native.casadi_native.BUILD_LOCK`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from orchestrator.cosim import native
+from orchestrator.cosim.native.casadi_native import BUILD_LOCK
 
 __all__ = ["cache_path", "cached_function", "definition_digest", "source_digest"]
 
@@ -117,12 +119,13 @@ def cached_function(
         the built one: tests/cosim/test_function_cache.py).
     """
     path = cache_path(name, digest, cache_dir)
-    loaded = _load(path)
-    if loaded is not None:
-        return loaded
-    function = build()
-    _store(path, function)
-    return function
+    with BUILD_LOCK:  # deserializing creates casadi symbolics too: one thread at a time
+        loaded = _load(path)
+        if loaded is not None:
+            return loaded
+        function = build()
+        _store(path, function)
+        return function
 
 
 def _load(path: Path) -> ca.Function | None:

@@ -31,7 +31,6 @@ import numpy as np
 
 from orchestrator import constants
 from orchestrator.constants import DEG
-from orchestrator.cosim.native.casadi_native import BUILD_LOCK
 from orchestrator.cosim.native.function_cache import (
     cached_function,
     definition_digest,
@@ -328,11 +327,10 @@ class SlotNlp:
         return nlp.solvers[kind]
 
     def _build_solver(self, kind: str, nlp: _WindowNlp, name: str) -> Any:
-        if nlp.name not in self._expressions:
-            with BUILD_LOCK:
-                self._expressions[nlp.name] = _window_expressions(
-                    self.model, self.spec, nlp.alpha_bounds
-                )
+        if nlp.name not in self._expressions:  # cached_function holds casadi's build lock
+            self._expressions[nlp.name] = _window_expressions(
+                self.model, self.spec, nlp.alpha_bounds
+            )
         expressions = self._expressions[nlp.name]
         if kind == "sigma_rows":
             return expressions.sigma_rows
@@ -340,8 +338,7 @@ class SlotNlp:
             {**self.ipopt_options, **WARM_OPTIONS} if kind == "power_warm" else self.ipopt_options
         )
         problem = expressions.sigma if kind == "sigma" else expressions.power
-        with BUILD_LOCK:
-            return ca.nlpsol(name, "ipopt", problem, options)
+        return ca.nlpsol(name, "ipopt", problem, options)
 
     def parameters(self, alpha_crit: float, sigma_ref: float, n: int) -> FloatArray:
         """The NLP parameter vector for α∘, σ_ref [rad] and slot count n."""
