@@ -6,6 +6,7 @@ writers leave one valid entry."""
 from __future__ import annotations
 
 import multiprocessing
+import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -151,3 +152,20 @@ def test_unwritable_cache_warns_and_still_returns(tmp_path: Path) -> None:
     with pytest.warns(RuntimeWarning, match="cannot write") as caught:
         function = cached_function("small", definition_digest("small"), _small_function, blocker)
     assert function.name() == "small" and len(caught) == 1
+
+
+def test_least_recently_used_entries_are_evicted_over_the_limit(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    digests = [definition_digest("small", gain) for gain in (1.0, 2.0, 3.0)]
+    for gain, digest in zip((1.0, 2.0, 3.0), digests, strict=True):
+        cached_function("small", digest, lambda gain=gain: _small_function(gain), tmp_path)
+    paths = [cache_path("small", digest, tmp_path) for digest in digests]
+    for age, path in enumerate(paths):  # written oldest first, one second apart
+        os.utime(path, ns=(10**18 + age * 10**9,) * 2)
+    cached_function("small", digests[0], pytest.fail, tmp_path)  # a load renews the first
+    size = paths[0].stat().st_size
+    monkeypatch.setenv("KITECOSIM_CASADI_CACHE_MB", str(2.5 * size / 2**20))
+    cached_function("small", definition_digest("small", 4.0), _small_function, tmp_path)
+    assert [path.exists() for path in paths] == [True, False, False]
+    assert cache_path("small", definition_digest("small", 4.0), tmp_path).exists()

@@ -10,7 +10,10 @@ the modules that build it) plus casadi's version. Entries are written to a tempo
 file and renamed into place (concurrent writers agree: each rename installs a whole
 entry); an entry that cannot be read or whose checksum does not match is rebuilt
 with one warning, never used. Loads and builds hold casadi's build lock
-(:data:`~orchestrator.cosim.native.casadi_native.BUILD_LOCK`).
+(:data:`~orchestrator.cosim.native.casadi_native.BUILD_LOCK`). An IPOPT solver's entry
+is tens of MB: after each store the least recently used entries are deleted until the
+folder holds at most :func:`size_limit` bytes (``$KITECOSIM_CASADI_CACHE_MB``, default
+2048); a process that finds its entry deleted builds it again.
 """
 
 from __future__ import annotations
@@ -30,7 +33,14 @@ import numpy as np
 from orchestrator.cosim import native
 from orchestrator.cosim.native.casadi_native import BUILD_LOCK
 
-__all__ = ["cache_path", "cached_function", "definition_digest", "source_digest"]
+__all__ = [
+    "cache_path",
+    "cached_function",
+    "definition_digest",
+    "evict",
+    "size_limit",
+    "source_digest",
+]
 
 #: first line of an entry: format tag; second: sha256 of the payload; then the payload
 _MAGIC = b"kitecosim-casadi-function 1\n"
@@ -125,7 +135,29 @@ def cached_function(
             return loaded
         function = build()
         _store(path, function)
+        evict(path.parent, size_limit(), keep=path)
         return function
+
+
+def size_limit() -> int:
+    """Most bytes the folder of entries keeps: ``$KITECOSIM_CASADI_CACHE_MB`` MiB (2048)."""
+    return int(float(os.environ.get("KITECOSIM_CASADI_CACHE_MB", "2048")) * 2**20)
+
+
+def evict(folder: Path, limit: int, keep: Path | None = None) -> None:
+    """Delete the least recently used entries of ``folder`` (by modification time, which
+    a load renews) until the rest hold at most ``limit`` bytes; ``keep`` stays."""
+    try:
+        entries = [(p.stat(), p) for p in folder.glob("*.casadi")]
+    except OSError:  # the folder went away: nothing to do
+        return
+    total = sum(stat.st_size for stat, _ in entries)
+    for stat, entry in sorted(entries, key=lambda item: item[0].st_mtime_ns):
+        if total <= limit:
+            break
+        if entry != keep:
+            entry.unlink(missing_ok=True)
+            total -= stat.st_size
 
 
 def _load(path: Path) -> ca.Function | None:
@@ -140,9 +172,14 @@ def _load(path: Path) -> ca.Function | None:
     if head + b"\n" != _MAGIC or hashlib.sha256(payload).hexdigest().encode() != checksum:
         return _unreadable(path, "damaged (checksum mismatch)")
     try:
-        return ca.Function.deserialize(payload.decode())
+        function = ca.Function.deserialize(payload.decode())
     except (RuntimeError, UnicodeDecodeError) as exc:
         return _unreadable(path, str(exc).strip().splitlines()[-1][:200])
+    try:
+        os.utime(path)  # recently used: evicted last
+    except OSError:  # deleted meanwhile, or a read-only cache: the entry was whole
+        pass
+    return function
 
 
 def _store(path: Path, function: ca.Function) -> None:
