@@ -2,7 +2,7 @@
 ``table1 --optimizer-only``, each in fresh processes, cold and warm.
 
 Run ``python bench/first_result.py [--repeat 3] [--cold-repeat 1]
-[--commands dive,optimize,table1]``.
+[--commands dive,dive-no-plot,optimize,table1]``.
 
 Every run is a new ``python -m orchestrator.cli ...`` process. *Cold*: an empty cache
 folder (``KITECOSIM_CACHE`` pointed at a new temporary folder: the casadi functions and
@@ -39,13 +39,15 @@ ROOT = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
 
 #: the issue's goals [s] (table1 --optimizer-only: the README's 3 s of 15 rows)
-GOALS = {"dive": 1.5, "optimize": 1.0, "table1": 3.0}
+GOALS = {"dive": 1.5, "dive-no-plot": 1.5, "optimize": 1.0, "table1": 3.0}
 
 
 def command_args(name: str, out: Path) -> list[str]:
     """The CLI arguments of the benchmarked command ``name`` writing into ``out``."""
     if name == "dive":
         return ["dive", "--out", str(out / "dive")]
+    if name == "dive-no-plot":  # the same dive without dive.png: what the plot costs
+        return ["dive", "--no-plot", "--out", str(out / "dive_no_plot")]
     if name == "optimize":
         return ["optimize", "--alpha-crit-deg", "-2", "--sigma-ref-deg", "6", "--json"]
     if name == "table1":
@@ -157,7 +159,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="warm runs per command (best of)")
     parser.add_argument("--cold-repeat", type=int, default=1, help="cold runs per command")
-    parser.add_argument("--commands", default="dive,optimize,table1")
+    parser.add_argument("--commands", default="dive,dive-no-plot,optimize,table1")
     parser.add_argument("--breakdown-child", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("argv", nargs="*", help=argparse.SUPPRESS)
     args = parser.parse_args()
