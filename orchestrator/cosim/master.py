@@ -104,6 +104,7 @@ class Master:
             self.seeds = apply_parameters(scenario, self.units)
             self.connections = collect_connections(scenario, self.units, self.system.connections)
             signal_connections, texts = text_connections(self.connections, self.units)
+            self._links = (texts, signal_connections)
             extrapolating = {
                 n for n, u in self.units.items() if getattr(u, "can_interpolate_inputs", False)
             }
@@ -112,9 +113,46 @@ class Master:
             for name, unit in self.units.items():
                 unit.select_inputs(self.plan.inputs[name])
             self.state = SystemState.build(self.units, self.plan, texts, signal_connections)
+            self._fresh = _fresh_states(self.units)
         except BaseException:
             self.close()
             raise
+
+    def restart(self, scenario: Scenario) -> None:
+        """Make this master ready to run ``scenario`` from the start, as a new one would.
+
+        ``scenario`` must be this master's scenario with other parameter values or run seed
+        (e.g. the next run of a campaign): same system, units, connections, stop conditions,
+        records and run settings. Every unit goes back to its state before the first run
+        (an FMU by ``fmi2Reset``/``fmi3Reset``, a Python unit to its saved state), takes
+        the parameters of ``scenario``, and the master's buffers and loop Jacobians start
+        afresh: the run gives the records of a new master, bit for bit.
+
+        Raises
+        ------
+        ScenarioError
+            A parameter value ``scenario`` sets is not valid (naming its key).
+        UnitError
+            A unit cannot be reset.
+        """
+        for name, unit in self.units.items():
+            fresh = self._fresh.get(name)
+            if fresh is None:
+                unit.reset()  # type: ignore[attr-defined]
+            else:
+                unit.set_state(fresh)
+        self.scenario = scenario
+        self.seeds = apply_parameters(scenario, self.units)
+        texts, signal_connections = self._links
+        self.state = SystemState.build(self.units, self.plan, texts, signal_connections)
+        if hasattr(self, "_run"):
+            del self._run
+
+    @property
+    def can_restart(self) -> bool:
+        """Whether :meth:`restart` works: every unit can be reset (FMUs) or was saved
+        before its first run (Python units)."""
+        return all(n in self._fresh or hasattr(u, "reset") for n, u in self.units.items())
 
     # ------------------------------------------------------------------ the plan
 
@@ -355,6 +393,21 @@ class Master:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _fresh_states(units: dict[str, Unit]) -> dict[str, object]:
+    """The state of every unit without ``reset`` (Python units), saved before its first
+    run; a unit whose state cannot be saved yet is left out (the master then cannot
+    :meth:`~Master.restart`)."""
+    saved = {}
+    for name, unit in units.items():
+        if hasattr(unit, "reset") or not unit.can_save_state:
+            continue
+        try:
+            saved[name] = unit.get_state()
+        except (AttributeError, UnitError):  # state that exists only once initialised
+            continue
+    return saved
 
 
 def run(scenario: Scenario | str | Path, progress: bool | None = None) -> RunResult:

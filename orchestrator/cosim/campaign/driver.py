@@ -1,9 +1,11 @@
 """The driver of a campaign: dispatch the runs not yet stored to Dask, store each as it ends.
 
 Runs execute on a Dask cluster (:mod:`orchestrator.cosim.campaign.cluster`): a local one by
-default, or an existing scheduler. A worker that dies is replaced by Dask, which retries
-its run once, after which the run is recorded as failed. Bad input found on a worker
-stops the campaign; what is stored stays. Results only ever list the runs of the request.
+default, or an existing scheduler. The scenario and every file it reads travel with the job
+(:mod:`orchestrator.cosim.campaign.jobfiles`): workers need only the installed package. A
+worker that dies is replaced by Dask, which retries its run once, after which the run is
+recorded as failed. Bad input found on a worker stops the campaign; what is stored stays.
+Results only ever list the runs of the request.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 import pandas as pd
 
 from orchestrator.cosim.campaign.cluster import close_client, start_client
+from orchestrator.cosim.campaign.jobfiles import JobFiles, pack_job, scattered_job
 from orchestrator.cosim.campaign.member import NO_METRICS, resolve_metrics, run_on_worker
 from orchestrator.cosim.campaign.runs import RunSpec
 from orchestrator.cosim.campaign.store import RunStore
@@ -119,10 +122,11 @@ def run_campaign(
         show = sys.stderr.isatty() if progress is None else progress
         state = CampaignProgress(total=len(specs), done=len(done))
         if todo:
+            files = pack_job(scenario_file)  # what the workers need: no path of this machine
             own = client is None
             client = client or start_client(workers, scheduler)
             try:
-                _submit_all(client, scenario_file, todo, metrics, store, state, show, stop_when)
+                _submit_all(client, files, todo, metrics, store, state, show, stop_when)
             finally:
                 if show:  # end the progress line, also when interrupted
                     sys.stderr.write("\n")
@@ -135,7 +139,7 @@ def run_campaign(
 
 def _submit_all(
     client: object,
-    scenario_file: Path,
+    files: JobFiles,
     todo: list[RunSpec],
     metrics: str,
     store: RunStore,
@@ -145,10 +149,12 @@ def _submit_all(
 ) -> None:
     from dask.distributed import as_completed
 
-    # one map, not a submit per run: one message to the scheduler for the whole batch
+    # one map, not a submit per run: one message to the scheduler for the whole batch; the
+    # job's files are one scattered value, fetched by each worker with its first run
+    job = scattered_job(client, files)
     submitted = client.map(  # type: ignore[attr-defined]
         run_on_worker,
-        [str(scenario_file)] * len(todo),
+        [job] * len(todo),
         [spec.overrides for spec in todo],
         [spec.seed for spec in todo],
         [metrics] * len(todo),

@@ -1,6 +1,9 @@
 """One member of a campaign, run where Dask puts it: a worker process, or this one.
 
-Each worker process instantiates the FMUs once (per thread) and resets them between runs.
+A worker rebuilds the job's folder from the bytes that came with it once
+(:mod:`~orchestrator.cosim.campaign.jobfiles`), reads its scenario once, and keeps a master
+per thread that it restarts for each run with the run's values
+(:mod:`~orchestrator.cosim.campaign.masters`).
 A run whose unit fails, or whose metrics function raises, becomes a record with status
 ``error`` and its reason. Bad input found on a worker (a
 :class:`~orchestrator.errors.ScenarioError`) comes back from :func:`run_on_worker` as a
@@ -9,51 +12,17 @@ value, so Dask neither retries nor logs it; the driver stops the campaign on it.
 
 from __future__ import annotations
 
-import atexit
-import threading
+import hashlib
 import time as wallclock
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
 from orchestrator.compat import import_named_module, moved_name
-from orchestrator.cosim.campaign.runs import apply_overrides
+from orchestrator.cosim.campaign.jobfiles import JobFiles, materialise
+from orchestrator.cosim.campaign.masters import drop_master, master_for_run, release_master
 from orchestrator.cosim.scenario import ERROR
 from orchestrator.errors import CampaignError, KitecosimError
-
-_UNIT_CACHE: dict[tuple[int, str, str], object] = {}
-
-
-def _close_cache() -> None:
-    for unit in _UNIT_CACHE.values():
-        unit.close()  # type: ignore[attr-defined]
-    _UNIT_CACHE.clear()
-
-
-atexit.register(_close_cache)
-
-
-def _cached_units(scenario: object) -> dict[str, object]:
-    """FMU units of this worker thread, instantiated once, reset for each run (per
-    thread: a worker with several threads runs several maneuvers at once)."""
-    from orchestrator.cosim.fmu import open_fmu
-    from orchestrator.cosim.ssp import read_ssd
-
-    system = read_ssd(scenario.system)  # type: ignore[attr-defined]
-    units = {}
-    for name, path in system.components.items():
-        override = scenario.units.get(name)  # type: ignore[attr-defined]
-        fmu = str(override.fmu if override and override.fmu else path)
-        key = (threading.get_ident(), name, fmu)
-        unit = _UNIT_CACHE.get(key)
-        if unit is None:
-            unit = open_fmu(name, Path(fmu), strict=scenario.run.strict)  # type: ignore[attr-defined]
-            _UNIT_CACHE[key] = unit
-        else:
-            unit.reset()  # type: ignore[attr-defined]
-        units[name] = unit
-    return units
-
 
 #: the metrics of a campaign that names none: the record's own columns only
 NO_METRICS = "orchestrator.cosim.campaign:no_metrics"
@@ -96,26 +65,56 @@ def execute_run(
     ``metrics module:function: ExcType: message``; bad input raises (ScenarioError,
     CampaignError for a metrics path that does not resolve here).
     """
-    from orchestrator.cosim.master import Master
-    from orchestrator.cosim.scenario import parse_scenario
+    path = Path(scenario_file).resolve()
+    text = path.read_text()
+    document = tomllib.loads(text)
+    key = f"{path}:{hashlib.sha256(text.encode('utf-8')).hexdigest()}"
+    return _run_member(key, document, path, overrides, seed, metrics)
 
-    path = Path(scenario_file)
-    data = tomllib.loads(path.read_text())
-    data = apply_overrides(data, {**overrides, "run.seed": seed}, str(path))
-    scenario = parse_scenario(data, path)
+
+#: the scenario of each job this process has run: digest -> (scenario file, document)
+_JOBS: dict[str, tuple[Path, dict]] = {}
+
+
+def execute_job_run(
+    job: JobFiles, overrides: dict[str, object], seed: int, metrics: str
+) -> dict[str, object]:
+    """:func:`execute_run` of a job that travelled as bytes: its folder rebuilt in this
+    process's cache and its scenario read on the first run of the job here."""
+    prepared = _JOBS.get(job.digest)
+    if prepared is None:
+        path = materialise(job)
+        prepared = _JOBS[job.digest] = (path, tomllib.loads(path.read_text()))
+    path, document = prepared
+    return _run_member(job.digest, document, path, overrides, seed, metrics)
+
+
+def _run_member(
+    job_key: str,
+    document: dict,
+    path: Path,
+    overrides: dict[str, object],
+    seed: int,
+    metrics: str,
+) -> dict[str, object]:
+    function = resolve_metrics(metrics)
     started = wallclock.perf_counter()
-    master = Master(scenario, units=_cached_units(scenario))
+    master = master_for_run(job_key, document, path, overrides, seed)
     try:
-        result = master.run(progress=False)
-    finally:
-        master.close()
+        result = master.run(progress=False)  # type: ignore[attr-defined]
+    except BaseException:
+        drop_master(master)
+        raise
+    if result.status == ERROR:  # a unit failed: its instance is not reused
+        drop_master(master)
+    else:
+        release_master(master)
     record: dict[str, object] = {
         "status": result.status,
         "end_time_s": float(result.end_time),
         "reason": result.reason,
         "wall_time_s": wallclock.perf_counter() - started,
     }
-    function = resolve_metrics(metrics)
     try:
         values = function(result)
     except Exception as exc:  # noqa: BLE001 - any failure of user code is the run's error
@@ -127,12 +126,12 @@ def execute_run(
 
 
 def run_on_worker(
-    scenario_file: str, overrides: dict[str, object], seed: int, metrics: str
+    job: JobFiles, overrides: dict[str, object], seed: int, metrics: str
 ) -> dict[str, object] | KitecosimError:
-    """:func:`execute_run` as Dask calls it: bad input comes back as a value (the
+    """:func:`execute_job_run` as Dask calls it: bad input comes back as a value (the
     driver stops the campaign on it), so Dask neither logs it nor retries it."""
     try:
-        return execute_run(scenario_file, overrides, seed, metrics)
+        return execute_job_run(job, overrides, seed, metrics)
     except KitecosimError as exc:
         return exc
 
