@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from orchestrator.cosim.bundle import SCENARIO_FILE
 from orchestrator.cosim.campaign.cluster import close_client, start_client
 from orchestrator.cosim.campaign.jobfiles import JobFiles, pack_job, scattered_job
 from orchestrator.cosim.campaign.member import NO_METRICS, resolve_metrics, run_on_worker
@@ -127,6 +128,8 @@ def run_campaign(
             client = client or start_client(workers, scheduler)
             try:
                 _submit_all(client, files, todo, metrics, store, state, show, stop_when)
+            except _WorkerInputError as bad:  # named with the driver's file, not the copy's
+                raise CampaignError(bad.message(scenario_file)) from bad.error
             finally:
                 if show:  # end the progress line, also when interrupted
                     sys.stderr.write("\n")
@@ -175,7 +178,7 @@ def _submit_all(
             outcome = outcome[1] if isinstance(outcome, tuple) else outcome
         if isinstance(outcome, ScenarioError | CampaignError):  # bad input: stop, keep the store
             _cancel_unfinished(futures)
-            raise CampaignError(f"run {spec.run_id}: {outcome}") from outcome
+            raise _WorkerInputError(spec.run_id, outcome, files.digest)
         if isinstance(outcome, dict):
             record = {**base, **outcome}
         else:  # a unit that cannot start, a lost worker or a crash becomes a failed run
@@ -202,6 +205,31 @@ def _submit_all(
         if stop_when is not None and stop_when(finished):
             _cancel_unfinished(futures)
             break
+
+
+class _WorkerInputError(Exception):
+    """Bad input found on a worker, in the worker's copy of the job's folder."""
+
+    def __init__(self, run_id: str, error: KitecosimError, digest: str) -> None:
+        super().__init__(run_id)
+        self.run_id, self.error, self.digest = run_id, error, digest
+
+    def message(self, scenario_file: Path) -> str:
+        """``run ID: <problem>`` with the file named as the driver knows it: the scenario
+        file for the copy's ``scenario.toml``, else the file's place in the job."""
+        error = self.error
+        if not isinstance(error, ScenarioError):
+            return f"run {self.run_id}: {error}"
+        file, problem = Path(error.file), error.problem
+        if file.parent.name == self.digest:
+            copy = str(file.parent) + "/"
+            problem = problem.replace(copy, "")
+            file = (
+                scenario_file
+                if file.name == SCENARIO_FILE
+                else Path(f"{scenario_file} (its job's {file.name})")
+            )
+        return f"run {self.run_id}: {ScenarioError(str(file), error.key, problem)}"
 
 
 def _cancel_unfinished(futures: Iterable[object]) -> None:

@@ -107,18 +107,28 @@ _SCATTERED: weakref.WeakKeyDictionary[object, dict[str, object]] = weakref.WeakK
 
 
 def scattered_job(client: object, job: JobFiles) -> object:
-    """A Dask future of ``job`` on ``client``'s cluster, scattered once per client and job.
+    """A Dask future of ``job`` on ``client``'s cluster, sent once per client and job.
 
-    The data goes to one worker; the others fetch it from there with their first run of
-    the job (Dask keeps it in their memory while the future lives): once per worker, also
-    over the many calls of :func:`~orchestrator.cosim.campaign.run_campaign` of one search.
+    A task that returns ``job``, keyed by its digest: the scheduler keeps the task, one
+    worker computes it, the others fetch the value from a peer with their first run of the
+    job (Dask keeps it in their memory while the future lives): once per worker, also over
+    the many calls of :func:`~orchestrator.cosim.campaign.run_campaign` of one search. A
+    worker that dies with it does not lose it (scattered data would be): the scheduler
+    runs the task again.
     """
     futures = _SCATTERED.setdefault(client, {})
     future = futures.get(job.digest)
-    if future is None or future.status != "finished":  # type: ignore[attr-defined]
-        future = client.scatter(job, hash=False)  # type: ignore[attr-defined]
+    if future is None or future.status in ("error", "cancelled", "lost"):  # type: ignore[attr-defined]
+        future = client.submit(  # type: ignore[attr-defined]
+            _job_value, job, key=f"kitecosim-job-{job.digest}", pure=True, retries=1
+        )
         futures[job.digest] = future
     return future
+
+
+def _job_value(job: JobFiles) -> JobFiles:
+    """The value of a job's task (:func:`scattered_job`)."""
+    return job
 
 
 def cache_root() -> Path:
