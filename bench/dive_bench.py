@@ -158,9 +158,16 @@ def _pool_run(job: tuple[str, int]) -> dict[str, object]:
     )
 
 
-def pool_levels(reference: Reference, runs: int, folder: Path, repeat: int = 5) -> dict[int, float]:
-    """The same level's runs on a bare ``multiprocessing`` pool of 1 and 2 processes (no
-    Dask, no store), best of ``repeat``: the ceiling of any scheduler on this machine."""
+def pool_levels(
+    reference: Reference,
+    runs: int,
+    folder: Path,
+    repeat: int = 5,
+    sizes: tuple[int, ...] = (1, 2),
+) -> dict[int, float]:
+    """The same level's runs on a bare ``multiprocessing`` pool of each of ``sizes``
+    processes (no Dask, no store), best of ``repeat``: the ceiling of any scheduler on this
+    machine."""
     import multiprocessing
 
     doc = dive_scenario_dict(reference, ALPHA_CRIT)
@@ -169,7 +176,7 @@ def pool_levels(reference: Reference, runs: int, folder: Path, repeat: int = 5) 
     scenario.write_text(dump_scenario(doc))
     jobs = [(str(scenario), seed) for seed in draw_seeds(11, runs)]
     best = {}
-    for processes in (1, 2):
+    for processes in sizes:
         with multiprocessing.get_context("spawn").Pool(processes) as pool:
             pool.map(_pool_run, jobs[: 2 * processes])  # warm-up: imports, FMUs, kernels
             times = []
