@@ -73,6 +73,16 @@ def versions() -> dict[str, str]:
     }
 
 
+class ColumnTexts(dict):
+    """A column -> text table kept in a frame's ``attrs`` (units, FMI types): a dict whose
+    deep copy is a flat one (its values are strings). pandas deep-copies a frame's attrs
+    into every column and frame taken from it; a metrics function reading a dozen columns
+    would otherwise copy these tables key by key a dozen times."""
+
+    def __deepcopy__(self, memo: dict) -> ColumnTexts:
+        return ColumnTexts(self)
+
+
 @dataclass
 class RunResult:
     """What one run produced.
@@ -126,8 +136,10 @@ class RunResult:
         for j, name in enumerate(other_names):
             columns[name] = [row[j] for row in other]
         frame = typed_frame(pd.DataFrame(columns), types)
-        frame.attrs["units"] = {"time": "s", **{n: units_of(n, units) for n in names + other_names}}
-        frame.attrs["types"] = {n: types.get(n, "Real") for n in names + other_names}
+        frame.attrs["units"] = ColumnTexts(
+            {"time": "s", **{n: units_of(n, units) for n in names + other_names}}
+        )
+        frame.attrs["types"] = ColumnTexts({n: types.get(n, "Real") for n in names + other_names})
         metadata = dict(kwargs.pop("metadata", {}))  # type: ignore[arg-type]
         metadata["versions"] = versions()
         return cls(data=frame, metadata=metadata, **kwargs)  # type: ignore[arg-type]

@@ -60,8 +60,7 @@ def test_a_restarted_master_runs_as_a_new_one_bit_for_bit(dive_file: Path) -> No
         master = masters.master_for_run("job", _document(dive_file), dive_file, overrides, seed)
         reused.append(master.run(progress=False).data)  # type: ignore[attr-defined]
         masters.release_master(master)
-    kept = list(masters._MASTERS.values())
-    assert len(kept) == 1  # one master took every run
+    assert len(masters.kept_masters()) == 1  # one master took every run
     for (overrides, seed), table in zip(RUNS, reused, strict=True):
         # same arithmetic on the same units: equal to the last bit (NaN-free tables)
         fresh = fresh_run(dive_file, overrides, seed)
@@ -77,7 +76,7 @@ def test_other_overrides_get_their_own_master(dive_file: Path) -> None:
         master = masters.master_for_run("job", document, dive_file, {"run.stop_time": stop}, 5)
         assert master.run(progress=False).end_time == stop  # type: ignore[attr-defined]
         masters.release_master(master)
-    assert len(masters._MASTERS) == 2
+    assert len(masters.kept_masters()) == 2
     masters.close_masters()
 
 

@@ -7,8 +7,9 @@ a master built once for the job takes them through :meth:`Master.restart
 without parsing the scenario or building the master again. Every other override (a run
 setting, a Python unit's parameter or option) is part of the key of the master, built for
 it the first time it is seen. A master whose run failed (status ``error``) is closed, not
-reused. A worker thread keeps its own masters (a thread runs one member at a time), at
-most :data:`KEPT_MASTERS` of them, the least recently used closed first.
+reused. Each worker thread keeps its own masters (a thread runs one member at a time, and
+never closes another thread's), at most :data:`KEPT_MASTERS` of them, the least recently
+used closed first.
 """
 
 from __future__ import annotations
@@ -27,14 +28,21 @@ from orchestrator.cosim.scenario import Scenario, UnitOverride
 #: masters kept per worker thread (a campaign uses one; a search of several jobs a few)
 KEPT_MASTERS = 4
 
-_MASTERS: OrderedDict[tuple[int, str, str], object] = OrderedDict()
+#: thread id -> the masters that thread keeps, by (job key, overrides that are not run values)
+_MASTERS: dict[int, OrderedDict[tuple[str, str], object]] = {}
+
+
+def kept_masters() -> list[object]:
+    """Every master kept by any thread of this process."""
+    return [m for kept in list(_MASTERS.values()) for m in list(kept.values())]
 
 
 def close_masters() -> None:
     """Close every kept master (at exit; tests)."""
-    while _MASTERS:
-        _, master = _MASTERS.popitem()
-        master.close()  # type: ignore[attr-defined]
+    for kept in list(_MASTERS.values()):
+        while kept:
+            _, master = kept.popitem()
+            master.close()  # type: ignore[attr-defined]
 
 
 atexit.register(close_masters)
@@ -77,12 +85,13 @@ def master_for_run(
     from orchestrator.cosim.scenario import parse_scenario
 
     fixed = {k: v for k, v in overrides.items() if not _is_run_value(k, v)}
-    key = (threading.get_ident(), job_key, json.dumps(fixed, sort_keys=True, default=str))
-    master = _MASTERS.get(key)
+    kept = _MASTERS.setdefault(threading.get_ident(), OrderedDict())
+    key = (job_key, json.dumps(fixed, sort_keys=True, default=str))
+    master = kept.get(key)
     if master is not None:
         values = {k: v for k, v in overrides.items() if k not in fixed}
         if _takes_values(master, values):
-            _MASTERS.move_to_end(key)
+            kept.move_to_end(key)
             try:
                 master.restart(_with_run_values(master.base, values, seed))  # type: ignore[attr-defined]
                 return master
@@ -93,24 +102,25 @@ def master_for_run(
     if master.can_restart:
         # the scenario without the run values: the base of every restart
         master.base = parse_scenario(apply_overrides(document, fixed, str(path)), path)  # type: ignore[attr-defined]
-        _MASTERS[key] = master
-        while len(_MASTERS) > KEPT_MASTERS:
-            _, old = _MASTERS.popitem(last=False)
+        kept[key] = master
+        while len(kept) > KEPT_MASTERS:
+            _, old = kept.popitem(last=False)
             old.close()  # type: ignore[attr-defined]
     return master
 
 
 def drop_master(master: object) -> None:
     """Close ``master`` and forget it (its run failed: its units may be unusable)."""
-    for key, kept in list(_MASTERS.items()):
-        if kept is master:
-            del _MASTERS[key]
+    kept = _MASTERS.get(threading.get_ident(), OrderedDict())
+    for key, other in list(kept.items()):
+        if other is master:
+            del kept[key]
     master.close()  # type: ignore[attr-defined]
 
 
 def release_master(master: object) -> None:
     """After a run: a master that is not kept is closed."""
-    if not any(kept is master for kept in _MASTERS.values()):
+    if not any(m is master for m in _MASTERS.get(threading.get_ident(), {}).values()):
         master.close()  # type: ignore[attr-defined]
 
 
