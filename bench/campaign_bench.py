@@ -7,7 +7,8 @@ a worker's memory over many runs (a benchmark, not a test).
    campaign worker runs it (:func:`~orchestrator.cosim.campaign.member.execute_job_run`:
    the job's folder rebuilt once, the master kept and restarted), minus the time spent in
    the master's stepping (``Master._advance``, the native kernel); beside it the same runs
-   with a new master each (the scenario parsed, the master and units built per run).
+   with a new master each (the scenario parsed, the master built and the FMUs instantiated
+   per run: more than the path before masters were kept, which reset cached FMUs).
    Median and best of ``--members`` runs each.
 2. A ``--runs``-run level (mu = 5 %) on 2 local Dask workers (the campaign, its store
    included) and the same runs on a bare ``multiprocessing`` pool of 2 processes, measured
@@ -165,7 +166,7 @@ def main() -> None:
         fresh = outside_kernel(folder, args.members, reuse=False)
         print(
             f"per run outside the kernel ({DURATION:.0f} s dive): kept master {_ms(kept)} "
-            f"(goal <= 2 ms); a new master each run {_ms(fresh)}; "
+            f"(goal <= 2 ms); a new master and new FMU instances each run {_ms(fresh)}; "
             f"ratio of medians {statistics.median(fresh) / statistics.median(kept):.2f}x"
         )
         campaign, pool = throughput(folder, args.runs, args.repeat)

@@ -123,7 +123,9 @@ def campaign_level(
     specs = [
         RunSpec(f"r{i:03d}", s, {LEVEL_KEY: LEVEL_MU}) for i, s in enumerate(draw_seeds(11, runs))
     ]
-    warm = [RunSpec(f"warm{i}", i, {"run.stop_time": 1.0}) for i in range(2 * workers)]
+    # warm-up runs of the level itself, as the pool's: the master a worker keeps for the
+    # level's overrides is built there (a run.stop_time override would build another)
+    warm = [RunSpec(f"warm{i}", i, {LEVEL_KEY: LEVEL_MU}) for i in range(2 * workers)]
     client = start_client(workers, None)
     try:
         run_campaign(

@@ -66,10 +66,25 @@ def execute_run(
     CampaignError for a metrics path that does not resolve here).
     """
     path = Path(scenario_file).resolve()
-    text = path.read_text()
-    document = tomllib.loads(text)
-    key = f"{path}:{hashlib.sha256(text.encode('utf-8')).hexdigest()}"
+    key, document = _read_document(path)
     return _run_member(key, document, path, overrides, seed, metrics)
+
+
+#: scenario files read by execute_run: (path, mtime [ns], size [B]) -> (key, document)
+_FILES: dict[tuple[Path, int, int], tuple[str, dict]] = {}
+
+
+def _read_document(path: Path) -> tuple[str, dict]:
+    """The document of a scenario file, read again only when the file changed; and a key
+    naming its content (its path and the sha256 of its text)."""
+    stat = path.stat()
+    entry = (path, stat.st_mtime_ns, stat.st_size)
+    cached = _FILES.get(entry)
+    if cached is None:
+        text = path.read_text()
+        digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+        cached = _FILES[entry] = (f"{path}:{digest}", tomllib.loads(text))
+    return cached
 
 
 #: the scenario of each job this process has run: digest -> (scenario file, document)
