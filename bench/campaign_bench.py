@@ -14,8 +14,9 @@ a worker's memory over many runs (a benchmark, not a test).
    included) and the same runs on a bare ``multiprocessing`` pool of 2 processes, measured
    alternately, best of ``--repeat`` each: throughput ratio pool time / campaign time
    (goal >= 0.90).
-3. ``--memory``: one worker's RSS after a warm-up and after ``--memory-runs`` short runs
-   (0.2 s dives) of one campaign, and the driver's.
+3. ``--memory``: the RSS of this process running ``--memory-runs`` short members itself
+   (0.2 s dives: the member's own memory), then one Dask worker's RSS after a warm-up and
+   after as many runs of one campaign, and the driver's (Dask's bookkeeping included).
 """
 
 from __future__ import annotations
@@ -146,6 +147,22 @@ def worker_memory(folder: Path, runs: int) -> tuple[float, float, float, float]:
         close_client(client)
 
 
+def member_memory(folder: Path, runs: int) -> tuple[float, float]:
+    """(RSS after 100 warm-up runs, after ``runs`` runs) [MiB] of this process running the
+    members itself as a worker does (no Dask, no store)."""
+    import psutil
+
+    job = pack_job(dive_file(folder, stop_time=0.2))
+    seeds = draw_seeds(5, runs + 100)
+    before = 0.0
+    for i, seed in enumerate(seeds):
+        if i == 100:
+            before = psutil.Process().memory_info().rss / 2**20
+        execute_job_run(job, {LEVEL_KEY: LEVEL_MU}, seed, METRICS)
+    masters.close_masters()
+    return before, psutil.Process().memory_info().rss / 2**20
+
+
 def _ms(values: list[float]) -> str:
     return f"median {statistics.median(values) * 1e3:.2f} ms, best {min(values) * 1e3:.2f} ms"
 
@@ -181,6 +198,11 @@ def main() -> None:
             f"pool {' '.join(f'{t:.2f}' for t in pool)}"
         )
         if args.memory:
+            own0, own1 = member_memory(folder, args.memory_runs)
+            print(
+                f"RSS over {args.memory_runs} members run in this process (no Dask, no store): "
+                f"{own0:.1f} MiB after 100 warm-up runs, {own1:.1f} MiB after"
+            )
             before, after, d0, d1 = worker_memory(folder, args.memory_runs)
             print(
                 f"worker RSS over {args.memory_runs} runs (0.2 s dives, one worker): "
