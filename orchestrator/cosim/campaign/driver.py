@@ -21,7 +21,7 @@ import pandas as pd
 
 from orchestrator.cosim.bundle import SCENARIO_FILE
 from orchestrator.cosim.campaign.cluster import close_client, start_client
-from orchestrator.cosim.campaign.jobfiles import JobFiles, pack_job, scattered_job
+from orchestrator.cosim.campaign.jobfiles import JobFiles, job_future, pack_job
 from orchestrator.cosim.campaign.member import NO_METRICS, resolve_metrics, run_on_worker
 from orchestrator.cosim.campaign.runs import RunSpec
 from orchestrator.cosim.campaign.store import RunStore
@@ -153,8 +153,8 @@ def _submit_all(
     from dask.distributed import as_completed
 
     # one map, not a submit per run: one message to the scheduler for the whole batch; the
-    # job's files are one scattered value, fetched by each worker with its first run
-    job = scattered_job(client, files)
+    # job's files are one task's value, fetched by each worker with its first run
+    job = job_future(client, files)
     submitted = client.map(  # type: ignore[attr-defined]
         run_on_worker,
         [job] * len(todo),

@@ -7,11 +7,12 @@ file's bytes once, keyed by its sha256 (the digests of the run folder's ``SHA256
 scenario that is not a run folder is bundled first, into a temporary folder that is gone
 before any run starts: nothing on a worker refers to a path of the driver.
 
-The driver scatters the :class:`JobFiles` to the cluster once per client
-(:func:`scattered_job`); Dask copies it to a worker with the first run it gives that
-worker, and each worker process rebuilds the folder once (:func:`materialise`) under its
-cache directory, named by the job's digest (:attr:`JobFiles.digest`, the sha256 of the
-layout): ``$KITECOSIM_JOB_CACHE`` or ``<tmp>/kitecosim-jobs``. Every file written is
+The driver sends the :class:`JobFiles` to the cluster once per client, as the result of a
+task keyed by the job's digest (:func:`job_future`); Dask copies it to a worker with the
+first run it gives that worker, and each worker process rebuilds the folder once
+(:func:`materialise`) under its cache directory, named by the job's digest
+(:attr:`JobFiles.digest`, the sha256 of the layout): ``$KITECOSIM_JOB_CACHE`` or
+``<tmp>/kitecosim-jobs``. Every file written is
 checked against its digest; a folder already complete (another worker process on the same
 host, an earlier campaign) is used as it is.
 """
@@ -102,11 +103,11 @@ def _pack_folder(folder: Path) -> JobFiles:
     return JobFiles(layout=layout, blobs=blobs)
 
 
-#: the scattered JobFiles of each client, by job digest (a client's futures die with it)
-_SCATTERED: weakref.WeakKeyDictionary[object, dict[str, object]] = weakref.WeakKeyDictionary()
+#: the future of each job's JobFiles, per client, by job digest (a client's futures die with it)
+_JOB_FUTURES: weakref.WeakKeyDictionary[object, dict[str, object]] = weakref.WeakKeyDictionary()
 
 
-def scattered_job(client: object, job: JobFiles) -> object:
+def job_future(client: object, job: JobFiles) -> object:
     """A Dask future of ``job`` on ``client``'s cluster, sent once per client and job.
 
     A task that returns ``job``, keyed by its digest: the scheduler keeps the task, one
@@ -116,7 +117,7 @@ def scattered_job(client: object, job: JobFiles) -> object:
     worker that dies with it does not lose it (scattered data would be): the scheduler
     runs the task again.
     """
-    futures = _SCATTERED.setdefault(client, {})
+    futures = _JOB_FUTURES.setdefault(client, {})
     future = futures.get(job.digest)
     if future is None or future.status in ("error", "cancelled", "lost"):  # type: ignore[attr-defined]
         future = client.submit(  # type: ignore[attr-defined]
@@ -127,7 +128,7 @@ def scattered_job(client: object, job: JobFiles) -> object:
 
 
 def _job_value(job: JobFiles) -> JobFiles:
-    """The value of a job's task (:func:`scattered_job`)."""
+    """The value of a job's task (:func:`job_future`)."""
     return job
 
 
