@@ -15,30 +15,50 @@ yet in its SQLite store on a Dask cluster and returns their records. The parts:
 - :mod:`~orchestrator.cosim.campaign.driver`: :func:`run_campaign`, which dispatches the
   runs and stores each as it ends.
 
-Every name is importable from here. Without ``metrics`` a record holds its own columns
-only (:func:`no_metrics`); the kite plant's metrics, the default of ``kitecosim campaign``,
-are :func:`orchestrator.kite.metrics.plant_metrics`.
+Every name is importable from here (each submodule imported on first use). Without
+``metrics`` a record holds its own columns only (:func:`no_metrics`); the kite plant's
+metrics, the default of ``kitecosim campaign``, are
+:func:`orchestrator.kite.metrics.plant_metrics`.
 """
 
-from orchestrator.cosim.campaign.cluster import close_client, start_client
-from orchestrator.cosim.campaign.driver import CampaignProgress, run_campaign
-from orchestrator.cosim.campaign.member import (
-    NO_METRICS,
-    check_scenario,
-    execute_run,
-    no_metrics,
-    resolve_metrics,
-    run_on_worker,
-)
-from orchestrator.cosim.campaign.runs import RunSpec, apply_overrides, draw_seeds
-from orchestrator.cosim.campaign.store import (
-    BASE_COLUMNS,
-    RunStore,
-    campaign_job,
-    job_differences,
-    remove_store,
-)
-from orchestrator.errors import CampaignError
+import importlib
+
+#: each name -> the submodule that defines it, imported when the name is first used: a
+#: command that needs only the overrides (``dive --set``) does not import Dask and pandas
+_HOMES = {
+    "close_client": "cluster",
+    "start_client": "cluster",
+    "CampaignProgress": "driver",
+    "run_campaign": "driver",
+    "NO_METRICS": "member",
+    "check_scenario": "member",
+    "execute_run": "member",
+    "no_metrics": "member",
+    "resolve_metrics": "member",
+    "run_on_worker": "member",
+    "RunSpec": "runs",
+    "apply_overrides": "runs",
+    "draw_seeds": "runs",
+    "BASE_COLUMNS": "store",
+    "RunStore": "store",
+    "campaign_job": "store",
+    "job_differences": "store",
+    "remove_store": "store",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name == "CampaignError":
+        from orchestrator.errors import CampaignError
+
+        return CampaignError
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "BASE_COLUMNS",
