@@ -36,6 +36,7 @@ kernels) and :mod:`~orchestrator.cosim.recording` (record rows, stop conditions)
 from __future__ import annotations
 
 import dataclasses
+import logging
 import sys
 import time as wallclock
 import warnings
@@ -61,6 +62,8 @@ from orchestrator.cosim.ssp import read_ssd
 from orchestrator.cosim.state import SystemState
 from orchestrator.cosim.units import Unit, Variable, split_signal, typed_value
 from orchestrator.errors import LoopError, UnitError, UnitTerminated
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -194,18 +197,28 @@ class Master:
         sc, settings = self.scenario, self.without_impossible_retries(self.scenario.run)
         self._run = RunState.start(sc, self.plan.signal_index, self.units, self.y, self.order)
         self.algorithm: Algorithm = python_algorithm(self.state, settings)
+        self.kernel_fallback: str | None = None  # why the run is on the Python path
         native_wanted = (
             self.use_jacobi_kernel if settings.algorithm == "jacobi" else self.use_gs_kernel
         )
         try:
             self.algorithm.initialize(settings.start_time)
             self._run.arrive(self.algorithm.solve_point)
-            if native_wanted:
-                self.algorithm = self.algorithm.native(self._run) or self.algorithm
+            self.kernel_fallback = self._take_native() if native_wanted else None
         except UnitTerminated as request:
             self._run.terminated(request)
         except (UnitError, LoopError) as exc:
             self._run.fail(exc)
+
+    def _take_native(self) -> str | None:
+        """Switch to the algorithm's C kernel; where none applies, say why in one log line
+        (once per run) and return the reason."""
+        native = self.algorithm.native(self._run)
+        if not isinstance(native, str):
+            self.algorithm = native
+            return None
+        _log.info("scenario '%s' runs on the Python path: %s", self.scenario.name, native)
+        return native
 
     def without_impossible_retries(self, settings: RunSettings) -> RunSettings:
         """``settings`` with ``max_step_retries = 0`` when a unit cannot save its state
@@ -321,6 +334,8 @@ class Master:
             "retried_steps": self.retried_steps,
             "jacobi_kernel": kernel == "jacobi_kernel",
             "gs_kernel": kernel == "gs_kernel",
+            "kernel": kernel or "python",  # the path that stepped the run
+            "kernel_fallback": self.kernel_fallback,  # why not a kernel
             "wall_time_s": wallclock.perf_counter() - st.started,
             "loops": [
                 {

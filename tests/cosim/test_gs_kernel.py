@@ -15,6 +15,7 @@ the kernel, tests/dive/test_dive_kernel.py the dive's blocks and whole dives.
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -114,12 +115,25 @@ def test_stepping_api_and_snapshots_on_the_kernel(
 
 
 @pytest.mark.parametrize(
-    "change",
-    ["retries", "non-real record", "python unit not a function unit"],
+    ("change", "why"),
+    [
+        ("retries", "step retries (max_step_retries > 0) are done on the Python path"),
+        ("non-real record", "recorded signals that are not Real outputs (wind.seed)"),
+        (
+            "python unit not a function unit",
+            "unit 'feedback' (PlainFeedback) has no native code",
+        ),
+    ],
 )
 def test_where_the_kernel_does_not_apply_the_python_path_runs(
-    fmu_paths: dict[str, Path], tmp_path: Path, change: str
+    fmu_paths: dict[str, Path],
+    tmp_path: Path,
+    caplog: pytest.LogCaptureFixture,
+    change: str,
+    why: str,
 ) -> None:
+    """The Python path runs, the result says so and why, and one log line per run says
+    it too."""
     run: dict[str, object] = {"stop_time": 0.5}
     if change == "retries":
         run["max_step_retries"] = 1
@@ -134,11 +148,26 @@ def test_where_the_kernel_does_not_apply_the_python_path_runs(
             feedback_class="support.made_up_block:PlainFeedback",
             **run,
         )
-    with Master(scenario) as master:
-        result = master.run(progress=False)
+    with caplog.at_level(logging.INFO, logger="orchestrator.cosim.master"):
+        with Master(scenario) as master:
+            result = master.run(progress=False)
     assert result.metadata["gs_kernel"] is False
+    assert result.metadata["kernel"] == "python"
+    assert result.metadata["kernel_fallback"] == why
+    assert [r.getMessage() for r in caplog.records] == [
+        f"scenario 'plant' runs on the Python path: {why}"
+    ]
     assert result.error is None
     assert result.status == "completed" and len(result.data) == 51
+
+
+@needs_compiler
+def test_the_result_names_the_kernel_that_ran(fmu_paths: dict[str, Path], tmp_path: Path) -> None:
+    """On the kernel: ``kernel`` names it and there is no fallback; with the kernel
+    switched off (not a fallback): ``python`` and no reason."""
+    fast, slow = run_both(plant_scenario(tmp_path, intensity=0.3, stop_time=0.2))
+    assert (fast.metadata["kernel"], fast.metadata["kernel_fallback"]) == ("gs_kernel", None)
+    assert (slow.metadata["kernel"], slow.metadata["kernel_fallback"]) == ("python", None)
 
 
 # ------------------------------------------------------------------ linear algebra
@@ -179,4 +208,5 @@ def test_without_the_kernel_library_the_python_path_runs(
     with Master(scenario) as master:
         result = master.run(progress=False)
     assert result.metadata["gs_kernel"] is False
+    assert result.metadata["kernel_fallback"] == "the gs_kernel library could not be built"
     assert result.status == "completed" and len(result.data) == 101

@@ -41,8 +41,8 @@ class Algorithm(Protocol):
             A unit or an algebraic loop failed (the master ends the run with it).
         """
 
-    def native(self, run: RunState) -> Algorithm | None:
-        """The same algorithm on a C kernel for this run, or None where none applies."""
+    def native(self, run: RunState) -> Algorithm | str:
+        """The same algorithm on a C kernel for this run, or why none applies (one line)."""
 
 
 class SteppedAlgorithm(ABC):
@@ -88,9 +88,9 @@ class SteppedAlgorithm(ABC):
                 if request is not None and not run.ended:
                     raise request
 
-    def native(self, run: RunState) -> Algorithm | None:
+    def native(self, run: RunState) -> Algorithm | str:
         """No native kernel (subclasses that have one say when it applies)."""
-        return None
+        return f"{type(self).__name__} has no native kernel"
 
     @abstractmethod
     def initialize(self, start_time: float) -> None:
@@ -156,4 +156,15 @@ class SteppedAlgorithm(ABC):
         self.state.retried_steps += 1
 
 
-__all__ = ["Algorithm", "SteppedAlgorithm"]
+def python_only_links(state: SystemState) -> str | None:
+    """Why the connections of ``state`` keep a run on the Python path (String or Binary
+    links, connection transformations), or None."""
+    if state.text_links:
+        return "String or Binary connections are passed on the Python path"
+    if state.input_steps:
+        into = ", ".join(repr(n) for n in sorted(state.input_steps))
+        return f"connection transformations (into {into}) are applied on the Python path"
+    return None
+
+
+__all__ = ["Algorithm", "SteppedAlgorithm", "python_only_links"]

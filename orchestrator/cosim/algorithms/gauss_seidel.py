@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestrator.cosim.algorithms.base import Algorithm, SteppedAlgorithm
+from orchestrator.cosim.algorithms.base import Algorithm, SteppedAlgorithm, python_only_links
 from orchestrator.cosim.loops import LoopState, solve_loop
 from orchestrator.cosim.recording import RunState
 from orchestrator.cosim.scenario import RunSettings
@@ -113,21 +113,24 @@ class GaussSeidel(SteppedAlgorithm):
         """A retried half step begins with the point solved at ``start``."""
         self.solve_point(start)
 
-    def native(self, run: RunState) -> Algorithm | None:
-        """The C kernel (``gs_kernel.c``), where it applies: no step retries, every
-        recorded signal a Real output, the run not ended, and every unit one the kernel
-        can call (:meth:`~orchestrator.cosim.native.gauss_seidel.GaussSeidelKernel.build`)."""
-        if (
-            self.settings.max_step_retries > 0
-            or run.other_names
-            or run.ended
-            or self.state.text_links
-            or self.state.input_steps
-        ):
-            return None
+    def native(self, run: RunState) -> Algorithm | str:
+        """The C kernel (``gs_kernel.c``), or why it does not apply: step retries, a
+        recorded signal that is not a Real output, the run ended, String links or
+        connection transformations, or a unit the kernel cannot call
+        (:meth:`~orchestrator.cosim.native.gauss_seidel.GaussSeidelKernel.build`)."""
+        state = self.state
+        if self.settings.max_step_retries > 0:
+            return "step retries (max_step_retries > 0) are done on the Python path"
+        if run.other_names:
+            return f"recorded signals that are not Real outputs ({', '.join(run.other_names)})"
+        if run.ended:
+            return "the run ended at its start"
+        links = python_only_links(state)
+        if links is not None:
+            return links
         from orchestrator.cosim.algorithms.native import NativeGaussSeidel
 
-        return NativeGaussSeidel.build(self.state, self.settings, run)
+        return NativeGaussSeidel.build(state, self.settings, run)
 
 
 __all__ = ["GaussSeidel"]

@@ -7,7 +7,7 @@ follows libcosim's ``fixed_step_algorithm::initialize`` (:meth:`Jacobi.initializ
 
 from __future__ import annotations
 
-from orchestrator.cosim.algorithms.base import Algorithm, SteppedAlgorithm
+from orchestrator.cosim.algorithms.base import Algorithm, SteppedAlgorithm, python_only_links
 from orchestrator.cosim.recording import RunState
 from orchestrator.cosim.scenario import RunSettings
 from orchestrator.cosim.state import SystemState
@@ -100,11 +100,13 @@ class Jacobi(SteppedAlgorithm):
         self.read_all()
         self.transfer()
 
-    def native(self, run: RunState) -> Algorithm | None:
-        """The C kernel (``jacobi_kernel.c``), where it applies: every unit an FMU unit
+    def native(self, run: RunState) -> Algorithm | str:
+        """The C kernel (``jacobi_kernel.c``), or why it does not apply: String links,
+        connection transformations, or a unit that is not an FMU unit
         (:meth:`~orchestrator.cosim.native.jacobi.JacobiKernel.build`)."""
-        if self.state.text_links or self.state.input_steps:  # on the Python path only
-            return None
+        links = python_only_links(self.state)
+        if links is not None:
+            return links
         from orchestrator.cosim.algorithms.native import NativeJacobi
 
         return NativeJacobi.build(self.state, self.settings)

@@ -48,16 +48,14 @@ class NativeJacobi(Jacobi):
         self._kernel = kernel
 
     @classmethod
-    def build(cls, state: SystemState, settings: RunSettings) -> NativeJacobi | None:
-        """The algorithm on the kernel, or None where the kernel does not apply."""
+    def build(cls, state: SystemState, settings: RunSettings) -> NativeJacobi | str:
+        """The algorithm on the kernel, or why the kernel does not apply."""
         units = [
             UnitBuffers(state.units[n], state.in_index[n], state.in_buf[n], state.out_views[n])
             for n in state.plan.order
         ]
-        kernel = JacobiKernel.build(
-            units, state.y, save_states=settings.max_step_retries > 0
-        )
-        return None if kernel is None else cls(state, settings, kernel)
+        kernel = JacobiKernel.build(units, state.y, save_states=settings.max_step_retries > 0)
+        return kernel if isinstance(kernel, str) else cls(state, settings, kernel)
 
     def step(self, k: int, time: float, step: float) -> None:
         """One step by the kernel; a failure as on the Python path (UnitError, or
@@ -99,8 +97,8 @@ class NativeGaussSeidel(GaussSeidel):
     @classmethod
     def build(
         cls, state: SystemState, settings: RunSettings, run: RunState
-    ) -> NativeGaussSeidel | None:
-        """The algorithm on the kernel for ``run``, or None where the kernel does not apply."""
+    ) -> NativeGaussSeidel | str:
+        """The algorithm on the kernel for ``run``, or why the kernel does not apply."""
         plan = state.plan
         position = {n: i for i, n in enumerate(plan.order)}
         units = [
@@ -146,7 +144,7 @@ class NativeGaussSeidel(GaussSeidel):
             loop_max_iterations=settings.loop_max_iterations,
         )
         kernel = GaussSeidelKernel.build(GsSystem(units, loops, schedule, state.y, record, timing))
-        return None if kernel is None else cls(state, settings, kernel)
+        return kernel if isinstance(kernel, str) else cls(state, settings, kernel)
 
     def advance(self, run: RunState, max_steps: int) -> None:
         """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path."""

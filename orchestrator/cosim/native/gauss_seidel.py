@@ -421,24 +421,24 @@ class GaussSeidelKernel:
         )
 
     @classmethod
-    def build(cls, system: GsSystem) -> GaussSeidelKernel | None:
-        """The kernel for this system, or None where it does not apply: a unit is
-        neither an :class:`FmuUnit` (exactly: a subclass may change the calls) nor a
-        :func:`function_unit_call`, or the library cannot be built."""
+    def build(cls, system: GsSystem) -> GaussSeidelKernel | str:
+        """The kernel for this system, or why it does not apply (one line): a unit is
+        neither an :class:`FmuUnit` (exactly: a subclass may change the calls) with Real
+        inputs nor a :func:`function_unit_call`, or the library cannot be built."""
         functions: list[FunctionUnitCall | None] = []
         for buffers in system.units:
             if type(buffers.unit) is FmuUnit:
                 if not buffers.unit.native_capable:  # typed inputs: the Python path
-                    return None
+                    return f"unit '{buffers.name}' has inputs that are not Real"
                 functions.append(None)
                 continue
             function = function_unit_call(buffers.unit)
             if function is None:
-                return None
+                return f"unit '{buffers.name}' ({type(buffers.unit).__name__}) has no native code"
             functions.append(function)
         library = load_library("gs_kernel")
         if library is None:
-            return None
+            return "the gs_kernel library could not be built"
         return cls(library, system, functions)
 
     def run(self, k: int, rows: int, max_steps: int) -> tuple[int, int, int]:

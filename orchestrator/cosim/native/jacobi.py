@@ -133,28 +133,30 @@ class JacobiKernel:
     @classmethod
     def build(
         cls, units: Sequence[UnitBuffers], y: np.ndarray, save_states: bool
-    ) -> JacobiKernel | None:
-        """The kernel for these units, or None where it does not apply.
+    ) -> JacobiKernel | str:
+        """The kernel for these units, or why it does not apply (one line).
 
-        None when a unit is not an :class:`FmuUnit` (exactly: a subclass may
-        change the calls), when states are to be saved and a unit lacks
-        ``fmi2GetFMUstate`` or ``fmi2SetFMUstate`` or ``fmi2FreeFMUstate`` (the
+        It does not when a unit is not an :class:`FmuUnit` (exactly: a subclass may
+        change the calls) or has typed inputs, when states are to be saved and a unit
+        lacks ``fmi2GetFMUstate`` or ``fmi2SetFMUstate`` or ``fmi2FreeFMUstate`` (the
         Python path then reports it), or when the library cannot be built.
         Arguments as for the constructor.
         """
-        if not units or not all(
-            type(b.unit) is FmuUnit and b.unit.native_capable  # type: ignore[attr-defined]
-            for b in units
-        ):
-            return None
+        if not units:
+            return "the system has no units"
+        for b in units:
+            if type(b.unit) is not FmuUnit:
+                return f"unit '{b.name}' is not an FMI 2.0 FMU ({type(b.unit).__name__})"
+            if not b.unit.native_capable:  # type: ignore[attr-defined]
+                return f"unit '{b.name}' has inputs that are not Real"
         if save_states:
             for b in units:
                 handles = b.unit.native_handles()  # type: ignore[attr-defined]
                 if None in (handles.get_state, handles.set_state, handles.free_state):
-                    return None
+                    return f"unit '{b.name}' cannot save its state for step retries"
         library = load_library("jacobi_kernel")
         if library is None:
-            return None
+            return "the jacobi_kernel library could not be built"
         return cls(library, units, y, save_states)
 
     def step(self, t: float, h: float) -> bool:
