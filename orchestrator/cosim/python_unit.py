@@ -182,6 +182,11 @@ class ConstantInputs(PythonUnit):
     def evaluate(self, time: float) -> None:
         self.y[:] = list(self._values.values())
 
+    def interpolation_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The outputs as a table in time for ``np.interp``, for a native kernel: one
+        point, the values (outputs x 1)."""
+        return np.zeros(1), np.array(list(self._values.values()), dtype=float)[:, None]
+
 
 class PiecewiseLinearInputs(PythonUnit):
     """Outputs interpolated linearly in time from a table, held after its ends.
@@ -225,6 +230,11 @@ class PiecewiseLinearInputs(PythonUnit):
     def evaluate(self, time: float) -> None:
         for i, column in enumerate(self._table.values()):
             self.y[i] = np.interp(time, self._times, column)
+
+    def interpolation_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The outputs as a table in time for ``np.interp``, for a native kernel: the
+        times [s] and the values (outputs x times)."""
+        return self._times.copy(), np.array(list(self._table.values()), dtype=float)
 
 
 #: names usable as ``class = "..."`` in scenarios

@@ -12,7 +12,9 @@ It applies when every unit is an :class:`~orchestrator.cosim.fmu.FmuUnit` or a
 :class:`~orchestrator.cosim.function_unit.FunctionUnit` (a stateless unit whose outputs
 a casadi Function computes: the kernel calls its generated C through casadi's function
 ABI, :meth:`~orchestrator.cosim.function_unit.FunctionUnit.native_call`; see
-:func:`function_unit_call`), steps are not retried and every recorded signal is a Real
+:func:`function_unit_call`) or a built-in Python unit (``constant``,
+``piecewise_linear``: a table in time the kernel interpolates as ``np.interp`` does,
+:func:`table_unit_call`), steps are not retried and every recorded signal is a Real
 output; algebraic loops are solved in C as
 :func:`orchestrator.cosim.loops.solve_loop` solves them (the same arithmetic);
 otherwise :meth:`GaussSeidelKernel.build` returns None and the master keeps the
@@ -57,7 +59,7 @@ from orchestrator.cosim.native.unit_binding import (
     bind_buffers,
     bind_fmu,
 )
-from orchestrator.cosim.python_unit import PythonUnit
+from orchestrator.cosim.python_unit import ConstantInputs, PiecewiseLinearInputs, PythonUnit
 from orchestrator.cosim.scenario import RunSettings
 from orchestrator.errors import LoopError, UnitError, UnitTerminated
 
@@ -65,7 +67,9 @@ from orchestrator.errors import LoopError, UnitError, UnitTerminated
 BUDGET, END, STOP, FAILED = 0, 1, 2, 3
 PHASE_FUNCTIONS = ("fmi2SetRealInputDerivatives", "fmi2DoStep", "fmi2SetReal", "fmi2GetReal")
 _DO_STEP, _LOOP = 1, 4  # KC_GS_DO_STEP, KC_GS_LOOP (PHASE_FUNCTIONS gives the others)
-_FMU, _CASADI = 0, 1  # KC_KIND_* in gs_kernel.c
+_FMU, _CASADI, _TABLE = 0, 1, 2  # KC_KIND_* in gs_kernel.c
+#: the built-in Python units the kernel evaluates as tables in time (np.interp in C)
+TABLE_UNITS = (ConstantInputs, PiecewiseLinearInputs)
 _ERROR = 3  # KC_ERROR: a function unit's casadi function returned non-zero
 ACTION_GET, ACTION_SET_GET, ACTION_LOOP = 0, 1, 2  # KC_ACTION_* in gs_kernel.c
 _SINGULAR = 2  # KC_LOOP_SINGULAR
@@ -118,6 +122,10 @@ class KcGsUnit(ctypes.Structure):
         ("in_prev", c_void_p),
         ("in_slope", c_void_p),
         ("typed", KcTypedOutputs),
+        ("time", c_double),
+        ("table_times", c_void_p),
+        ("table_values", c_void_p),
+        ("n_points", c_size_t),
     ]
 
 
@@ -279,6 +287,30 @@ def function_unit_call(unit: object) -> FunctionUnitCall | None:
     return FunctionUnitCall(unit, binding, u_index, status_index)
 
 
+@dataclass(frozen=True, eq=False)
+class TableUnitCall:
+    """A built-in Python unit (:data:`TABLE_UNITS`) as the kernel evaluates it: each output
+    ``np.interp`` of its row of ``values`` at the unit's time over ``times`` [s]."""
+
+    unit: PythonUnit
+    times: np.ndarray
+    values: np.ndarray  # outputs x times, C order
+
+
+def table_unit_call(unit: object) -> TableUnitCall | None:
+    """The unit as the kernel evaluates it, if it is exactly one of :data:`TABLE_UNITS`
+    (a subclass may change the calls); else None."""
+    if type(unit) not in TABLE_UNITS:
+        return None
+    times, values = unit.interpolation_table()  # type: ignore[attr-defined]
+    times = np.ascontiguousarray(times, dtype=np.float64)
+    return TableUnitCall(unit, times, np.ascontiguousarray(values, dtype=np.float64))  # type: ignore[arg-type]
+
+
+#: how the kernel calls a unit that is not an FMU: its compiled function or its table
+NativeCall = FunctionUnitCall | TableUnitCall
+
+
 class GaussSeidelKernel:
     """The C Gauss-Seidel stepping bound to a master's units and buffers.
 
@@ -290,15 +322,16 @@ class GaussSeidelKernel:
         The loaded ``gs_kernel`` library.
     system : GsSystem
         The units, buffers, schedule, record and settings.
-    functions : sequence of FunctionUnitCall or None
-        Per unit of ``system.units``: its compiled function, or None for an FMU unit.
+    functions : sequence of FunctionUnitCall, TableUnitCall or None
+        Per unit of ``system.units``: its compiled function or its table, or None for
+        an FMU unit.
     """
 
     def __init__(
         self,
         library: ctypes.CDLL,
         system: GsSystem,
-        functions: Sequence[FunctionUnitCall | None],
+        functions: Sequence[NativeCall | None],
     ) -> None:
         self.units = [b.unit for b in system.units]
         self._outputs = [b.out for b in system.units]  # each unit's slice of y
@@ -326,6 +359,9 @@ class GaussSeidelKernel:
             bind_buffers(slot, buffers, system.y, self._keep)
             slot.in_prev = writeable_address(buffers.in_prev, "an input history buffer")
             slot.in_slope = writeable_address(buffers.in_slope, "an input slope buffer")
+            if isinstance(function, TableUnitCall):
+                self._bind_table(slot, function, buffers)
+                continue
             if function is None:  # an FmuUnit
                 handles = buffers.unit.native_handles()  # type: ignore[attr-defined]
                 bind_fmu(slot, handles, buffers, self._keep)
@@ -347,6 +383,16 @@ class GaussSeidelKernel:
             slot.y_unit = writeable_address(unit.y, "a unit's output vector")
             slot.status_index = function.status_index
         return slots
+
+    def _bind_table(self, slot: KcGsUnit, table: TableUnitCall, buffers: UnitBuffers) -> None:
+        """A built-in Python unit's slot: its table in time."""
+        if table.values.shape != (slot.n_out, table.times.size) or slot.n_in:
+            raise ValueError(f"unit '{buffers.name}': table sizes do not match its interface")
+        self._keep += [table]
+        slot.kind = _TABLE
+        slot.table_times = table.times.ctypes.data
+        slot.table_values = table.values.ctypes.data
+        slot.n_points = table.times.size
 
     def _bind_loop(
         self, slot: KcLoop, plan: GsLoopPlan, n_steps: int
@@ -425,14 +471,14 @@ class GaussSeidelKernel:
         """The kernel for this system, or why it does not apply (one line): a unit is
         neither an :class:`FmuUnit` (exactly: a subclass may change the calls) with Real
         inputs nor a :func:`function_unit_call`, or the library cannot be built."""
-        functions: list[FunctionUnitCall | None] = []
+        functions: list[NativeCall | None] = []
         for buffers in system.units:
             if type(buffers.unit) is FmuUnit:
                 if not buffers.unit.native_capable:  # typed inputs: the Python path
                     return f"unit '{buffers.name}' has inputs that are not Real"
                 functions.append(None)
                 continue
-            function = function_unit_call(buffers.unit)
+            function = function_unit_call(buffers.unit) or table_unit_call(buffers.unit)
             if function is None:
                 return f"unit '{buffers.name}' ({type(buffers.unit).__name__}) has no native code"
             functions.append(function)
@@ -459,8 +505,9 @@ class GaussSeidelKernel:
         every = ctx.record_every
         if rows + (k + steps) // every - k // every + 1 > self.max_rows:
             raise ValueError("the record has no room for that many steps")  # a master bug
-        for slot in self._units:
+        for slot, unit in zip(self._units, self.units, strict=True):
             slot.stale = 1  # the Python side may have set inputs: evaluate afresh
+            slot.time = unit.time  # type: ignore[attr-defined]  # a table unit's clock
         for slot, plan, (jacobian, inverse, _) in zip(
             self._loops, self.loops, self._loop_buffers, strict=False
         ):
@@ -516,7 +563,7 @@ class GaussSeidelKernel:
             return LoopError(units, time, slot.failed_iterations, slot.residual)
         unit = self.units[ctx.failed_unit]
         function = self.functions[ctx.failed_unit]
-        if function is not None:
+        if isinstance(function, FunctionUnitCall):
             return function.error(ctx.status)
         if ctx.phase == _DO_STEP:
             return unit.step_error(ctx.status)  # type: ignore[attr-defined]
@@ -540,5 +587,8 @@ __all__ = [
     "GsSettings",
     "GsSystem",
     "FunctionUnitCall",
+    "TABLE_UNITS",
+    "TableUnitCall",
     "function_unit_call",
+    "table_unit_call",
 ]

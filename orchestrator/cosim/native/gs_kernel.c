@@ -1,10 +1,12 @@
 /* gs_kernel.c -- many Gauss-Seidel communication steps of a whole system in one call.
  *
  * The native fast path of the master's default mode (algorithm = "gauss-seidel",
- * no step retries), for systems whose units are all FMUs or function units
+ * no step retries), for systems whose units are all FMUs, function units
  * (stateless Python units whose outputs a casadi Function computes: a FunctionUnit of
  * orchestrator/cosim/function_unit.py, called here through casadi's C function ABI
- * on the unit's own arrays). Per step it does what the Python algorithm
+ * on the unit's own arrays) or table units (the built-in Python units of
+ * orchestrator/cosim/python_unit.py, constant and piecewise_linear: np.interp of their
+ * table at the unit's time, in numpy's arithmetic). Per step it does what the Python algorithm
  * (orchestrator/cosim/algorithms/gauss_seidel.py) and the run's arrival at the next
  * point (orchestrator/cosim/recording.py) do, with the same calls in the same order
  * on the same buffers, so the results are bit-identical:
@@ -63,7 +65,7 @@ enum { KC_GS_BUDGET = 0, KC_GS_END = 1, KC_GS_STOP = 2, KC_GS_FAILED = 3 };
 enum { KC_GS_SLOPES = 0, KC_GS_DO_STEP = 1, KC_GS_SET = 2, KC_GS_GET = 3, KC_GS_LOOP = 4 };
 enum { KC_LOOP_NOT_CONVERGED = 1, KC_LOOP_SINGULAR = 2 };
 enum { KC_ACTION_GET = 0, KC_ACTION_SET_GET = 1, KC_ACTION_LOOP = 2 };
-enum { KC_KIND_FMU = 0, KC_KIND_CASADI = 1 };
+enum { KC_KIND_FMU = 0, KC_KIND_CASADI = 1, KC_KIND_TABLE = 2 };
 /* fmi2Warning: the last status that lets the step go on; fmi2Discard and fmi2Error are
  * also what a function unit's failed evaluation returns */
 enum { KC_DISCARD = 2, KC_ERROR = 3 };
@@ -101,6 +103,12 @@ typedef struct {
     double *in_prev;  /* extrapolated units: the inputs at the previous point */
     double *in_slope; /* extrapolated units: the slopes set */
     KcTypedOutputs typed; /* FMU: the outputs by type (kc_fmu_outputs.h) */
+    /* table unit (a built-in Python unit: constant, piecewise_linear): output j at time t
+     * is np.interp(t, table_times, table_values[j * n_points ...]) */
+    double time; /* the unit's time (PythonUnit.time): t + h after a step */
+    const double *table_times;
+    const double *table_values; /* n_out x n_points, row-major */
+    size_t n_points;
 } KcGsUnit;
 
 /* Keep in step with KcLoop in orchestrator/cosim/native/gauss_seidel.py. */
@@ -187,12 +195,45 @@ static int function_valid(const KcGsUnit *u) {
     return 1;
 }
 
+/* np.interp(x, xp, fp) with numpy's default ends (fp[0], fp[n - 1]) and its arithmetic
+ * (numpy's arr_interp in compiled_base.c): the same value to the last bit. */
+static double interp(double x, const double *xp, const double *fp, size_t n) {
+    size_t lo = 0, hi = n - 1;
+    double slope, value;
+    if (n == 1) return fp[0];
+    if (isnan(x)) return x;
+    if (x > xp[n - 1]) return fp[n - 1];
+    if (x < xp[0]) return fp[0];
+    while (hi - lo > 1) { /* the last j with xp[j] <= x */
+        const size_t mid = lo + (hi - lo) / 2;
+        if (xp[mid] <= x)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    if (xp[hi] <= x) lo = hi;
+    if (lo == n - 1 || xp[lo] == x) return fp[lo];
+    slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo]);
+    value = slope * (x - xp[lo]) + fp[lo];
+    if (isnan(value)) { /* numpy tries the other end, then a flat segment */
+        value = slope * (x - xp[lo + 1]) + fp[lo + 1];
+        if (isnan(value) && fp[lo] == fp[lo + 1]) value = fp[lo];
+    }
+    return value;
+}
+
 /* Unit i's outputs into its slice of y (FmuUnit/PythonUnit.get_outputs). */
 static int get_outputs(KcGs *ctx, int i) {
     KcGsUnit *u = &ctx->units[i];
     size_t j;
     if (u->kind == KC_KIND_FMU)
         return kc_read_fmu_outputs(u->component, u->get_real, u->out_vr, &u->typed, u->out);
+    if (u->kind == KC_KIND_TABLE) {
+        for (j = 0; j < u->n_out; j++)
+            u->out[j] = interp(u->time, u->table_times, u->table_values + j * u->n_points,
+                               u->n_points);
+        return 0;
+    }
     if (u->stale) {
         if (u->function(u->arg, u->res, u->iw, u->w, 0)) return KC_ERROR;
         if (!function_valid(u)) return KC_DISCARD;
@@ -399,6 +440,10 @@ int kc_gs_run(KcGs *ctx, long max_steps) {
             KcGsUnit *u = &ctx->units[ctx->order[a]];
             if (u->kind == KC_KIND_CASADI) {
                 u->stale = 1;
+                continue;
+            }
+            if (u->kind == KC_KIND_TABLE) { /* PythonUnit.do_step: time = t + h */
+                u->time = t + h;
                 continue;
             }
             status = u->do_step(u->component, t, h, 1);
