@@ -156,7 +156,7 @@ def test_a_changed_evaluate_keeps_the_python_path(
     fmu_paths: dict[str, Path], tmp_path: Path
 ) -> None:
     """A subclass that changes ``evaluate`` would be bypassed by the native call: it
-    gets none, and the run takes the Python path (with the subclass's outputs)."""
+    gets none, and the kernel calls it back (with the subclass's outputs)."""
     unit = OverriddenFeedback("feedback")
     unit.set_parameters({})
     unit.initialize(0.0)
@@ -170,6 +170,6 @@ def test_a_changed_evaluate_keeps_the_python_path(
     )
     with Master(scenario) as master:
         result = master.run(progress=False)
-    assert result.metadata["gs_kernel"] is False
+    assert result.metadata["gs_kernel"] is True
     expected = 0.5 * (5.0 * (0.05 - result.data["kite.alpha"]) + 0.5)
     np.testing.assert_allclose(result.data["feedback.u_alpha"], expected, rtol=1e-12)

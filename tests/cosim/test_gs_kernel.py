@@ -119,10 +119,6 @@ def test_stepping_api_and_snapshots_on_the_kernel(
     [
         ("retries", "step retries (max_step_retries > 0) are done on the Python path"),
         ("non-real record", "recorded signals that are not Real outputs (wind.seed)"),
-        (
-            "python unit not a function unit",
-            "unit 'feedback' (PlainFeedback) has no native code",
-        ),
     ],
 )
 def test_where_the_kernel_does_not_apply_the_python_path_runs(
@@ -140,14 +136,6 @@ def test_where_the_kernel_does_not_apply_the_python_path_runs(
     scenario = plant_scenario(tmp_path, intensity=0.3, feedback=FEEDBACK, **run)
     if change == "non-real record":
         scenario.record.append("wind.seed")  # an Integer parameter
-    elif change == "python unit not a function unit":
-        scenario = plant_scenario(
-            tmp_path,
-            intensity=0.3,
-            feedback=FEEDBACK,
-            feedback_class="support.made_up_block:PlainFeedback",
-            **run,
-        )
     with caplog.at_level(logging.INFO, logger="orchestrator.cosim.master"):
         with Master(scenario) as master:
             result = master.run(progress=False)
@@ -159,6 +147,30 @@ def test_where_the_kernel_does_not_apply_the_python_path_runs(
     ]
     assert result.error is None
     assert result.status == "completed" and len(result.data) == 51
+
+
+@needs_compiler
+@pytest.mark.parametrize("fail_at", [None, 1.234], ids=["whole-run", "raises-at-1.24s"])
+def test_a_plain_python_unit_is_called_back_from_the_kernel(
+    fmu_paths: dict[str, Path], tmp_path: Path, fail_at: float | None
+) -> None:
+    """A Python unit with no C (neither a function unit nor a built-in one), inside the
+    kite-winch loop's inputs: called back from C, the same run to the last bit; an
+    exception in its evaluation ends the run with the Python path's error."""
+    options = dict(FEEDBACK) if fail_at is None else {**FEEDBACK, "fail_at": fail_at}
+    scenario = plant_scenario(
+        tmp_path,
+        intensity=0.3,
+        feedback=options,
+        feedback_class="support.made_up_block:PlainFeedback",
+        stop_time=3.0,
+    )
+    fast, slow = run_both(scenario)
+    assert_same_run(fast, slow)
+    if fail_at is None:
+        assert fast.status == "completed" and len(fast.data) == 301
+    else:
+        assert fast.status == "error" and "made-up failure at 1.24" in fast.error
 
 
 @needs_compiler

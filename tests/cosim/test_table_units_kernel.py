@@ -3,7 +3,7 @@
 The kernel evaluates them as tables in time (``np.interp`` of numpy's arithmetic, in
 gs_kernel.c): the shipped open-loop scenarios (three plant FMUs and a ``constant`` unit)
 and a piecewise-linear schedule must give the Python path's run to the last bit; a
-subclass (which may change the calls) keeps the Python path and says why.
+subclass (which may change the calls) is called back instead.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from support.gs_runs import assert_same_run, run_both
 
 import orchestrator.cosim.native as native
 from orchestrator.cosim.master import Master
+from orchestrator.cosim.native.unit_callback import CallbackUnit
 from orchestrator.cosim.python_unit import ConstantInputs
 from orchestrator.cosim.scenario import load_scenario, parse_scenario
 from orchestrator.paths import REPO_ROOT
@@ -98,14 +99,17 @@ def test_piecewise_linear_schedule_on_the_kernel_is_the_python_run(
     assert len(set(values.tolist())) > 100  # and interpolated in between
 
 
-def test_a_subclass_of_a_builtin_unit_keeps_the_python_path(
+@needs_compiler
+def test_a_subclass_of_a_builtin_unit_is_called_back(
     fmu_paths: dict[str, Path], tmp_path: Path
 ) -> None:
+    """A subclass may change the calls: not evaluated as a table but called back, the
+    same run."""
     scenario = parse_scenario(
         {
             "name": "subclass",
             "system": str(REPO_ROOT / "systems" / "kite_plant" / "SystemStructure.ssd"),
-            "run": {"stop_time": 0.2, "step": 0.01, "max_step_retries": 0},
+            "run": {"stop_time": 0.5, "step": 0.01, "max_step_retries": 0},
             "python_units": {
                 "inputs": {
                     "class": f"{__name__}:ShiftedConstant",
@@ -120,9 +124,8 @@ def test_a_subclass_of_a_builtin_unit_keeps_the_python_path(
         tmp_path / "subclass.toml",
     )
     with Master(scenario) as master:
-        result = master.run(progress=False)
-    assert result.status == "completed"
-    assert result.metadata["kernel"] == "python"
-    assert result.metadata["kernel_fallback"] == (
-        "unit 'inputs' (ShiftedConstant) has no native code"
-    )
+        master.start()
+        calls = master.algorithm._kernel.functions  # noqa: SLF001
+        assert [type(c) for c in calls if c is not None] == [CallbackUnit]
+    fast, slow = run_both(scenario)
+    assert_same_run(fast, slow)

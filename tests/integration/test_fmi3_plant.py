@@ -68,6 +68,10 @@ def test_the_fmi3_plant_equals_the_fmi2_plant_bit_for_bit(
     if kernel is not None:
         assert reference.metadata[kernel] is True  # the FMI 2.0 run is on the kernel
     assert swapped.metadata["gs_kernel"] is False and swapped.metadata["jacobi_kernel"] is False
+    if kernel == "gs_kernel":  # FMI 3.0 units have no native calls: the reason is given
+        assert swapped.metadata["kernel_fallback"] == (
+            "unit 'kite' (Fmu3Unit) is not a unit the kernel can call"
+        ), swapped.metadata["kernel_fallback"]
     assert swapped.status == reference.status == "completed", swapped.reason
     assert list(swapped.data.columns) == list(reference.data.columns)
     assert len(reference.data) == 301

@@ -91,7 +91,8 @@ class OverriddenFeedback(MadeUpFeedback):
 
 class PlainFeedback(PythonUnit):
     """The pitch law of the block (trim 0.5 V, u_e = 20 V) as a plain Python unit, not a
-    function unit: the kernel cannot call it. Options: ``gain``, ``alpha_set``."""
+    function unit: the kernel calls it back. Options: ``gain``, ``alpha_set``,
+    ``fail_at`` (its evaluation raises ValueError from that time [s] on)."""
 
     inputs = ("alpha", "reel_speed")
     outputs = ("u_alpha", "u_e")
@@ -100,14 +101,18 @@ class PlainFeedback(PythonUnit):
     def __init__(self, name: str) -> None:
         super().__init__(name)
         self.gain = self.alpha_set = 0.0
+        self.fail_at = float("inf")
 
     def configure(self, options: dict[str, object]) -> None:
         o = dict(options)
         self.gain = float(o.pop("gain", 0.0))  # type: ignore[arg-type]
         self.alpha_set = float(o.pop("alpha_set", 0.0))  # type: ignore[arg-type]
+        self.fail_at = float(o.pop("fail_at", float("inf")))  # type: ignore[arg-type]
         super().configure(o)
 
     def evaluate(self, time: float) -> None:
+        if time >= self.fail_at:
+            raise ValueError(f"made-up failure at {time!r}")
         self.y[:] = (self.gain * (self.alpha_set - self.u[0]) + 0.5, 20.0)
 
 

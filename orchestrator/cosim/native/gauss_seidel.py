@@ -59,6 +59,7 @@ from orchestrator.cosim.native.unit_binding import (
     bind_buffers,
     bind_fmu,
 )
+from orchestrator.cosim.native.unit_callback import CallbackUnit, UnitCallbacks
 from orchestrator.cosim.python_unit import ConstantInputs, PiecewiseLinearInputs, PythonUnit
 from orchestrator.cosim.scenario import RunSettings
 from orchestrator.errors import LoopError, UnitError, UnitTerminated
@@ -67,7 +68,7 @@ from orchestrator.errors import LoopError, UnitError, UnitTerminated
 BUDGET, END, STOP, FAILED = 0, 1, 2, 3
 PHASE_FUNCTIONS = ("fmi2SetRealInputDerivatives", "fmi2DoStep", "fmi2SetReal", "fmi2GetReal")
 _DO_STEP, _LOOP = 1, 4  # KC_GS_DO_STEP, KC_GS_LOOP (PHASE_FUNCTIONS gives the others)
-_FMU, _CASADI, _TABLE = 0, 1, 2  # KC_KIND_* in gs_kernel.c
+_FMU, _CASADI, _TABLE, _CALLBACK = 0, 1, 2, 3  # KC_KIND_* in gs_kernel.c
 #: the built-in Python units the kernel evaluates as tables in time (np.interp in C)
 TABLE_UNITS = (ConstantInputs, PiecewiseLinearInputs)
 _ERROR = 3  # KC_ERROR: a function unit's casadi function returned non-zero
@@ -126,6 +127,7 @@ class KcGsUnit(ctypes.Structure):
         ("table_times", c_void_p),
         ("table_values", c_void_p),
         ("n_points", c_size_t),
+        ("callback", c_void_p),
     ]
 
 
@@ -307,8 +309,9 @@ def table_unit_call(unit: object) -> TableUnitCall | None:
     return TableUnitCall(unit, times, np.ascontiguousarray(values, dtype=np.float64))  # type: ignore[arg-type]
 
 
-#: how the kernel calls a unit that is not an FMU: its compiled function or its table
-NativeCall = FunctionUnitCall | TableUnitCall
+#: how the kernel calls a unit that is not an FMU: its compiled function, its table, or
+#: back into Python
+NativeCall = FunctionUnitCall | TableUnitCall | CallbackUnit
 
 
 class GaussSeidelKernel:
@@ -340,6 +343,9 @@ class GaussSeidelKernel:
         self.clock = system.settings.clock
         self._order = list(system.schedule.order)
         self._keep: list[object] = [system.y]  # everything the C side points into
+        self.callbacks = UnitCallbacks(
+            {i: f for i, f in enumerate(self.functions) if isinstance(f, CallbackUnit)}
+        )
         self._units = self._bind_units(system)
         self._loops = (KcLoop * max(1, len(self.loops)))()
         self._loop_buffers = [
@@ -361,6 +367,10 @@ class GaussSeidelKernel:
             slot.in_slope = writeable_address(buffers.in_slope, "an input slope buffer")
             if isinstance(function, TableUnitCall):
                 self._bind_table(slot, function, buffers)
+                continue
+            if isinstance(function, CallbackUnit):
+                slot.kind = _CALLBACK
+                slot.callback = ctypes.cast(self.callbacks.pointer, c_void_p).value
                 continue
             if function is None:  # an FmuUnit
                 handles = buffers.unit.native_handles()  # type: ignore[attr-defined]
@@ -480,7 +490,10 @@ class GaussSeidelKernel:
                 continue
             function = function_unit_call(buffers.unit) or table_unit_call(buffers.unit)
             if function is None:
-                return f"unit '{buffers.name}' ({type(buffers.unit).__name__}) has no native code"
+                if not isinstance(buffers.unit, PythonUnit):
+                    kind = type(buffers.unit).__name__
+                    return f"unit '{buffers.name}' ({kind}) is not a unit the kernel can call"
+                function = CallbackUnit(buffers.unit, buffers.in_buf, buffers.out)
             functions.append(function)
         library = load_library("gs_kernel")
         if library is None:
@@ -544,7 +557,8 @@ class GaussSeidelKernel:
                     break
                 self.units[index].time = after  # type: ignore[attr-defined]
         for function in self.functions:
-            if function is not None:  # inputs and time moved in C: evaluate afresh in Python
+            if isinstance(function, FunctionUnitCall | TableUnitCall):
+                # inputs and time moved in C: evaluate afresh in Python
                 function.unit.invalidate_outputs()
         return code, k_end, ctx.rows
 
@@ -557,6 +571,9 @@ class GaussSeidelKernel:
         """The failure of the last :meth:`run` (at ``time`` [s]) as the Python path raises it
         (a refused step by a unit that asked to terminate: its request)."""
         ctx = self._ctx
+        failure = self.callbacks.take_failure()
+        if failure is not None:  # a called-back Python unit raised: the Python path's error
+            return failure  # type: ignore[return-value]
         if ctx.phase == _LOOP:
             slot = self._loops[ctx.failed_unit]
             units = self.loops[ctx.failed_unit].loop.units

@@ -6,7 +6,9 @@
  * orchestrator/cosim/function_unit.py, called here through casadi's C function ABI
  * on the unit's own arrays) or table units (the built-in Python units of
  * orchestrator/cosim/python_unit.py, constant and piecewise_linear: np.interp of their
- * table at the unit's time, in numpy's arithmetic). Per step it does what the Python algorithm
+ * table at the unit's time, in numpy's arithmetic); any other Python unit is called
+ * back (orchestrator/cosim/native/unit_callback.py: its set_inputs, get_outputs and
+ * do_step on the master's buffers). Per step it does what the Python algorithm
  * (orchestrator/cosim/algorithms/gauss_seidel.py) and the run's arrival at the next
  * point (orchestrator/cosim/recording.py) do, with the same calls in the same order
  * on the same buffers, so the results are bit-identical:
@@ -59,13 +61,17 @@ typedef int (*kc_set_derivatives_fn)(void *, const unsigned *, size_t, const int
                                      const double *);
 /* casadi's generated functions: int f(const casadi_real **arg, casadi_real **res,
  * casadi_int *iw, casadi_real *w, int mem) */
+/* a Python unit's call (unit, KC_CALL_*, t, h): 0, or KC_ERROR if it raised */
+typedef int (*kc_callback_fn)(int unit, int call, double t, double h);
 typedef int (*kc_casadi_fn)(const double **arg, double **res, long long *iw, double *w, int mem);
 
 enum { KC_GS_BUDGET = 0, KC_GS_END = 1, KC_GS_STOP = 2, KC_GS_FAILED = 3 };
 enum { KC_GS_SLOPES = 0, KC_GS_DO_STEP = 1, KC_GS_SET = 2, KC_GS_GET = 3, KC_GS_LOOP = 4 };
 enum { KC_LOOP_NOT_CONVERGED = 1, KC_LOOP_SINGULAR = 2 };
 enum { KC_ACTION_GET = 0, KC_ACTION_SET_GET = 1, KC_ACTION_LOOP = 2 };
-enum { KC_KIND_FMU = 0, KC_KIND_CASADI = 1, KC_KIND_TABLE = 2 };
+enum { KC_KIND_FMU = 0, KC_KIND_CASADI = 1, KC_KIND_TABLE = 2, KC_KIND_CALLBACK = 3 };
+/* a called-back Python unit's calls (orchestrator/cosim/native/unit_callback.py) */
+enum { KC_CALL_SET_INPUTS = 0, KC_CALL_GET_OUTPUTS = 1, KC_CALL_DO_STEP = 2 };
 /* fmi2Warning: the last status that lets the step go on; fmi2Discard and fmi2Error are
  * also what a function unit's failed evaluation returns */
 enum { KC_DISCARD = 2, KC_ERROR = 3 };
@@ -109,6 +115,7 @@ typedef struct {
     const double *table_times;
     const double *table_values; /* n_out x n_points, row-major */
     size_t n_points;
+    kc_callback_fn callback; /* a Python unit called back: its set/get/step */
 } KcGsUnit;
 
 /* Keep in step with KcLoop in orchestrator/cosim/native/gauss_seidel.py. */
@@ -180,6 +187,7 @@ static int set_inputs(KcGs *ctx, int i) {
     size_t j;
     for (j = 0; j < u->n_in; j++) u->in_buf[j] = ctx->y[u->in_src[j]];
     if (u->kind == KC_KIND_FMU) return u->set_real(u->component, u->in_vr, u->n_in, u->in_buf);
+    if (u->kind == KC_KIND_CALLBACK) return u->callback(i, KC_CALL_SET_INPUTS, 0.0, 0.0);
     for (j = 0; j < u->n_in; j++) u->u[u->u_index[j]] = u->in_buf[j];
     u->stale = 1;
     return 0;
@@ -228,6 +236,7 @@ static int get_outputs(KcGs *ctx, int i) {
     size_t j;
     if (u->kind == KC_KIND_FMU)
         return kc_read_fmu_outputs(u->component, u->get_real, u->out_vr, &u->typed, u->out);
+    if (u->kind == KC_KIND_CALLBACK) return u->callback(i, KC_CALL_GET_OUTPUTS, 0.0, 0.0);
     if (u->kind == KC_KIND_TABLE) {
         for (j = 0; j < u->n_out; j++)
             u->out[j] = interp(u->time, u->table_times, u->table_values + j * u->n_points,
@@ -446,7 +455,9 @@ int kc_gs_run(KcGs *ctx, long max_steps) {
                 u->time = t + h;
                 continue;
             }
-            status = u->do_step(u->component, t, h, 1);
+            status = u->kind == KC_KIND_CALLBACK
+                         ? u->callback(ctx->order[a], KC_CALL_DO_STEP, t, h)
+                         : u->do_step(u->component, t, h, 1);
             if (status > KC_WARNING) return fail(ctx, ctx->order[a], KC_GS_DO_STEP, status);
         }
         ctx->k += 1;
