@@ -27,6 +27,14 @@ seed 7):
 * a native C loop (``bench/native_plant_loop.c``, built here with gcc) calling
   the same three FMU binaries with libcosim's call sequence.
 
+Then the shipped open-loop scenario (``scenarios/open_loop_reel_in.toml``: the three
+FMUs and a ``constant`` Python unit) on each path: default settings (step retries:
+the Python path), retries off on the Gauss-Seidel kernel (the constant unit a table in
+C), the same with the constant unit called back from C (a subclass: the kernel's path
+for any other Python unit) and retries off on the Python path; with the ratios kernel
+vs Python path, default vs retries off, and the callback's cost per call
+(``--open-loop`` prints only that table).
+
 Prints microseconds per step and the ratios to libcosim, to Ecos and to the native C
 loop. Each figure is the
 best of ``--repeat`` runs (the least disturbed by the rest of the machine);
@@ -42,6 +50,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import json
 import pstats
 import shutil
@@ -61,7 +70,8 @@ from fmi_c_build import compile_bench_program  # noqa: E402
 
 from orchestrator.cosim.algorithms.jacobi import Jacobi  # noqa: E402
 from orchestrator.cosim.master import Master  # noqa: E402
-from orchestrator.cosim.scenario import parse_scenario  # noqa: E402
+from orchestrator.cosim.python_unit import ConstantInputs  # noqa: E402
+from orchestrator.cosim.scenario import load_scenario, parse_scenario  # noqa: E402
 from orchestrator.cosim.ssp import read_ssd  # noqa: E402
 from orchestrator.kite.fmus import ensure_fmus  # noqa: E402
 from orchestrator.paths import REPO_ROOT  # noqa: E402
@@ -119,6 +129,81 @@ def time_master(
         raise RuntimeError(f"the C kernel was {'not ' * kernel}used (compiler missing?)")
     steps = result.metadata["steps_done"]
     return result.metadata["wall_time_s"] / steps, result.end_values
+
+
+OPEN_LOOP = REPO_ROOT / "scenarios" / "open_loop_reel_in.toml"
+# label -> (max_step_retries or None for the scenario's, kernels on, constant unit class)
+OPEN_LOOP_PATHS: dict[str, tuple[int | None, bool, str]] = {
+    "default settings (python path)": (None, True, "constant"),
+    "no step retries, gs kernel": (0, True, "constant"),
+    "no step retries, gs kernel, unit called back": (0, True, "__main__:CalledBackConstant"),
+    "no step retries, python path (kernel off)": (0, False, "constant"),
+}
+
+
+class CalledBackConstant(ConstantInputs):
+    """The constant unit as a subclass: the kernel calls it back instead of reading its
+    table (the path of any Python unit without C)."""
+
+
+class CountedConstant(CalledBackConstant):
+    """The called-back constant counting the kernel's calls into it (calls per step)."""
+
+    calls = 0
+
+    def get_outputs(self, out: np.ndarray) -> None:
+        CountedConstant.calls += 1
+        super().get_outputs(out)
+
+    def do_step(self, time: float, step: float) -> None:
+        CountedConstant.calls += 1
+        super().do_step(time, step)
+
+
+def time_open_loop(
+    stop: float, retries: int | None, kernel: bool, unit_class: str
+) -> tuple[float, dict]:
+    """Seconds per step of the open-loop scenario on one path, and its result metadata."""
+    sc = load_scenario(OPEN_LOOP)
+    run = dataclasses.replace(sc.run, stop_time=stop)
+    if retries is not None:
+        run = dataclasses.replace(run, max_step_retries=retries)
+    spec = dataclasses.replace(sc.python_units["inputs"], class_name=unit_class)
+    sc = dataclasses.replace(sc, run=run, python_units={**sc.python_units, "inputs": spec})
+    with Master(sc) as master:
+        master.use_gs_kernel = kernel
+        result = master.run(progress=False)
+    if result.status != "completed":
+        raise RuntimeError(f"open-loop run ended with {result.status}: {result.reason}")
+    return result.metadata["wall_time_s"] / result.metadata["steps_done"], result.metadata
+
+
+def open_loop_table(stop: float, repeat: int) -> None:
+    """Print the open-loop scenario's cost per step on each path, and the ratios."""
+    best: dict[str, float] = {}
+    for label, (retries, kernel, unit_class) in OPEN_LOOP_PATHS.items():
+        time_open_loop(STEP * 10, retries, kernel, unit_class)  # warm-up
+        samples = []
+        for _ in range(repeat):
+            seconds, metadata = time_open_loop(stop, retries, kernel, unit_class)
+            samples.append(seconds)
+        best[label] = min(samples)
+        print(
+            f"{label:48s} {best[label] * 1e6:8.2f} us/step (median "
+            f"{statistics.median(samples) * 1e6:.2f})  path {metadata['kernel']}"
+            + (f" ({metadata['kernel_fallback']})" if metadata["kernel_fallback"] else "")
+        )
+    CountedConstant.calls = 0
+    time_open_loop(STEP * 100, 0, True, "__main__:CountedConstant")
+    calls = CountedConstant.calls / 100  # per step (the start's calls are on the Python side)
+    labels = list(OPEN_LOOP_PATHS)
+    default, kernel, called_back, python = (best[x] for x in labels)
+    print(f"ratio kernel / python path, no retries: {kernel / python:.3f}")
+    print(f"ratio default settings / no retries (kernel): {default / kernel:.2f}")
+    print(
+        f"callback: {calls:.2f} calls per step, "
+        f"{(called_back - kernel) / calls * 1e9:.0f} ns per call more than the table in C"
+    )
 
 
 def time_fast_path(stop: float, tmp: Path) -> float:
@@ -295,6 +380,7 @@ def main() -> int:
     parser.add_argument("--stop", type=float, default=20.0, help="simulated time [s]")
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--profile", action="store_true", help="cProfile the master modes")
+    parser.add_argument("--open-loop", action="store_true", help="only the open-loop table")
     parser.add_argument("--libcosim-child", help=argparse.SUPPRESS)
     parser.add_argument("--ecos-child", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -303,6 +389,10 @@ def main() -> int:
     if args.ecos_child:
         return ecos_child(args.ecos_child)
     ensure_fmus()
+    if args.open_loop:
+        print(f"\nopen loop, {OPEN_LOOP.relative_to(REPO_ROOT)}, best of {args.repeat}")
+        open_loop_table(args.stop, args.repeat)
+        return 0
     steps = int(round(args.stop / STEP))
     rows: dict[str, tuple[float, float]] = {}
     with tempfile.TemporaryDirectory(prefix="kc_bench_") as tmp_name:
@@ -360,6 +450,8 @@ def main() -> int:
         diff = max(abs(ours[s] - v) / max(abs(v), 1e-12) for s, v in finals["native"].items())
         print(f"{label} vs native C loop, final values: max relative difference {diff:.1e}")
         worst = max(worst, diff)
+    print(f"\nopen loop, {OPEN_LOOP.relative_to(REPO_ROOT)}, best of {args.repeat}")
+    open_loop_table(args.stop, args.repeat)
     return 0 if worst <= 1e-12 else 1
 
 
