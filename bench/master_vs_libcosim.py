@@ -8,9 +8,10 @@ seed 7):
 
 * our master (``Master.run``, recording every signal), in its default mode
   (Gauss-Seidel, tether loop solved, input extrapolation, states saved for
-  step retries), the same without step retries (then the native Gauss-Seidel
-  kernel ``orchestrator/cosim/native/gs_kernel.c`` runs whole steps, the loop solve
-  included, in C), and in Jacobi mode (loop not solved, no extrapolation:
+  step retries) on the native Gauss-Seidel kernel
+  ``orchestrator/cosim/native/gs_kernel.c`` (whole steps, the loop solve and the
+  state saves included, in C) and on the Python path, the same without step
+  retries, and in Jacobi mode (loop not solved, no extrapolation:
   libcosim's algorithm). The Jacobi mode runs on the product's fast path, the
   C kernel ``orchestrator/cosim/native/jacobi_kernel.c`` that does the whole step of
   all units in one foreign call: with the default step retries (every state
@@ -28,10 +29,10 @@ seed 7):
   the same three FMU binaries with libcosim's call sequence.
 
 Then the shipped open-loop scenario (``scenarios/open_loop_reel_in.toml``: the three
-FMUs and a ``constant`` Python unit) on each path: default settings (step retries:
-the Python path), retries off on the Gauss-Seidel kernel (the constant unit a table in
-C), the same with the constant unit called back from C (a subclass: the kernel's path
-for any other Python unit) and retries off on the Python path; with the ratios kernel
+FMUs and a ``constant`` Python unit) on each path: default settings (step retries) on
+the Gauss-Seidel kernel and on the Python path, retries off on the kernel (the constant
+unit a table in C), the same with the constant unit called back from C (a subclass: the
+kernel's path for any other Python unit) and on the Python path; with the ratios kernel
 vs Python path, default vs retries off, and the callback's cost per call
 (``--open-loop`` prints only that table).
 
@@ -91,7 +92,8 @@ JACOBI: dict[str, object] = {
 }
 # label -> (run settings, C kernels on)
 MODES: dict[str, tuple[dict[str, object], bool]] = {
-    "ours, default (gauss-seidel, loop solved)": ({}, False),
+    "ours, default (gauss-seidel, loop solved), C kernel": ({}, True),
+    "ours, default, python path (kernel off)": ({}, False),
     "ours, default, no step retries, C kernel": ({"max_step_retries": 0}, True),
     "ours, jacobi (as libcosim), C kernel": (JACOBI, True),
     "ours, jacobi, C kernel, no step retries": ({**JACOBI, "max_step_retries": 0}, True),
@@ -117,15 +119,14 @@ def time_master(
     """Seconds per step of one master run (C kernels on or off), and its final values.
 
     The Jacobi kernel applies to the Jacobi mode, the Gauss-Seidel kernel to the
-    default mode without step retries."""
+    default mode (with or without step retries)."""
     with Master(scenario(stop, run, tmp)) as master:
         master.use_jacobi_kernel = master.use_gs_kernel = kernel
         result = master.run(progress=False)
     if result.status != "completed":
         raise RuntimeError(f"bench run ended with {result.status}: {result.reason}")
-    applies = run.get("algorithm") == "jacobi" or run.get("max_step_retries") == 0
     used = result.metadata["jacobi_kernel"] or result.metadata["gs_kernel"]
-    if used != (kernel and applies):
+    if used != kernel:
         raise RuntimeError(f"the C kernel was {'not ' * kernel}used (compiler missing?)")
     steps = result.metadata["steps_done"]
     return result.metadata["wall_time_s"] / steps, result.end_values
@@ -134,9 +135,10 @@ def time_master(
 OPEN_LOOP = REPO_ROOT / "scenarios" / "open_loop_reel_in.toml"
 # label -> (max_step_retries or None for the scenario's, kernels on, constant unit class)
 OPEN_LOOP_PATHS: dict[str, tuple[int | None, bool, str]] = {
-    "default settings (python path)": (None, True, "constant"),
+    "default settings, gs kernel": (None, True, "constant"),
     "no step retries, gs kernel": (0, True, "constant"),
     "no step retries, gs kernel, unit called back": (0, True, "__main__:CalledBackConstant"),
+    "default settings, python path (kernel off)": (None, False, "constant"),
     "no step retries, python path (kernel off)": (0, False, "constant"),
 }
 
@@ -197,9 +199,11 @@ def open_loop_table(stop: float, repeat: int) -> None:
     time_open_loop(STEP * 100, 0, True, "__main__:CountedConstant")
     calls = CountedConstant.calls / 100  # per step (the start's calls are on the Python side)
     labels = list(OPEN_LOOP_PATHS)
-    default, kernel, called_back, python = (best[x] for x in labels)
+    default, kernel, called_back, default_python, python = (best[x] for x in labels)
+    print(f"ratio kernel / python path, default settings: {default / default_python:.3f}")
     print(f"ratio kernel / python path, no retries: {kernel / python:.3f}")
-    print(f"ratio default settings / no retries (kernel): {default / kernel:.2f}")
+    print(f"ratio default settings / no retries, kernel: {default / kernel:.2f}")
+    print(f"ratio default settings / no retries, python path: {default_python / python:.2f}")
     print(
         f"callback: {calls:.2f} calls per step, "
         f"{(called_back - kernel) / calls * 1e9:.0f} ns per call more than the table in C"

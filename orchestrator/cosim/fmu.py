@@ -254,6 +254,10 @@ class FmuUnit(SignalAccess, NamedAccess, Unit):
             getattr(cs, "canGetAndSetFMUstate", None) or getattr(cs, "canGetAndSetFMUState", None)
         )
         self.can_vary_step = bool(cs.canHandleVariableCommunicationStepSize)
+        # a state passed back to GetFMUstate is overwritten in place (FMI 2.0 lets a master
+        # pass one; ours copy one struct, models/common/kc_state.c): a kernel saving the
+        # state at every step keeps one object. Other FMUs get a fresh one each time.
+        self.overwrites_saved_state = md.generationTool == "kitecosim"
         self.select_inputs(self.interface.input_names)
         # the outputs by FMI function, Real ones first (one fmi2GetReal straight into the
         # signal vector; the kernels read them so too, kc_fmu_outputs.h)

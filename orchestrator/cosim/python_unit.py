@@ -132,6 +132,14 @@ class PythonUnit(Unit):
         saved = {a: copy.deepcopy(getattr(self, a)) for a in self.state_attributes}
         return (saved, self.time, self.u.copy())
 
+    def stateless_state(self, time: float) -> object:
+        """The :meth:`get_state` token of this unit at ``time`` [s] with its present inputs,
+        for a unit without ``state_attributes`` (what a kernel that saved no state of it
+        hands to a rollback)."""
+        if self.state_attributes:
+            raise ValueError(f"unit '{self.name}' has state: save it with get_state")
+        return ({}, time, self.u.copy())
+
     def set_state(self, token: object) -> None:
         saved, time, u = token  # type: ignore[misc]
         for a, v in saved.items():

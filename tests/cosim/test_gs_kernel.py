@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.gs_runs import assert_same_run, plant_scenario, run_both
+from support.gs_runs import FEEDBACK_CLASS, assert_same_run, plant_scenario, run_both
 from support.master_paths import snapshot_and_restore
 
 import orchestrator.cosim.native as native
@@ -117,7 +117,11 @@ def test_stepping_api_and_snapshots_on_the_kernel(
 @pytest.mark.parametrize(
     ("change", "why"),
     [
-        ("retries", "step retries (max_step_retries > 0) are done on the Python path"),
+        (
+            "retries, stateful python unit",
+            "unit 'feedback' has state (state_attributes) the kernel does not save for "
+            "step retries",
+        ),
         ("non-real record", "recorded signals that are not Real outputs (wind.seed)"),
     ],
 )
@@ -131,9 +135,13 @@ def test_where_the_kernel_does_not_apply_the_python_path_runs(
     """The Python path runs, the result says so and why, and one log line per run says
     it too."""
     run: dict[str, object] = {"stop_time": 0.5}
-    if change == "retries":
+    feedback_class = FEEDBACK_CLASS
+    if change.startswith("retries"):
         run["max_step_retries"] = 1
-    scenario = plant_scenario(tmp_path, intensity=0.3, feedback=FEEDBACK, **run)
+        feedback_class = "support.made_up_block:StatefulFeedback"
+    scenario = plant_scenario(
+        tmp_path, intensity=0.3, feedback=FEEDBACK, feedback_class=feedback_class, **run
+    )
     if change == "non-real record":
         scenario.record.append("wind.seed")  # an Integer parameter
     with caplog.at_level(logging.INFO, logger="orchestrator.cosim.master"):
@@ -171,6 +179,31 @@ def test_a_plain_python_unit_is_called_back_from_the_kernel(
         assert fast.status == "completed" and len(fast.data) == 301
     else:
         assert fast.status == "error" and "made-up failure at 1.24" in fast.error
+
+
+@needs_compiler
+@pytest.mark.parametrize("refuse_at", [None, 1.5], ids=["no-refusal", "refused-at-1.5s"])
+def test_step_retries_on_the_kernel_are_the_python_run(
+    fmu_paths: dict[str, Path], tmp_path: Path, refuse_at: float | None
+) -> None:
+    """The default mode (step retries): the kernel saves every FMU's state before each
+    step (one state object per FMU, overwritten); a step refused by a unit is rolled back
+    and redone in halves on the Python path, then the kernel goes on: the same run to the
+    last bit, the same retried steps."""
+    options = dict(FEEDBACK) if refuse_at is None else {**FEEDBACK, "refuse_at": refuse_at}
+    scenario = plant_scenario(
+        tmp_path,
+        intensity=0.3,
+        feedback=options,
+        feedback_class="support.made_up_block:PlainFeedback",
+        stop_time=3.0,
+        max_step_retries=2,
+    )
+    fast, slow = run_both(scenario)
+    assert_same_run(fast, slow)
+    assert fast.metadata["retried_steps"] == slow.metadata["retried_steps"]
+    assert fast.metadata["retried_steps"] == (0 if refuse_at is None else 1)
+    assert fast.status == "completed" and len(fast.data) == 301
 
 
 @needs_compiler

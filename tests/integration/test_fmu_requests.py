@@ -36,12 +36,13 @@ STEP, STOP = 0.1, 1.0
 EXACT_STEP = 0.125
 # (algorithm, max_step_retries, kernel wanted): the Python path and each C kernel
 PATHS = [
-    ("gauss-seidel", 2, False),  # Python path (retries keep the GS kernel off)
+    ("gauss-seidel", 2, False),  # Python path
     ("gauss-seidel", 0, True),  # gs_kernel
+    ("gauss-seidel", 2, True),  # gs_kernel, saving states, retries on the Python path
     ("jacobi", 2, True),  # jacobi_kernel, saving states
     ("jacobi", 0, False),  # Jacobi Python path
 ]
-IDS = ["gs-python", "gs-kernel", "jacobi-kernel", "jacobi-python"]
+IDS = ["gs-python", "gs-kernel", "gs-kernel-retries", "jacobi-kernel", "jacobi-python"]
 
 
 @pytest.fixture(scope="module")

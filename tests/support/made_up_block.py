@@ -27,6 +27,7 @@ from orchestrator.cosim.function_block import (
 )
 from orchestrator.cosim.function_unit import FunctionUnit
 from orchestrator.cosim.python_unit import PythonUnit
+from orchestrator.errors import UnitError
 
 #: the block's status code: alpha below alpha_min
 OUT_OF_RANGE = 1
@@ -92,7 +93,9 @@ class OverriddenFeedback(MadeUpFeedback):
 class PlainFeedback(PythonUnit):
     """The pitch law of the block (trim 0.5 V, u_e = 20 V) as a plain Python unit, not a
     function unit: the kernel calls it back. Options: ``gain``, ``alpha_set``,
-    ``fail_at`` (its evaluation raises ValueError from that time [s] on)."""
+    ``fail_at`` (its evaluation raises ValueError from that time [s] on),
+    ``refuse_at`` (a step of more than 7.5 ms from that time [s] is refused: a step
+    retry's halves are taken)."""
 
     inputs = ("alpha", "reel_speed")
     outputs = ("u_alpha", "u_e")
@@ -101,14 +104,19 @@ class PlainFeedback(PythonUnit):
     def __init__(self, name: str) -> None:
         super().__init__(name)
         self.gain = self.alpha_set = 0.0
-        self.fail_at = float("inf")
+        self.fail_at = self.refuse_at = float("inf")
 
     def configure(self, options: dict[str, object]) -> None:
         o = dict(options)
         self.gain = float(o.pop("gain", 0.0))  # type: ignore[arg-type]
         self.alpha_set = float(o.pop("alpha_set", 0.0))  # type: ignore[arg-type]
         self.fail_at = float(o.pop("fail_at", float("inf")))  # type: ignore[arg-type]
+        self.refuse_at = float(o.pop("refuse_at", float("inf")))  # type: ignore[arg-type]
         super().configure(o)
+
+    def advance(self, time: float, step: float) -> None:
+        if abs(time - self.refuse_at) < 1e-9 and step > 0.0075:
+            raise UnitError(self.name, "advance", "discard", time, "made-up refusal")
 
     def evaluate(self, time: float) -> None:
         if time >= self.fail_at:
@@ -116,10 +124,17 @@ class PlainFeedback(PythonUnit):
         self.y[:] = (self.gain * (self.alpha_set - self.u[0]) + 0.5, 20.0)
 
 
+class StatefulFeedback(PlainFeedback):
+    """The plain feedback with its gain as saved state: the kernel cannot roll it back."""
+
+    state_attributes = ("gain",)
+
+
 __all__ = [
     "MadeUpFeedback",
     "OUT_OF_RANGE",
     "OverriddenFeedback",
     "PlainFeedback",
+    "StatefulFeedback",
     "made_up_block",
 ]

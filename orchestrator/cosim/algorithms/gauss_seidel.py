@@ -114,13 +114,11 @@ class GaussSeidel(SteppedAlgorithm):
         self.solve_point(start)
 
     def native(self, run: RunState) -> Algorithm | str:
-        """The C kernel (``gs_kernel.c``), or why it does not apply: step retries, a
-        recorded signal that is not a Real output, the run ended, String links or
-        connection transformations, or a unit the kernel cannot call
-        (:meth:`~orchestrator.cosim.native.gauss_seidel.GaussSeidelKernel.build`)."""
+        """The C kernel (``gs_kernel.c``), or why it does not apply: a recorded signal
+        that is not a Real output, the run ended, String links or connection
+        transformations, or a unit the kernel cannot call (or, with step retries, roll
+        back): :meth:`~orchestrator.cosim.native.gauss_seidel.GaussSeidelKernel.build`."""
         state = self.state
-        if self.settings.max_step_retries > 0:
-            return "step retries (max_step_retries > 0) are done on the Python path"
         if run.other_names:
             return f"recorded signals that are not Real outputs ({', '.join(run.other_names)})"
         if run.ended:

@@ -4,8 +4,8 @@
 (:class:`~orchestrator.cosim.algorithms.jacobi.Jacobi`,
 :class:`~orchestrator.cosim.algorithms.gauss_seidel.GaussSeidel`) whose steps are done
 by the kernels of :mod:`orchestrator.cosim.native` (same calls on the same buffers,
-bit-identical results); initialisation, and for Jacobi the rollback of a rejected
-step, stay on the Python path. Imported only when a kernel is wanted.
+bit-identical results); initialisation, and the rollback of a rejected step and its
+retry in halves, stay on the Python path. Imported only when a kernel is wanted.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from orchestrator.cosim.native.unit_binding import UnitBuffers
 from orchestrator.cosim.recording import RunState
 from orchestrator.cosim.scenario import RunSettings
 from orchestrator.cosim.state import SystemState
-from orchestrator.errors import UnitTerminated
+from orchestrator.errors import UnitError, UnitTerminated
 
 
 class NativeJacobi(Jacobi):
@@ -84,7 +84,9 @@ class NativeJacobi(Jacobi):
 
 class NativeGaussSeidel(GaussSeidel):
     """Gauss-Seidel with whole steps, point solves, records and stop tests in
-    ``gs_kernel.c``, many steps per call (no step retries)."""
+    ``gs_kernel.c``, many steps per call; with step retries the kernel saves every FMU's
+    state before each step (into the same state object) and a refused step is rolled
+    back and redone in halves on the Python path."""
 
     kernel_name = "gs_kernel"
 
@@ -142,21 +144,47 @@ class NativeGaussSeidel(GaussSeidel):
             record_every=run.record_every,
             loop_tolerance=settings.loop_tolerance,
             loop_max_iterations=settings.loop_max_iterations,
+            save_states=settings.max_step_retries > 0,
         )
         kernel = GaussSeidelKernel.build(GsSystem(units, loops, schedule, state.y, record, timing))
         return kernel if isinstance(kernel, str) else cls(state, settings, kernel)
 
     def advance(self, run: RunState, max_steps: int) -> None:
-        """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path."""
+        """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path; a
+        step a unit refuses is redone in halves on the Python path (step retries) and the
+        kernel goes on after it."""
         kernel = self._kernel
-        code, run.k, run.rows = kernel.run(run.k, run.rows, max_steps)
-        run.t = run.time_of(run.k)
-        if code == FAILED:
-            raise kernel.error(run.t)
+        end = run.k + max_steps
+        try:
+            while True:
+                code, run.k, run.rows = kernel.run(run.k, run.rows, end - run.k)
+                run.t = run.time_of(run.k)
+                if code != FAILED:
+                    break
+                self.retry_refused_step(run, kernel.error(run.t))
+                if run.ended or run.k >= end:
+                    return
+        finally:
+            kernel.free_states()
         if code == STOP:
             run.stop(kernel.stop_hit)
         elif code == END:
             run.end()
 
+    def retry_refused_step(self, run: RunState, error: Exception) -> None:
+        """After the kernel failed at point ``run.k``: raise ``error``, or, for a refused
+        step with retries left, roll every unit back to the kernel's saved states and redo
+        the step in halves as :meth:`step_all` does, then arrive at the next point."""
+        units = self.state.units
+        retries = self.settings.max_step_retries
+        refused = self._kernel.refused_step
+        if not (retries and refused and isinstance(error, UnitError)) or any(
+            getattr(u, "fatal", False) for u in units.values()
+        ):
+            raise error
+        step = self.settings.point_time(run.k + 1) - run.t
+        self.retry_in_halves(self._kernel.saved_states(run.t), run.t, step, retries)
+        run.k += 1
+        run.arrive(self.solve_point)
 
 __all__ = ["NativeGaussSeidel", "NativeJacobi"]

@@ -14,8 +14,10 @@ a casadi Function computes: the kernel calls its generated C through casadi's fu
 ABI, :meth:`~orchestrator.cosim.function_unit.FunctionUnit.native_call`; see
 :func:`function_unit_call`) or a built-in Python unit (``constant``,
 ``piecewise_linear``: a table in time the kernel interpolates as ``np.interp`` does,
-:func:`table_unit_call`), steps are not retried and every recorded signal is a Real
-output; algebraic loops are solved in C as
+:func:`table_unit_call`), every recorded signal is a Real output and, with
+step retries, every unit can be rolled back (an FMU's state is saved in C before each
+step, into the same state object where the FMU overwrites one; a Python unit must have
+no state beyond its time and inputs); algebraic loops are solved in C as
 :func:`orchestrator.cosim.loops.solve_loop` solves them (the same arithmetic);
 otherwise :meth:`GaussSeidelKernel.build` returns None and the master keeps the
 Python path. FMUs are called through
@@ -66,7 +68,13 @@ from orchestrator.errors import LoopError, UnitError, UnitTerminated
 
 # return values and phases of kc_gs_run (gs_kernel.c)
 BUDGET, END, STOP, FAILED = 0, 1, 2, 3
-PHASE_FUNCTIONS = ("fmi2SetRealInputDerivatives", "fmi2DoStep", "fmi2SetReal", "fmi2GetReal")
+PHASE_FUNCTIONS = (
+    "fmi2SetRealInputDerivatives",
+    "fmi2DoStep",
+    "fmi2SetReal",
+    "fmi2GetReal",
+    "fmi2GetFMUstate",  # KC_GS_GET_STATE (or the fmi2FreeFMUstate before it)
+)
 _DO_STEP, _LOOP = 1, 4  # KC_GS_DO_STEP, KC_GS_LOOP (PHASE_FUNCTIONS gives the others)
 _FMU, _CASADI, _TABLE, _CALLBACK = 0, 1, 2, 3  # KC_KIND_* in gs_kernel.c
 #: the built-in Python units the kernel evaluates as tables in time (np.interp in C)
@@ -128,6 +136,10 @@ class KcGsUnit(ctypes.Structure):
         ("table_values", c_void_p),
         ("n_points", c_size_t),
         ("callback", c_void_p),
+        ("get_state", c_void_p),
+        ("free_state", c_void_p),
+        ("reuse_state", c_int),
+        ("state", c_void_p),
     ]
 
 
@@ -169,6 +181,7 @@ class KcGs(ctypes.Structure):
         ("failed_unit", c_int),
         ("phase", c_int),
         ("status", c_int),
+        ("save_states", c_int),
     ]
 
 
@@ -218,6 +231,7 @@ class GsSettings:
     record_every: int
     loop_tolerance: float
     loop_max_iterations: int
+    save_states: bool = False  # step retries: every FMU's state saved before each step
 
 
 @dataclass(frozen=True, eq=False)
@@ -314,6 +328,21 @@ def table_unit_call(unit: object) -> TableUnitCall | None:
 NativeCall = FunctionUnitCall | TableUnitCall | CallbackUnit
 
 
+def _cannot_roll_back(unit: object) -> str | None:
+    """Why the kernel cannot save ``unit``'s state before each step for a rollback (it
+    saves an FMU's; a Python unit's must be its time and inputs alone), or None."""
+    if isinstance(unit, FmuUnit):
+        handles = unit.native_handles()
+        if None in (handles.get_state, handles.set_state, handles.free_state):
+            return "cannot save its state in the kernel for step retries"
+        return None
+    if isinstance(unit, PythonUnit) and not unit.state_attributes:
+        if type(unit).get_state is PythonUnit.get_state:
+            if type(unit).set_state is PythonUnit.set_state:
+                return None
+    return "has state (state_attributes) the kernel does not save for step retries"
+
+
 class GaussSeidelKernel:
     """The C Gauss-Seidel stepping bound to a master's units and buffers.
 
@@ -376,6 +405,8 @@ class GaussSeidelKernel:
                 handles = buffers.unit.native_handles()  # type: ignore[attr-defined]
                 bind_fmu(slot, handles, buffers, self._keep)
                 slot.kind = _FMU
+                slot.get_state, slot.free_state = handles.get_state, handles.free_state
+                slot.reuse_state = int(buffers.unit.overwrites_saved_state)  # type: ignore[attr-defined]
                 if handles.set_input_derivatives is not None and handles.n_in:
                     slot.set_derivatives = handles.set_input_derivatives
                     slot.in_order = handles.in_order
@@ -474,6 +505,7 @@ class GaussSeidelKernel:
             stop_below=below.ctypes.data,
             stop_above=above.ctypes.data,
             n_stop=stop_idx.size,
+            save_states=int(settings.save_states),
         )
 
     @classmethod
@@ -483,6 +515,10 @@ class GaussSeidelKernel:
         inputs nor a :func:`function_unit_call`, or the library cannot be built."""
         functions: list[NativeCall | None] = []
         for buffers in system.units:
+            if system.settings.save_states:
+                why = _cannot_roll_back(buffers.unit)
+                if why:
+                    return f"unit '{buffers.name}' {why}"
             if type(buffers.unit) is FmuUnit:
                 if not buffers.unit.native_capable:  # typed inputs: the Python path
                     return f"unit '{buffers.name}' has inputs that are not Real"
@@ -561,6 +597,32 @@ class GaussSeidelKernel:
                 # inputs and time moved in C: evaluate afresh in Python
                 function.unit.invalidate_outputs()
         return code, k_end, ctx.rows
+
+    @property
+    def refused_step(self) -> bool:
+        """The last :meth:`run` failed in a unit's step with every state saved before it."""
+        ctx = self._ctx
+        return bool(ctx.save_states) and ctx.phase == _DO_STEP
+
+    def saved_states(self, time: float) -> dict[str, object]:
+        """Every unit's state at ``time`` [s] as its ``get_state`` token, after a refused
+        step with states saved (:attr:`GsSettings.save_states`): the FMUs' from the kernel
+        (still owned by it: :meth:`free_states`), the Python units' rebuilt from their
+        time and inputs."""
+        states: dict[str, object] = {}
+        for slot, unit in zip(self._units, self.units, strict=True):
+            if slot.kind == _FMU:
+                states[unit.name] = (c_void_p(slot.state), time)  # type: ignore[attr-defined]
+            else:
+                states[unit.name] = unit.stateless_state(time)  # type: ignore[attr-defined]
+        return states
+
+    def free_states(self) -> None:
+        """Free the FMU states the kernel saved (each unit's ``free_state``)."""
+        for slot, unit in zip(self._units, self.units, strict=True):
+            if slot.kind == _FMU and slot.state:
+                state, slot.state = slot.state, None
+                unit.free_state((c_void_p(state), 0.0))  # type: ignore[attr-defined]
 
     @property
     def stop_hit(self) -> int:

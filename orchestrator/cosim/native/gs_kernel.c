@@ -1,7 +1,7 @@
 /* gs_kernel.c -- many Gauss-Seidel communication steps of a whole system in one call.
  *
  * The native fast path of the master's default mode (algorithm = "gauss-seidel",
- * no step retries), for systems whose units are all FMUs, function units
+ * with or without step retries), for systems whose units are all FMUs, function units
  * (stateless Python units whose outputs a casadi Function computes: a FunctionUnit of
  * orchestrator/cosim/function_unit.py, called here through casadi's C function ABI
  * on the unit's own arrays) or table units (the built-in Python units of
@@ -18,8 +18,12 @@
  *      (t = (start_ns + k step_ns) / 1e9 and h = t_{k+1} - t_k: the integer-
  *      nanosecond clock of RunSettings.point_time)
  *      then in_prev = in_buf                          (phase KC_GS_SLOPES)
- *   2. fmi2DoStep(t, h, fmi2True) of every FMU in the master's order; a
+ *   2. with step retries (save_states): fmi2GetFMUstate of every FMU into its state
+ *      object, the same one at every step (phase KC_GS_GET_STATE); then
+ *      fmi2DoStep(t, h, fmi2True) of every FMU in the master's order; a
  *      function unit is marked stale                  (phase KC_GS_DO_STEP)
+ *      A refused step with save_states returns KC_GS_FAILED with the states at t
+ *      kept: the caller rolls back and redoes the step in halves on the Python path
  *   3. k = k + 1, t = t_{k+1}, and the point (GaussSeidel.solve_point):
  *      the reads of fresh outputs, the scheduled actions (gather a unit's
  *      inputs from y and set them, then get its outputs into y), the final
@@ -57,6 +61,7 @@
 
 typedef int (*kc_set_real_fn)(void *, const unsigned *, size_t, const double *);
 typedef int (*kc_do_step_fn)(void *, double, double, int);
+typedef int (*kc_get_state_fn)(void *, void **);
 typedef int (*kc_set_derivatives_fn)(void *, const unsigned *, size_t, const int *,
                                      const double *);
 /* casadi's generated functions: int f(const casadi_real **arg, casadi_real **res,
@@ -66,7 +71,14 @@ typedef int (*kc_callback_fn)(int unit, int call, double t, double h);
 typedef int (*kc_casadi_fn)(const double **arg, double **res, long long *iw, double *w, int mem);
 
 enum { KC_GS_BUDGET = 0, KC_GS_END = 1, KC_GS_STOP = 2, KC_GS_FAILED = 3 };
-enum { KC_GS_SLOPES = 0, KC_GS_DO_STEP = 1, KC_GS_SET = 2, KC_GS_GET = 3, KC_GS_LOOP = 4 };
+enum {
+    KC_GS_SLOPES = 0,
+    KC_GS_DO_STEP = 1,
+    KC_GS_SET = 2,
+    KC_GS_GET = 3,
+    KC_GS_LOOP = 4,
+    KC_GS_GET_STATE = 5
+};
 enum { KC_LOOP_NOT_CONVERGED = 1, KC_LOOP_SINGULAR = 2 };
 enum { KC_ACTION_GET = 0, KC_ACTION_SET_GET = 1, KC_ACTION_LOOP = 2 };
 enum { KC_KIND_FMU = 0, KC_KIND_CASADI = 1, KC_KIND_TABLE = 2, KC_KIND_CALLBACK = 3 };
@@ -116,6 +128,12 @@ typedef struct {
     const double *table_values; /* n_out x n_points, row-major */
     size_t n_points;
     kc_callback_fn callback; /* a Python unit called back: its set/get/step */
+    /* FMU, step retries: fmi2GetFMUstate into the same state object at every step (FMI 2
+     * lets the master pass an existing state to be overwritten); the caller frees it */
+    kc_get_state_fn get_state;
+    kc_get_state_fn free_state; /* the same signature: fmi2FreeFMUstate */
+    int reuse_state; /* the FMU overwrites a state passed back (ours); else freed first */
+    void *state;
 } KcGsUnit;
 
 /* Keep in step with KcLoop in orchestrator/cosim/native/gauss_seidel.py. */
@@ -172,6 +190,7 @@ typedef struct {
     int failed_unit;
     int phase;
     int status;
+    int save_states; /* step retries: every FMU's state saved at t before the step */
 } KcGs;
 
 static int fail(KcGs *ctx, int unit, int phase, int status) {
@@ -444,6 +463,17 @@ int kc_gs_run(KcGs *ctx, long max_steps) {
                 }
             }
             for (j = 0; j < u->n_in; j++) u->in_prev[j] = u->in_buf[j];
+        }
+        for (a = 0; ctx->save_states && a < ctx->n_order; a++) {
+            KcGsUnit *u = &ctx->units[ctx->order[a]];
+            if (u->kind != KC_KIND_FMU) continue; /* stateless: the caller rebuilds theirs */
+            if (u->state && !u->reuse_state) {
+                status = u->free_state(u->component, &u->state);
+                u->state = NULL;
+                if (status > KC_WARNING) return fail(ctx, ctx->order[a], KC_GS_GET_STATE, status);
+            }
+            status = u->get_state(u->component, &u->state);
+            if (status > KC_WARNING) return fail(ctx, ctx->order[a], KC_GS_GET_STATE, status);
         }
         for (a = 0; a < ctx->n_order; a++) {
             KcGsUnit *u = &ctx->units[ctx->order[a]];
