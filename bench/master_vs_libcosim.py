@@ -182,18 +182,22 @@ def time_open_loop(
 
 def open_loop_table(stop: float, repeat: int) -> None:
     """Print the open-loop scenario's cost per step on each path, and the ratios."""
-    best: dict[str, float] = {}
-    for label, (retries, kernel, unit_class) in OPEN_LOOP_PATHS.items():
+    samples: dict[str, list[float]] = {label: [] for label in OPEN_LOOP_PATHS}
+    paths: dict[str, str] = {}
+    for retries, kernel, unit_class in OPEN_LOOP_PATHS.values():
         time_open_loop(STEP * 10, retries, kernel, unit_class)  # warm-up
-        samples = []
-        for _ in range(repeat):
+    for _ in range(repeat):  # the paths in turn: each repeat sees the same machine load
+        for label, (retries, kernel, unit_class) in OPEN_LOOP_PATHS.items():
             seconds, metadata = time_open_loop(stop, retries, kernel, unit_class)
-            samples.append(seconds)
-        best[label] = min(samples)
+            samples[label].append(seconds)
+            paths[label] = metadata["kernel"] + (
+                f" ({metadata['kernel_fallback']})" if metadata["kernel_fallback"] else ""
+            )
+    best = {label: min(values) for label, values in samples.items()}
+    for label, values in samples.items():
         print(
             f"{label:48s} {best[label] * 1e6:8.2f} us/step (median "
-            f"{statistics.median(samples) * 1e6:.2f})  path {metadata['kernel']}"
-            + (f" ({metadata['kernel_fallback']})" if metadata["kernel_fallback"] else "")
+            f"{statistics.median(values) * 1e6:.2f})  path {paths[label]}"
         )
     CountedConstant.calls = 0
     time_open_loop(STEP * 100, 0, True, "__main__:CountedConstant")

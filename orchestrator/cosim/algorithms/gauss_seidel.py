@@ -123,9 +123,8 @@ class GaussSeidel(SteppedAlgorithm):
             return f"recorded signals that are not Real outputs ({', '.join(run.other_names)})"
         if run.ended:
             return "the run ended at its start"
-        links = python_only_links(state)
-        if links is not None:
-            return links
+        if state.text_links:  # (connection transformations: the kernel's build decides)
+            return python_only_links(state)
         from orchestrator.cosim.algorithms.native import NativeGaussSeidel
 
         return NativeGaussSeidel.build(state, self.settings, run)

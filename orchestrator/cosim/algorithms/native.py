@@ -111,6 +111,7 @@ class NativeGaussSeidel(GaussSeidel):
                 state.out_views[n],
                 state.in_prev[n],
                 state.in_slope[n],
+                state.input_steps.get(n, ()),
             )
             for n in plan.order
         ]

@@ -64,6 +64,7 @@ from orchestrator.cosim.native.unit_binding import (
 from orchestrator.cosim.native.unit_callback import CallbackUnit, UnitCallbacks
 from orchestrator.cosim.python_unit import ConstantInputs, PiecewiseLinearInputs, PythonUnit
 from orchestrator.cosim.scenario import RunSettings
+from orchestrator.cosim.ssp_transforms import LinearTransformation, UnitConversion
 from orchestrator.errors import LoopError, UnitError, UnitTerminated
 
 # return values and phases of kc_gs_run (gs_kernel.c)
@@ -77,6 +78,7 @@ PHASE_FUNCTIONS = (
 )
 _DO_STEP, _LOOP = 1, 4  # KC_GS_DO_STEP, KC_GS_LOOP (PHASE_FUNCTIONS gives the others)
 _FMU, _CASADI, _TABLE, _CALLBACK = 0, 1, 2, 3  # KC_KIND_* in gs_kernel.c
+_STEP_LINEAR, _STEP_UNITS = 0, 1  # KC_STEP_* in gs_kernel.c
 #: the built-in Python units the kernel evaluates as tables in time (np.interp in C)
 TABLE_UNITS = (ConstantInputs, PiecewiseLinearInputs)
 _ERROR = 3  # KC_ERROR: a function unit's casadi function returned non-zero
@@ -136,6 +138,10 @@ class KcGsUnit(ctypes.Structure):
         ("table_values", c_void_p),
         ("n_points", c_size_t),
         ("callback", c_void_p),
+        ("n_input_steps", c_size_t),
+        ("step_position", c_void_p),
+        ("step_kind", c_void_p),
+        ("step_coefficients", c_void_p),
         ("get_state", c_void_p),
         ("free_state", c_void_p),
         ("reuse_state", c_int),
@@ -328,6 +334,34 @@ def table_unit_call(unit: object) -> TableUnitCall | None:
 NativeCall = FunctionUnitCall | TableUnitCall | CallbackUnit
 
 
+def affine_steps(
+    input_steps: Sequence[tuple[int, tuple[object, ...]]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """A unit's connection transformations (``SystemState.input_steps``) as the kernel
+    applies them: positions in the input buffer, kinds, 4 coefficients each; None if one
+    is not affine (a mapping: the Python path)."""
+    positions, kinds, coefficients = [], [], []
+    for position, steps in input_steps:
+        for step in steps:
+            if isinstance(step, LinearTransformation):
+                kinds.append(_STEP_LINEAR)
+                coefficients.append((float(step.factor), float(step.offset), 0.0, 1.0))
+            elif isinstance(step, UnitConversion):
+                source, target = step.source, step.target
+                kinds.append(_STEP_UNITS)
+                coefficients.append(
+                    (source.factor, source.offset, target.offset, target.factor)
+                )
+            else:
+                return None
+            positions.append(position)
+    return (
+        np.array(positions, dtype=np.intp),
+        np.array(kinds, dtype=np.intc),
+        np.array(coefficients, dtype=np.float64).reshape(-1, 4),
+    )
+
+
 def _cannot_roll_back(unit: object) -> str | None:
     """Why the kernel cannot save ``unit``'s state before each step for a rollback (it
     saves an FMU's; a Python unit's must be its time and inputs alone), or None."""
@@ -394,6 +428,7 @@ class GaussSeidelKernel:
             bind_buffers(slot, buffers, system.y, self._keep)
             slot.in_prev = writeable_address(buffers.in_prev, "an input history buffer")
             slot.in_slope = writeable_address(buffers.in_slope, "an input slope buffer")
+            self._bind_input_steps(slot, buffers)
             if isinstance(function, TableUnitCall):
                 self._bind_table(slot, function, buffers)
                 continue
@@ -424,6 +459,20 @@ class GaussSeidelKernel:
             slot.y_unit = writeable_address(unit.y, "a unit's output vector")
             slot.status_index = function.status_index
         return slots
+
+    def _bind_input_steps(self, slot: KcGsUnit, buffers: UnitBuffers) -> None:
+        """The unit's connection transformations, in order (:func:`affine_steps`)."""
+        steps = affine_steps(buffers.input_steps)
+        if steps is None:  # build() refuses those
+            raise ValueError(f"unit '{buffers.name}': a transformation the kernel cannot do")
+        positions, kinds, coefficients = steps
+        if positions.size and positions.max() >= slot.n_in:
+            raise ValueError(f"unit '{buffers.name}': a transformed input it does not have")
+        self._keep += [positions, kinds, coefficients]
+        slot.n_input_steps = positions.size
+        slot.step_position = positions.ctypes.data
+        slot.step_kind = kinds.ctypes.data
+        slot.step_coefficients = coefficients.ctypes.data
 
     def _bind_table(self, slot: KcGsUnit, table: TableUnitCall, buffers: UnitBuffers) -> None:
         """A built-in Python unit's slot: its table in time."""
@@ -515,6 +564,11 @@ class GaussSeidelKernel:
         inputs nor a :func:`function_unit_call`, or the library cannot be built."""
         functions: list[NativeCall | None] = []
         for buffers in system.units:
+            if affine_steps(buffers.input_steps) is None:
+                return (
+                    f"a connection into unit '{buffers.name}' has a mapping transformation "
+                    "(applied on the Python path)"
+                )
             if system.settings.save_states:
                 why = _cannot_roll_back(buffers.unit)
                 if why:

@@ -84,6 +84,7 @@ enum { KC_ACTION_GET = 0, KC_ACTION_SET_GET = 1, KC_ACTION_LOOP = 2 };
 enum { KC_KIND_FMU = 0, KC_KIND_CASADI = 1, KC_KIND_TABLE = 2, KC_KIND_CALLBACK = 3 };
 /* a called-back Python unit's calls (orchestrator/cosim/native/unit_callback.py) */
 enum { KC_CALL_SET_INPUTS = 0, KC_CALL_GET_OUTPUTS = 1, KC_CALL_DO_STEP = 2 };
+enum { KC_STEP_LINEAR = 0, KC_STEP_UNITS = 1 };
 /* fmi2Warning: the last status that lets the step go on; fmi2Discard and fmi2Error are
  * also what a function unit's failed evaluation returns */
 enum { KC_DISCARD = 2, KC_ERROR = 3 };
@@ -130,6 +131,14 @@ typedef struct {
     kc_callback_fn callback; /* a Python unit called back: its set/get/step */
     /* FMU, step retries: fmi2GetFMUstate into the same state object at every step (FMI 2
      * lets the master pass an existing state to be overwritten); the caller frees it */
+    /* connection transformations of the inputs (orchestrator/cosim/ssp_transforms.py),
+     * applied in order to in_buf[step_position[s]] after the gather: kind KC_STEP_LINEAR
+     * v * c0 + c1 (LinearTransformation.apply), KC_STEP_UNITS (c0 v + c1 - c2) / c3
+     * (UnitConversion.apply), the same operations in the same order */
+    size_t n_input_steps;
+    const ptrdiff_t *step_position;
+    const int *step_kind;
+    const double *step_coefficients; /* 4 per step */
     kc_get_state_fn get_state;
     kc_get_state_fn free_state; /* the same signature: fmi2FreeFMUstate */
     int reuse_state; /* the FMU overwrites a state passed back (ours); else freed first */
@@ -205,6 +214,14 @@ static int set_inputs(KcGs *ctx, int i) {
     KcGsUnit *u = &ctx->units[i];
     size_t j;
     for (j = 0; j < u->n_in; j++) u->in_buf[j] = ctx->y[u->in_src[j]];
+    for (j = 0; j < u->n_input_steps; j++) { /* SystemState.input_setter */
+        const double *c = u->step_coefficients + 4 * j;
+        double *v = &u->in_buf[u->step_position[j]];
+        if (u->step_kind[j] == KC_STEP_LINEAR)
+            *v = *v * c[0] + c[1];
+        else
+            *v = (c[0] * *v + c[1] - c[2]) / c[3];
+    }
     if (u->kind == KC_KIND_FMU) return u->set_real(u->component, u->in_vr, u->n_in, u->in_buf);
     if (u->kind == KC_KIND_CALLBACK) return u->callback(i, KC_CALL_SET_INPUTS, 0.0, 0.0);
     for (j = 0; j < u->n_in; j++) u->u[u->u_index[j]] = u->in_buf[j];

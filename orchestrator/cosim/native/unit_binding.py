@@ -12,6 +12,7 @@ with the same named fields for its FMU calls (``component``, ``set_real``,
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Sequence
 from ctypes import c_size_t, c_void_p
 from dataclasses import dataclass
 
@@ -65,6 +66,10 @@ class UnitBuffers:
     in_prev, in_slope : ndarray or None
         Its inputs at the previous point and their slopes (input extrapolation; the
         Gauss-Seidel kernel).
+    input_steps : sequence of (int, tuple of Step)
+        Its connection transformations by input position
+        (:attr:`~orchestrator.cosim.state.SystemState.input_steps`; the Gauss-Seidel
+        kernel).
     """
 
     unit: object
@@ -73,6 +78,7 @@ class UnitBuffers:
     out: np.ndarray
     in_prev: np.ndarray | None = None
     in_slope: np.ndarray | None = None
+    input_steps: Sequence[tuple[int, tuple[object, ...]]] = ()
 
     @property
     def name(self) -> str:
