@@ -57,14 +57,16 @@ from orchestrator.cosim.native.casadi_native import CasadiBinding, call_failure
 from orchestrator.cosim.native.unit_binding import (
     BUFFER_FIELDS,
     KcTypedOutputs,
+    TableUnitCall,
     UnitBuffers,
+    affine_steps,
     bind_buffers,
     bind_fmu,
+    table_unit_call,
 )
 from orchestrator.cosim.native.unit_callback import CallbackUnit, UnitCallbacks
-from orchestrator.cosim.python_unit import ConstantInputs, PiecewiseLinearInputs, PythonUnit
+from orchestrator.cosim.python_unit import PythonUnit
 from orchestrator.cosim.scenario import RunSettings
-from orchestrator.cosim.ssp_transforms import LinearTransformation, UnitConversion
 from orchestrator.errors import LoopError, UnitError, UnitTerminated
 
 # return values and phases of kc_gs_run (gs_kernel.c)
@@ -78,9 +80,6 @@ PHASE_FUNCTIONS = (
 )
 _DO_STEP, _LOOP = 1, 4  # KC_GS_DO_STEP, KC_GS_LOOP (PHASE_FUNCTIONS gives the others)
 _FMU, _CASADI, _TABLE, _CALLBACK = 0, 1, 2, 3  # KC_KIND_* in gs_kernel.c
-_STEP_LINEAR, _STEP_UNITS = 0, 1  # KC_STEP_* in gs_kernel.c
-#: the built-in Python units the kernel evaluates as tables in time (np.interp in C)
-TABLE_UNITS = (ConstantInputs, PiecewiseLinearInputs)
 _ERROR = 3  # KC_ERROR: a function unit's casadi function returned non-zero
 ACTION_GET, ACTION_SET_GET, ACTION_LOOP = 0, 1, 2  # KC_ACTION_* in gs_kernel.c
 _SINGULAR = 2  # KC_LOOP_SINGULAR
@@ -309,57 +308,9 @@ def function_unit_call(unit: object) -> FunctionUnitCall | None:
     return FunctionUnitCall(unit, binding, u_index, status_index)
 
 
-@dataclass(frozen=True, eq=False)
-class TableUnitCall:
-    """A built-in Python unit (:data:`TABLE_UNITS`) as the kernel evaluates it: each output
-    ``np.interp`` of its row of ``values`` at the unit's time over ``times`` [s]."""
-
-    unit: PythonUnit
-    times: np.ndarray
-    values: np.ndarray  # outputs x times, C order
-
-
-def table_unit_call(unit: object) -> TableUnitCall | None:
-    """The unit as the kernel evaluates it, if it is exactly one of :data:`TABLE_UNITS`
-    (a subclass may change the calls); else None."""
-    if type(unit) not in TABLE_UNITS:
-        return None
-    times, values = unit.interpolation_table()  # type: ignore[attr-defined]
-    times = np.ascontiguousarray(times, dtype=np.float64)
-    return TableUnitCall(unit, times, np.ascontiguousarray(values, dtype=np.float64))  # type: ignore[arg-type]
-
-
 #: how the kernel calls a unit that is not an FMU: its compiled function, its table, or
 #: back into Python
 NativeCall = FunctionUnitCall | TableUnitCall | CallbackUnit
-
-
-def affine_steps(
-    input_steps: Sequence[tuple[int, tuple[object, ...]]],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """A unit's connection transformations (``SystemState.input_steps``) as the kernel
-    applies them: positions in the input buffer, kinds, 4 coefficients each; None if one
-    is not affine (a mapping: the Python path)."""
-    positions, kinds, coefficients = [], [], []
-    for position, steps in input_steps:
-        for step in steps:
-            if isinstance(step, LinearTransformation):
-                kinds.append(_STEP_LINEAR)
-                coefficients.append((float(step.factor), float(step.offset), 0.0, 1.0))
-            elif isinstance(step, UnitConversion):
-                source, target = step.source, step.target
-                kinds.append(_STEP_UNITS)
-                coefficients.append(
-                    (source.factor, source.offset, target.offset, target.factor)
-                )
-            else:
-                return None
-            positions.append(position)
-    return (
-        np.array(positions, dtype=np.intp),
-        np.array(kinds, dtype=np.intc),
-        np.array(coefficients, dtype=np.float64).reshape(-1, 4),
-    )
 
 
 def _cannot_roll_back(unit: object) -> str | None:
@@ -720,8 +671,5 @@ __all__ = [
     "GsSettings",
     "GsSystem",
     "FunctionUnitCall",
-    "TABLE_UNITS",
-    "TableUnitCall",
     "function_unit_call",
-    "table_unit_call",
 ]

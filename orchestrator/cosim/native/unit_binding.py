@@ -7,6 +7,9 @@ with the same named fields for its FMU calls (``component``, ``set_real``,
 (:data:`BUFFER_FIELDS`, one run of fields in both): :func:`bind_fmu` and
 :func:`bind_buffers` fill those from an FMU unit's
 :meth:`~orchestrator.cosim.fmu.FmuUnit.native_handles` and a :class:`UnitBuffers`.
+:func:`table_unit_call` and :func:`affine_steps` give the Gauss-Seidel kernel a built-in
+Python unit as a table in time and a unit's connection transformations as
+coefficients.
 """
 
 from __future__ import annotations
@@ -20,6 +23,12 @@ import numpy as np
 
 from orchestrator.cosim.fmi_values import FmuHandles
 from orchestrator.cosim.native import writeable_address
+from orchestrator.cosim.python_unit import ConstantInputs, PiecewiseLinearInputs, PythonUnit
+from orchestrator.cosim.ssp_transforms import LinearTransformation, UnitConversion
+
+#: the built-in Python units the kernel evaluates as tables in time (np.interp in C)
+TABLE_UNITS = (ConstantInputs, PiecewiseLinearInputs)
+_STEP_LINEAR, _STEP_UNITS = 0, 1  # KC_STEP_* in gs_kernel.c
 
 
 class KcTypedOutputs(ctypes.Structure):
@@ -128,4 +137,60 @@ def bind_fmu(
     slot.out_vr = handles.out_vr
 
 
-__all__ = ["BUFFER_FIELDS", "KcTypedOutputs", "UnitBuffers", "bind_buffers", "bind_fmu"]
+@dataclass(frozen=True, eq=False)
+class TableUnitCall:
+    """A built-in Python unit (:data:`TABLE_UNITS`) as the kernel evaluates it: each output
+    ``np.interp`` of its row of ``values`` at the unit's time over ``times`` [s]."""
+
+    unit: PythonUnit
+    times: np.ndarray
+    values: np.ndarray  # outputs x times, C order
+
+
+def table_unit_call(unit: object) -> TableUnitCall | None:
+    """The unit as the kernel evaluates it, if it is exactly one of :data:`TABLE_UNITS`
+    (a subclass may change the calls); else None."""
+    if type(unit) not in TABLE_UNITS:
+        return None
+    times, values = unit.interpolation_table()  # type: ignore[attr-defined]
+    times = np.ascontiguousarray(times, dtype=np.float64)
+    return TableUnitCall(unit, times, np.ascontiguousarray(values, dtype=np.float64))  # type: ignore[arg-type]
+
+
+def affine_steps(
+    input_steps: Sequence[tuple[int, tuple[object, ...]]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """A unit's connection transformations (``SystemState.input_steps``) as the kernel
+    applies them: positions in the input buffer, kinds, 4 coefficients each; None if one
+    is not affine (a mapping: the Python path)."""
+    positions, kinds, coefficients = [], [], []
+    for position, steps in input_steps:
+        for step in steps:
+            if isinstance(step, LinearTransformation):
+                kinds.append(_STEP_LINEAR)
+                coefficients.append((float(step.factor), float(step.offset), 0.0, 1.0))
+            elif isinstance(step, UnitConversion):
+                source, target = step.source, step.target
+                kinds.append(_STEP_UNITS)
+                coefficients.append((source.factor, source.offset, target.offset, target.factor))
+            else:
+                return None
+            positions.append(position)
+    return (
+        np.array(positions, dtype=np.intp),
+        np.array(kinds, dtype=np.intc),
+        np.array(coefficients, dtype=np.float64).reshape(-1, 4),
+    )
+
+
+__all__ = [
+    "BUFFER_FIELDS",
+    "KcTypedOutputs",
+    "TABLE_UNITS",
+    "TableUnitCall",
+    "UnitBuffers",
+    "affine_steps",
+    "bind_buffers",
+    "bind_fmu",
+    "table_unit_call",
+]
