@@ -254,9 +254,10 @@ def test_each_connection_transformation_changes_the_value_on_its_way(
 def test_a_transformed_system_runs_on_the_python_path_with_either_algorithm(
     typed: Path, tmp_path: Path
 ) -> None:
-    """The kernels do not apply transformations: a run with them stays on the Python
-    path; Jacobi's results show the same transformation, one step later (its inputs are
-    the previous point's outputs)."""
+    """The Jacobi kernel applies no transformation (the Gauss-Seidel kernel applies the
+    affine ones, not mappings): a Jacobi run with them stays on the Python path; its results
+    show the same transformation, one step later (its inputs are the previous point's
+    outputs)."""
     system = material("transforms", typed, tmp_path)
     path = tmp_path / "scenario.toml"
     data = {"system": str(system), "run": {"step": STEP, "algorithm": "jacobi"}}

@@ -77,6 +77,13 @@ def _hidden_trees() -> list[Path]:
     return sorted(trees)
 
 
+def _bound_back(tree: Path) -> list[str]:
+    """What a hidden tree still shows: the first folder of the interpreter's prefix, bound
+    back, where the prefix lies inside it (a checkout's own ``.venv``), else nothing."""
+    prefix = Path(sys.prefix).resolve()
+    return [prefix.relative_to(tree).parts[0]] if prefix.is_relative_to(tree) else []
+
+
 def _namespace_script(tmp: Path, site: Path) -> str:
     """Shell lines run in the new mount namespace: the trees hidden (the interpreter's
     prefix bound back if it lies inside one), then the scheduler and two workers."""
@@ -163,7 +170,7 @@ def test_the_workers_see_no_tree_and_import_the_wheel(hidden_cluster: tuple[obje
     assert len(seen) == 2
     for package, listings, scenario_visible in seen.values():
         assert Path(package).is_relative_to(site), package
-        assert listings == [[] for _ in _hidden_trees()]
+        assert listings == [_bound_back(tree) for tree in _hidden_trees()]
         assert not scenario_visible
 
 
