@@ -223,8 +223,8 @@ def _system_texts(
                 "cannot hold it (move it beside the system's .ssd)",
             ) from None
         layout[file] = rel
-    sources: dict[Path, dict[int, str]] = {}  # .ssd -> {component position: bundled FMU}
-    shared: dict[tuple[Path, int], set[str]] = {}
+    # each component declaration -> (the bundled FMUs its units want, its FMU, one unit)
+    declared: dict[tuple[Path, int], tuple[set[str], Path, str]] = {}
     for name, fmu_path in system.components.items():
         file, position = system.declared_in[name]
         file = file.resolve()
@@ -237,14 +237,12 @@ def _system_texts(
         target = units[name]["fmu"] if swapped and file == top.resolve() else None
         if target is None:
             target = copier.add(fmu_path, FMU_DIR, f"{file}: Component {name}")
-        shared.setdefault((file, position), set()).add(target)
-        sources.setdefault(file, {})[position] = target
-    for (file, position), targets in shared.items():
+        declared.setdefault((file, position), (set(), fmu_path, name))[0].add(target)
+    sources: dict[Path, dict[int, str]] = {}  # .ssd -> {component position: bundled FMU}
+    for (file, position), (targets, fmu_path, name) in declared.items():
         if len(targets) > 1:  # one declaration, two units (an .ssd used twice): the original
-            name = next(n for n, d in system.declared_in.items() if d == (file, position))
-            sources[file][position] = copier.add(
-                system.components[name], FMU_DIR, f"{file}: Component {name}"
-            )
+            targets = {copier.add(fmu_path, FMU_DIR, f"{file}: Component {name}")}
+        sources.setdefault(file, {})[position] = targets.pop()
     texts = {}
     for file, rel in layout.items():
         if file.suffix != ".ssd":

@@ -288,8 +288,8 @@ class _Reader:
         self.binding_reader = BindingReader(self.files)
         self.components: dict[str, Path] = {}
         self.declared_in: dict[str, tuple[Path, int]] = {}
-        self.component_index: dict[int, int] = {}  # id of an ssd:Component -> its position
-        self.roots: list[ET.Element] = []  # kept: the ids above stay theirs
+        #: each ssd:Component read -> its position among its file's components
+        self.component_index: dict[ET.Element, int] = {}
         self.hops: list[_Hop] = []
         self.out_hops: dict[_Endpoint, list[_Hop]] = {}
         self.endpoint_units: dict[_Endpoint, str] = {}
@@ -347,9 +347,8 @@ class _Reader:
             raise ScenarioError(
                 str(path), where, "not an SSP 1.0 SystemStructureDescription with a System"
             )
-        self.roots.append(root)
         for i, element in enumerate(root.iter(f"{{{SSD_NS}}}Component")):
-            self.component_index[id(element)] = i
+            self.component_index[element] = i
         skipped = check_supported(path, root)
         if skipped:
             self.skipped.setdefault(path, set()).update(skipped)
@@ -414,7 +413,7 @@ class _Reader:
             flat = prefix + name
             fmu = resolve_source(path, source, where)
             self.components[flat] = fmu
-            self.declared_in[flat] = (path, self.component_index[id(component)])
+            self.declared_in[flat] = (path, self.component_index[component])
             for connector in component.findall("ssd:Connectors/ssd:Connector", _NS):
                 self._connector_unit(("leaf", flat, connector.get("name", "")), connector)
             for bound in self.binding_reader.bindings(path, component, where, fmu):
