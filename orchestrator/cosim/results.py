@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import math
 import platform
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -83,7 +83,6 @@ class ColumnTexts(dict):
         return ColumnTexts(self)
 
 
-@dataclass
 class RunResult:
     """What one run produced.
 
@@ -91,7 +90,10 @@ class RunResult:
     ----------
     data : pandas.DataFrame
         Column ``time`` [s] and one column per recorded signal ``unit.variable``;
-        ``data.attrs["units"]`` maps each column to its SI unit.
+        ``data.attrs["units"]`` maps each column to its SI unit. Built on first use from
+        :attr:`columns` (a campaign member that only computes metrics never builds it).
+    columns : Mapping[str, numpy.ndarray]
+        The same columns as arrays, without pandas: what metrics functions read.
     status : str
         ``completed`` (the stop time reached), ``error`` (a unit failed) or the status label
         of the stop condition that ended the run (see :mod:`orchestrator.cosim.scenario`).
@@ -107,13 +109,35 @@ class RunResult:
         Scenario, seeds, algorithm, step, loop statistics, versions, wall time.
     """
 
-    data: pd.DataFrame
-    status: str
-    reason: str
-    end_time: float
-    end_values: dict[str, float]
-    error: str | None = None
-    metadata: dict = field(default_factory=dict)
+    def __init__(
+        self,
+        data: pd.DataFrame | None = None,
+        status: str = "",
+        reason: str = "",
+        end_time: float = math.nan,
+        end_values: dict[str, float] | None = None,
+        error: str | None = None,
+        metadata: dict | None = None,
+        *,
+        columns: ResultColumns | None = None,
+    ) -> None:
+        if (data is None) == (columns is None):
+            raise ValueError("a RunResult takes either data or columns")  # a caller's bug
+        self._frame = data
+        self.columns: Mapping[str, np.ndarray] = (
+            columns if columns is not None else FrameColumns(data)  # type: ignore[arg-type]
+        )
+        self.status, self.reason, self.error = status, reason, error
+        self.end_time = end_time
+        self.end_values = end_values if end_values is not None else {}
+        self.metadata = metadata if metadata is not None else {}
+
+    @property
+    def data(self) -> pd.DataFrame:
+        """The recorded signals as a DataFrame (built once, on first use)."""
+        if self._frame is None:
+            self._frame = self.columns.frame()  # type: ignore[attr-defined]
+        return self._frame
 
     @classmethod
     def build(
@@ -129,20 +153,15 @@ class RunResult:
     ) -> RunResult:
         """Assemble a result from the master's record arrays; ``types`` gives the FMI type
         of the recorded columns (default Real), which sets each column's dtype."""
-        types = types or {}
-        columns: dict[str, object] = {"time": times}
-        for j, name in enumerate(names):
-            columns[name] = values[:, j]
-        for j, name in enumerate(other_names):
-            columns[name] = [row[j] for row in other]
-        frame = typed_frame(pd.DataFrame(columns), types)
-        frame.attrs["units"] = ColumnTexts(
-            {"time": "s", **{n: units_of(n, units) for n in names + other_names}}
-        )
-        frame.attrs["types"] = ColumnTexts({n: types.get(n, "Real") for n in names + other_names})
+        columns = ResultColumns(times, values, names, other, other_names, units, types or {})
         metadata = dict(kwargs.pop("metadata", {}))  # type: ignore[arg-type]
         metadata["versions"] = versions()
-        return cls(data=frame, metadata=metadata, **kwargs)  # type: ignore[arg-type]
+        return cls(columns=columns, metadata=metadata, **kwargs)  # type: ignore[arg-type]
+
+    @property
+    def rows(self) -> int:
+        """Recorded rows."""
+        return len(self.columns["time"])
 
     def summary(self) -> dict:
         """A JSON-ready summary (no time series)."""
@@ -152,9 +171,9 @@ class RunResult:
             "error": self.error,
             "end_time_s": self.end_time,
             "end_values": {k: _json_number(v) for k, v in self.end_values.items()},
-            "rows": int(len(self.data)),
-            "units": self.data.attrs.get("units", {}),
-            "types": self.data.attrs.get("types", {}),
+            "rows": self.rows,
+            "units": self.columns.units,  # type: ignore[attr-defined]
+            "types": self.columns.types,  # type: ignore[attr-defined]
             **self.metadata,
         }
 
@@ -249,3 +268,115 @@ def _json_number(value: object) -> object:
 def units_of(column: str, units: dict[str, str]) -> str:
     """The SI unit of a recorded column, from the master's unit table."""
     return units.get(column, "")
+
+
+class ResultColumns(Mapping):
+    """The recorded columns of a run as arrays: ``time``, each Real signal (a column of
+    the record block, no copy), each other signal as an array of its kind's dtype (made
+    on first use); with their SI units and FMI types, and the DataFrame of them all."""
+
+    def __init__(
+        self,
+        times: np.ndarray,
+        values: np.ndarray,
+        names: list[str],
+        other: list[list[object]],
+        other_names: list[str],
+        units: dict[str, str],
+        types: dict[str, str],
+    ) -> None:
+        self._times, self._values, self._other = times, values, other
+        self._real = {name: j for j, name in enumerate(names)}
+        self._other_index = {name: j for j, name in enumerate(other_names)}
+        self._made: dict[str, np.ndarray] = {}
+        self._names = ["time", *names, *other_names]
+        self.units = ColumnTexts({"time": "s", **{n: units_of(n, units) for n in self._names[1:]}})
+        self.types = ColumnTexts({n: types.get(n, "Real") for n in self._names[1:]})
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time":
+            return self._times
+        j = self._real.get(name)
+        if j is not None:
+            return self._values[:, j]
+        made = self._made.get(name)
+        if made is None:
+            j = self._other_index[name]  # KeyError for a signal not recorded
+            dtype = _KIND_DTYPES.get(kind_of(self.types[name]), "float64")
+            cells = [row[j] for row in self._other]
+            made = self._made[name] = np.array(cells, dtype=object if dtype == "str" else dtype)
+        return made
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __contains__(self, name: object) -> bool:
+        return name == "time" or name in self._real or name in self._other_index
+
+    def frame(self) -> pd.DataFrame:
+        """All columns as a DataFrame, each in its kind's dtype, with ``attrs["units"]``
+        and ``attrs["types"]``."""
+        columns: dict[str, object] = {"time": self._times}
+        for name, j in self._real.items():
+            columns[name] = self._values[:, j]
+        for name, j in self._other_index.items():
+            columns[name] = [row[j] for row in self._other]
+        frame = typed_frame(pd.DataFrame(columns), dict(self.types))
+        frame.attrs["units"] = ColumnTexts(self.units)
+        frame.attrs["types"] = ColumnTexts(self.types)
+        return frame
+
+
+class FrameColumns(Mapping):
+    """The columns of a DataFrame as arrays (a result read back from a run folder)."""
+
+    def __init__(self, frame: pd.DataFrame) -> None:
+        self._frame = frame
+        self.units = ColumnTexts(frame.attrs.get("units", {}))
+        self.types = ColumnTexts(frame.attrs.get("types", {}))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._frame[name].to_numpy()
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._frame.columns)
+
+    def __len__(self) -> int:
+        return len(self._frame.columns)
+
+    def frame(self) -> pd.DataFrame:
+        """The frame itself."""
+        return self._frame
+
+
+def skipna_min(values: np.ndarray) -> float:
+    """The smallest value, NaN skipped, NaN when none is left: pandas' ``Series.min``."""
+    kept = _without_nan(values)
+    return float(kept.min()) if kept.size else math.nan
+
+
+def skipna_max(values: np.ndarray) -> float:
+    """The largest value, NaN skipped, NaN when none is left: pandas' ``Series.max``."""
+    kept = _without_nan(values)
+    return float(kept.max()) if kept.size else math.nan
+
+
+def skipna_mean(values: np.ndarray) -> float:
+    """The mean, NaN skipped, NaN when none is left: pandas' ``Series.mean``, bit for bit
+    (as pandas does: NaN replaced by 0, the whole array summed, divided by the count)."""
+    values = np.asarray(values)
+    if values.dtype.kind == "f":
+        missing = np.isnan(values)
+        count = values.size - int(missing.sum())
+        values = np.where(missing, 0.0, values) if count < values.size else values
+    else:
+        count = values.size
+    return float(values.sum(dtype=np.float64) / count) if count else math.nan
+
+
+def _without_nan(values: np.ndarray) -> np.ndarray:
+    values = np.asarray(values)
+    return values[~np.isnan(values)] if values.dtype.kind == "f" else values

@@ -41,7 +41,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from orchestrator.constants import DEG
+from orchestrator.cosim.results import skipna_max, skipna_mean
 from orchestrator.cosim.scenario import COMPLETED
 from orchestrator.dive.blocks import DIVE_STATUS
 
@@ -125,19 +128,19 @@ class DiveOutcome:
         }
 
 
-def _largest(values: object) -> float:
-    biggest = values.abs().max()  # type: ignore[attr-defined]
-    return float(biggest) if len(values) else math.nan  # type: ignore[arg-type]
+def _largest(values: np.ndarray) -> float:
+    return skipna_max(np.abs(values)) if len(values) else math.nan
 
 
 def dive_outcome(result: object) -> DiveOutcome:
     """Classify a dive's :class:`~orchestrator.cosim.results.RunResult` (see the module
     docstring). It needs the recorded ``monitor.dive_status``, ``controller.limited``,
     ``controller.dr_error`` and ``controller.dtheta_error`` (KeyError otherwise)."""
-    d = result.data  # type: ignore[attr-defined]
+    d = result.columns  # type: ignore[attr-defined]
     status = str(result.status)  # type: ignore[attr-defined]
-    ended = len(d) > 0 and float(d["monitor.dive_status"].iloc[-1]) == _END_OF_MANEUVER
-    limited = float(d["controller.limited"].mean()) if len(d) else 0.0
+    rows = len(d["time"])
+    ended = rows > 0 and float(d["monitor.dive_status"][-1]) == _END_OF_MANEUVER
+    limited = skipna_mean(d["controller.limited"]) if rows else 0.0
     dr, dtheta = _largest(d["controller.dr_error"]), _largest(d["controller.dtheta_error"])
     tracking = []
     if dr > DR_ERROR_BOUND:

@@ -37,6 +37,7 @@ import numpy as np
 
 from orchestrator.constants import DEG
 from orchestrator.cosim.python_unit import python_unit_class
+from orchestrator.cosim.results import skipna_max, skipna_mean, skipna_min
 from orchestrator.cosim.scenario import Scenario, parse_scenario
 from orchestrator.dive.blocks import DIVE_STATUS, kite_parameter_values
 from orchestrator.dive.control import (
@@ -424,9 +425,9 @@ def dive_metrics(result: object) -> dict[str, float | str]:
     skips NaN) averages only the maneuvers that have one.
     """
     outcome = dive_outcome(result)
-    d = result.data  # type: ignore[attr-defined]
-    t = d["time"].to_numpy()
-    power = d["winch.power_electric"].to_numpy()
+    d = result.columns  # type: ignore[attr-defined]
+    t = d["time"]
+    power = d["winch.power_electric"]
     energy = float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
     duration = float(t[-1] - t[0])
     completed = outcome.maneuver_completed
@@ -435,14 +436,14 @@ def dive_metrics(result: object) -> dict[str, float | str]:
             (TRACTION_ENERGY + energy) / (TRACTION_TIME + duration) / 1e3 if completed else math.nan
         ),
         "dt_p_s": duration if completed else math.nan,
-        "theta_end_deg": math.degrees(float(d["kite.theta"].iloc[-1])),
-        "sigma_min_deg": math.degrees(float(d["monitor.sigma"].min())),
-        "tension_min_N": float(d["kite.tension"].min()),
-        "alpha_min_deg": math.degrees(float(d["kite.alpha"].min())),
+        "theta_end_deg": math.degrees(float(d["kite.theta"][-1])),
+        "sigma_min_deg": math.degrees(skipna_min(d["monitor.sigma"])),
+        "tension_min_N": skipna_min(d["kite.tension"]),
+        "alpha_min_deg": math.degrees(skipna_min(d["kite.alpha"])),
         "dtheta_error_max_degps": math.degrees(outcome.dtheta_error_max),
         "dr_error_max_mps": outcome.dr_error_max,
-        "turbulence_max_mps": float(d["wind.turbulence_norm"].max()),
-        "guard_fraction": float(d["controller.guard"].mean()),
+        "turbulence_max_mps": skipna_max(d["wind.turbulence_norm"]),
+        "guard_fraction": skipna_mean(d["controller.guard"]),
         "limited_fraction": outcome.limited_fraction,
         "status": outcome.status,
     }

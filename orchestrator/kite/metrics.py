@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+from orchestrator.cosim.results import skipna_max, skipna_min
+
 #: the name a campaign's ``--metrics`` gives :func:`plant_metrics` by
 PLANT_METRICS = "orchestrator.kite.metrics:plant_metrics"
 
@@ -23,12 +25,12 @@ def plant_metrics(result: object) -> dict[str, float]:
     dict
         ``tension_min_N`` [N], ``turbulence_max_mps`` [m/s], ``tether_length_end_m`` [m].
     """
-    data = result.data  # type: ignore[attr-defined]
+    data = result.columns  # type: ignore[attr-defined]
     metrics: dict[str, float] = {}
     if "kite.tension" in data:
-        metrics["tension_min_N"] = float(data["kite.tension"].min())
+        metrics["tension_min_N"] = skipna_min(data["kite.tension"])
     if "wind.turbulence_norm" in data:
-        metrics["turbulence_max_mps"] = float(data["wind.turbulence_norm"].max())
+        metrics["turbulence_max_mps"] = skipna_max(data["wind.turbulence_norm"])
     if "winch.tether_length" in data:
-        metrics["tether_length_end_m"] = float(data["winch.tether_length"].iloc[-1])
+        metrics["tether_length_end_m"] = float(data["winch.tether_length"][-1])
     return metrics

@@ -375,11 +375,10 @@ def test_the_store_holds_what_its_runs_read_and_a_run_repeats_from_it(
     camp: Path, tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import tomllib
-    from types import SimpleNamespace
 
     from orchestrator.cli import main
     from orchestrator.cosim.bundle import read_manifest
-    from orchestrator.cosim.results import read_results
+    from orchestrator.cosim.results import RunResult, read_results
     from orchestrator.kite.metrics import plant_metrics
 
     document = tomllib.loads((camp / "scenario.toml").read_text())
@@ -409,7 +408,7 @@ def test_the_store_holds_what_its_runs_read_and_a_run_repeats_from_it(
         )
         == 0
     )
-    again = plant_metrics(SimpleNamespace(data=read_results(out)))
+    again = plant_metrics(RunResult(data=read_results(out)))
     for key, value in again.items():
         assert value == record[key], key  # bit for bit: same files, same seed
 

@@ -16,6 +16,7 @@ from support.dive_reference import OMEGA
 
 from orchestrator.constants import DEG
 from orchestrator.cosim.master import Master
+from orchestrator.cosim.results import RunResult
 from orchestrator.cosim.scenario import parse_scenario
 from orchestrator.dive.blocks import kite_parameter_values
 from orchestrator.dive.control import Reference, quasi_steady_alpha0
@@ -217,16 +218,6 @@ def test_a_heavier_kite_stated_once_flies_the_same_reference(fmu_paths: dict[str
 # ------------------------------------------------------------ honest outcomes
 
 
-@dataclasses.dataclass
-class FakeRun:
-    """What :func:`dive_outcome` reads of a RunResult."""
-
-    data: pd.DataFrame
-    status: str
-    reason: str = ""
-    metadata: dict = dataclasses.field(default_factory=dict)
-
-
 def fake_dive(
     status: str = "completed",
     end_code: float = 4.0,
@@ -234,7 +225,7 @@ def fake_dive(
     dtheta_error: float = 0.0,
     limited: float = 0.0,
     points: int = 101,
-) -> FakeRun:
+) -> RunResult:
     """A 100 s dive of constant signals; ``limited`` is the share of points on a limit."""
     t = np.linspace(0.0, 100.0, points)
     on_limit = np.zeros(points)
@@ -257,7 +248,7 @@ def fake_dive(
             "monitor.dive_status": status_signal,
         }
     )
-    return FakeRun(frame, status)
+    return RunResult(data=frame, status=status)
 
 
 def test_a_completion_within_its_bounds_stays_completed_and_has_its_cycle_power() -> None:
