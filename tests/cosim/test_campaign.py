@@ -247,3 +247,27 @@ def test_a_worker_with_two_threads_gives_the_same_dive_records(
     assert set(single["status"]) == {"completed"}
     assert single["turbulence_max_mps"].nunique() == len(runs)  # eight different gusts
     pd.testing.assert_frame_equal(comparable(threaded), comparable(single), check_exact=True)
+
+
+def test_the_driver_lets_go_of_each_finished_run(
+    tmp_path: Path, client_two: object, fmu_paths: dict[str, Path]
+) -> None:
+    """Each run's future is dropped once its record is stored, so Dask forgets the task
+    and its result on the worker (a long campaign's memory stays flat): as runs finish,
+    the client holds no more futures than the runs not yet stored, and the last few."""
+    runs = [
+        RunSpec(f"r{i:02d}", seed, {"run.stop_time": 0.2})
+        for i, seed in enumerate(draw_seeds(9, 12))
+    ]
+    held: list[int] = []
+
+    def count(finished: list[dict[str, object]]) -> bool:
+        held.append(len(client_two.futures))  # type: ignore[attr-defined]
+        return False
+
+    run_campaign(TURBULENT, runs, tmp_path / "runs.sqlite", client=client_two, stop_when=count)
+    assert len(held) == len(runs)
+    for done, futures in enumerate(held, start=1):
+        # + the job's files, the loop's current future and one whose release is still
+        # on its way to the client's thread: with every future kept (before), all 13
+        assert futures <= len(runs) - done + 3, held

@@ -155,21 +155,28 @@ def _submit_all(
     # one map, not a submit per run: one message to the scheduler for the whole batch; the
     # job's files are one task's value, fetched by each worker with its first run
     job = job_future(client, files)
-    submitted = client.map(  # type: ignore[attr-defined]
-        run_on_worker,
-        [job] * len(todo),
-        [spec.overrides for spec in todo],
-        [spec.seed for spec in todo],
-        [metrics] * len(todo),
-        pure=False,
-        retries=1,
+    futures = dict(
+        zip(
+            client.map(  # type: ignore[attr-defined]
+                run_on_worker,
+                [job] * len(todo),
+                [spec.overrides for spec in todo],
+                [spec.seed for spec in todo],
+                [metrics] * len(todo),
+                pure=False,
+                retries=1,
+            ),
+            todo,
+            strict=True,
+        )
     )
-    futures = dict(zip(submitted, todo, strict=True))
     finished: list[dict[str, object]] = []
     # results fetched by the iterator as runs finish (no extra round trip per run)
     iterator = as_completed(list(futures), with_results=True, raise_errors=False)
     for future, outcome in iterator:
-        spec = futures[future]
+        # the last reference to a finished run's future: dropping it lets Dask forget the
+        # task and its result on the worker (memory flat over a long campaign)
+        spec = futures.pop(future)
         base = {"run_id": spec.run_id, "seed": spec.seed, **spec.tags}
         if future.cancelled():
             continue
