@@ -142,6 +142,9 @@ typedef struct {
     char resource_dir[KC_STRING_MAX];
     Clock clock;
     void *resources;
+    /* keeps_resources units: the resources of the last initialisation before a
+     * reset, handed to the next prepare (which keeps them or frees them) */
+    void *kept_resources;
     unsigned char *data;
     unsigned char *scratch;
     double *rk_work; /* 6 * n_continuous doubles */

@@ -29,6 +29,11 @@ static void release_resources(Instance *inst) {
     inst->resources_current = 0;
 }
 
+static void release_kept_resources(Instance *inst) {
+    if (inst->kept_resources && inst->spec->release) inst->spec->release(inst->kept_resources);
+    inst->kept_resources = NULL;
+}
+
 static int resource_path_from_uri(const char *uri, char *out, size_t size) {
     const char *p = uri;
     size_t n = 0;
@@ -153,6 +158,7 @@ Instance *kc_instantiate(const KcInstantiation *args) {
 
 void kc_free_instance(Instance *inst) {
     release_resources(inst);
+    release_kept_resources(inst);
     free(inst->name);
     free(inst->data);
     free(inst->scratch);
@@ -185,6 +191,10 @@ KcStatus kc_enter_initialization(Instance *inst) {
 int kc_prepare_resources(Instance *inst, const char *function) {
     inst->err.message[0] = '\0';
     release_resources(inst);
+    if (inst->spec->keeps_resources) { /* prepare keeps them or releases them */
+        inst->resources = inst->kept_resources;
+        inst->kept_resources = NULL;
+    }
     if (inst->spec->prepare(inst->data, &inst->resources, inst->resource_dir, &inst->err)) {
         release_resources(inst);
         kc_error(inst, function, "%s", inst->err.message);
@@ -207,6 +217,13 @@ KcStatus kc_exit_initialization(Instance *inst, const char *function) {
 }
 
 KcStatus kc_reset(Instance *inst) {
+    if (inst->spec->keeps_resources && inst->resources) {
+        /* no longer the instance's resources (the data go back to their defaults):
+         * the next prepare decides whether they are still right */
+        release_kept_resources(inst);
+        inst->kept_resources = inst->resources;
+        inst->resources = NULL;
+    }
     release_resources(inst);
     write_defaults(inst->spec, inst->data);
     memset(&inst->clock, 0, sizeof inst->clock);

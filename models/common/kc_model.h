@@ -129,6 +129,12 @@ typedef struct {
     void (*derive_from_starts)(void *data);
     int (*prepare)(void *data, void **resources, const char *resource_dir, KcError *err);
     void (*release)(void *resources);
+    /* 1: resources survive a reset. prepare() then finds in *resources NULL or the
+     * resources of the initialisation before the reset, and either keeps them (when
+     * they are what it would make now, e.g. the same file, unchanged) or releases
+     * them and makes new ones; on failure it leaves in *resources what is to be
+     * released. 0 (the default): *resources is always NULL at prepare(). */
+    int keeps_resources;
     int (*begin_step)(void *data, void *resources, KcError *err);
     /* dx = f(x) with the inputs held; x and dx have n_continuous entries. */
     int (*derivatives)(const void *data, const void *resources, const double *x, double *dx,

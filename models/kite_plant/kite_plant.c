@@ -150,32 +150,42 @@ static int is_absolute(const char *p) {
            (p[2] == '/' || p[2] == '\\');
 }
 
-int kp_prepare(KitePlantData *d, KpPolar **polar, const char *resource_dir, KcError *err) {
-    *polar = NULL;
-    if (kp_check_parameters(d, err) != 0) {
-        return 1;
-    }
+/* The polar file's path: polar_file, absolute or relative to resource_dir. */
+static int polar_path(const KitePlantData *d, const char *resource_dir, char *path, size_t size,
+                      KcError *err) {
     if (d->polar_file[0] == '\0') {
         return kc_fail(err, "polar_file is empty");
     }
-    char path[2 * KC_STRING_MAX];
     if (is_absolute(d->polar_file)) {
-        snprintf(path, sizeof path, "%s", d->polar_file);
-    } else {
-        if (resource_dir == NULL || resource_dir[0] == '\0') {
-            return kc_fail(err, "polar_file '%s' is relative but the FMU has no resource directory",
-                           d->polar_file);
-        }
-        const size_t len = strlen(resource_dir);
-        const int has_sep = resource_dir[len - 1] == '/' || resource_dir[len - 1] == '\\';
-        const int w = snprintf(path, sizeof path, "%s%s%s", resource_dir, has_sep ? "" : "/",
-                               d->polar_file);
-        if (w < 0 || (size_t)w >= sizeof path) {
-            return kc_fail(err, "polar_file '%s': resolved path too long", d->polar_file);
-        }
+        snprintf(path, size, "%s", d->polar_file);
+        return 0;
     }
-    if (kp_polar_load(path, polar, err) != 0) {
-        return 1;
+    if (resource_dir == NULL || resource_dir[0] == '\0') {
+        return kc_fail(err, "polar_file '%s' is relative but the FMU has no resource directory",
+                       d->polar_file);
+    }
+    const size_t len = strlen(resource_dir);
+    const int has_sep = resource_dir[len - 1] == '/' || resource_dir[len - 1] == '\\';
+    const int w = snprintf(path, size, "%s%s%s", resource_dir, has_sep ? "" : "/", d->polar_file);
+    if (w < 0 || (size_t)w >= size) {
+        return kc_fail(err, "polar_file '%s': resolved path too long", d->polar_file);
+    }
+    return 0;
+}
+
+int kp_prepare(KitePlantData *d, KpPolar **polar, const char *resource_dir, KcError *err) {
+    /* *polar: NULL, or the polar of the initialisation before a reset */
+    char path[2 * KC_STRING_MAX];
+    if (kp_check_parameters(d, err) != 0 ||
+        polar_path(d, resource_dir, path, sizeof path, err) != 0) {
+        return 1; /* the glue releases *polar */
+    }
+    if (!kp_polar_is_file(*polar, path)) { /* not read from this file as it is now */
+        kp_polar_free(*polar);
+        *polar = NULL;
+        if (kp_polar_load(path, polar, err) != 0) {
+            return 1;
+        }
     }
     set_states(d);
     return 0;

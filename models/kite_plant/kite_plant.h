@@ -88,7 +88,9 @@ int kp_forces(const KitePlantData *d, const KpPolar *polar, double theta, double
 int kp_derivatives(const KitePlantData *d, const KpPolar *polar, const double *x, double *dx,
                    KcError *err);
 
-/* Loads the polar (relative paths against resource_dir) and sets the states. */
+/* Loads the polar (relative paths against resource_dir) and sets the states.
+ * *polar is NULL or the polar of the initialisation before a reset: kept when read
+ * from the same file, unchanged (kp_polar_is_file), else freed and read again. */
 int kp_prepare(KitePlantData *d, KpPolar **polar, const char *resource_dir, KcError *err);
 
 /* Resets r and dr from the inputs at the start of a communication step. */

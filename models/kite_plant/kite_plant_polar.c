@@ -211,6 +211,32 @@ static int push_row(double **a, double **b, double **c, size_t *n, size_t *cap, 
     return 0;
 }
 
+/* Size and 64-bit FNV-1a digest of a regular file's bytes; 0 when it cannot be read. */
+static int file_digest(const char *path, unsigned long long *size, unsigned long long *digest) {
+    struct stat info;
+    if (stat(path, &info) != 0 || !S_ISREG(info.st_mode)) {
+        return 0;
+    }
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        return 0;
+    }
+    unsigned char buf[8192];
+    unsigned long long hash = 14695981039346656037ULL, total = 0;
+    size_t got;
+    while ((got = fread(buf, 1, sizeof buf, f)) > 0) {
+        for (size_t i = 0; i < got; i++) {
+            hash = (hash ^ buf[i]) * 1099511628211ULL;
+        }
+        total += got;
+    }
+    const int ok = !ferror(f);
+    fclose(f);
+    *size = total;
+    *digest = hash;
+    return ok;
+}
+
 int kp_polar_load(const char *path, KpPolar **out, KcError *err) {
     *out = NULL;
     /* only regular files: a FIFO would block fopen and a device such as
@@ -222,6 +248,10 @@ int kp_polar_load(const char *path, KpPolar **out, KcError *err) {
     if (!S_ISREG(info.st_mode)) {
         return kc_fail(err, "polar_file '%s': not a regular file", path);
     }
+    /* the bytes as they are before parsing: a change during the parse gives another
+     * digest at the next kp_polar_is_file, which then reads the file again */
+    unsigned long long size = 0, digest = 0;
+    const int digested = file_digest(path, &size, &digest);
     FILE *f = fopen(path, "rb");
     if (f == NULL) {
         return kc_fail(err, "polar_file '%s': cannot open (%s)", path, strerror(errno));
@@ -290,10 +320,26 @@ int kp_polar_load(const char *path, KpPolar **out, KcError *err) {
     if (rc == 0) {
         rc = kp_polar_from_rows(n, a, b, c, path, out, err);
     }
+    if (rc == 0 && digested && strlen(path) < sizeof (*out)->path) {
+        KpPolar *p = *out;
+        p->from_file = 1;
+        memcpy(p->path, path, strlen(path) + 1);
+        p->file_size = size;
+        p->file_digest = digest;
+    }
     free(a);
     free(b);
     free(c);
     return rc;
+}
+
+int kp_polar_is_file(const KpPolar *polar, const char *path) {
+    unsigned long long size, digest;
+    if (polar == NULL || !polar->from_file || strcmp(polar->path, path) != 0 ||
+        !file_digest(path, &size, &digest)) {
+        return 0;
+    }
+    return polar->file_size == size && polar->file_digest == digest;
 }
 
 static int check_range(const KpPolar *p, double alpha, KcError *err) {

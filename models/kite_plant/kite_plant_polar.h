@@ -23,6 +23,12 @@ typedef struct {
     double *m_cl;   /* Hermite slopes dC_l/dalpha at the knots [1/rad] */
     double *m_cd;   /* Hermite slopes dC_d/dalpha at the knots [1/rad] */
     char source[KC_STRING_MAX]; /* file name (or label) for messages */
+    /* the file it was read from (kp_polar_load): its path, size and the FNV-1a
+     * digest of its bytes, taken before parsing; from_file 0 for a polar built from
+     * rows */
+    int from_file;
+    char path[2 * KC_STRING_MAX];
+    unsigned long long file_size, file_digest;
 } KpPolar;
 
 /* Slopes m[0..n-1] of the interpolant through (x[i], y[i]), n >= 3. */
@@ -49,6 +55,11 @@ int kp_polar_from_rows(size_t n, const double *alpha_deg, const double *cl, cons
 int kp_polar_load(const char *path, KpPolar **out, KcError *err);
 
 void kp_polar_free(KpPolar *polar);
+
+/* 1 when polar was read by kp_polar_load from path and the file holds the same
+ * bytes now (same size and 64-bit FNV-1a digest; file times are too coarse to tell
+ * an edit made right after a read): reading it again would give the same polar. */
+int kp_polar_is_file(const KpPolar *polar, const char *path);
 
 /* C_l, C_d at alpha [rad]; alpha outside [alpha_0, alpha_{n-1}] (or NaN) is
  * an error naming alpha in degrees and the polar's range. */

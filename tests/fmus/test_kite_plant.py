@@ -1033,3 +1033,38 @@ def test_tether_slack_flag_follows_tension(kite: LoadedFmu, polar_csv: Path) -> 
     tension_2, slack_2 = kite.get("tension", "tether_slack")
     assert tension_2 == pytest.approx(-7.0, abs=1e-9)
     assert slack_2
+
+
+def test_a_reset_reads_the_polar_again_only_when_its_file_changed(
+    kite: LoadedFmu, tmp_path: Path
+) -> None:
+    """The plant keeps its polar over fmi2Reset (a campaign's restarted master does not
+    parse it at every run) while the file holds the same bytes; an edit made right
+    after a read (same size, file times too coarse to differ) is read, and a file that
+    is gone is an error, never the polar kept from before."""
+    path = write_polar(tmp_path / "polar.csv", polar_rows(POLAR_ALPHA_DEG, POLAR_CL, POLAR_CD))
+    u = Inputs(0.0, np.array([10.0, 0.0, 0.0]), 500.0, 0.0, 0.0)
+    knot = 5.0 * DEG  # a knot of the table: C_l is its tabulated value exactly
+    i = int(np.flatnonzero(POLAR_ALPHA_DEG == 5.0)[0])
+    init(kite, path, 0.0, 0.0, knot, u)
+    assert kite.get("cl")[0] == POLAR_CL[i]
+    init(kite, path, 0.0, 0.0, knot, u)  # kept: the same value
+    assert kite.get("cl")[0] == POLAR_CL[i]
+    # one digit of the knot's C_l changed in place: the same size, the same inode
+    lines = path.read_text().splitlines(keepends=True)
+    row = next(k for k, line in enumerate(lines) if line.startswith("5.0,"))
+    alpha_text, cl_text, cd_text = lines[row].split(",")
+    digit = cl_text.index(".") + 1
+    new_cl = cl_text[:digit] + ("1" if cl_text[digit] == "0" else "0") + cl_text[digit + 1 :]
+    lines[row] = ",".join((alpha_text, new_cl, cd_text))
+    before = path.stat().st_size
+    path.write_text("".join(lines))
+    assert path.stat().st_size == before
+    init(kite, path, 0.0, 0.0, knot, u)
+    assert kite.get("cl")[0] == float(new_cl) != POLAR_CL[i]
+    path.unlink()
+    kite.slave.reset()
+    kite.slave.setupExperiment(startTime=0.0)
+    kite.set(polar_file=str(path), theta_start=0.0, alpha0_start=knot)
+    kite.slave.enterInitializationMode()
+    expect_error(kite, kite.slave.exitInitializationMode, "polar_file", str(path), "cannot open")
