@@ -277,9 +277,14 @@ class SignalAccess:
         return fields, (scratch, integer, boolean)
 
     def native_handles(self) -> FmuHandles:
-        """The instance's FMI functions and value-reference arrays for a native kernel."""
+        """The instance's FMI functions and value-reference arrays for a native kernel
+        (made once per instance and input selection: a restarted master's kernel takes
+        the same)."""
+        cached = getattr(self, "_handles", None)
+        if cached is not None and cached.component == self._cp.value:
+            return cached
         typed_outputs, typed_keep = self._typed_outputs()
-        return FmuHandles(
+        self._handles = FmuHandles(
             component=self._cp.value,  # type: ignore[arg-type]
             set_real=address(self._set_real_c),  # type: ignore[arg-type]
             get_real=address(self._get_real_c),  # type: ignore[arg-type]
@@ -298,6 +303,7 @@ class SignalAccess:
             typed_outputs=typed_outputs,
             keep=(self._in_vr, self._out_vr, self._in_order, typed_keep),
         )
+        return self._handles
 
     def select_inputs(self, names: list[str]) -> None:
         for n in names:
@@ -326,6 +332,7 @@ class SignalAccess:
         # cached input pointers were checked against the previous input count
         getattr(self, "_in_ptrs", {}).clear()
         getattr(self, "_slope_ptrs", {}).clear()
+        self._handles: FmuHandles | None = None  # their arrays changed
 
     def set_inputs(self, values: np.ndarray) -> None:
         if self._mixed_in:
@@ -499,12 +506,31 @@ class NamedAccess:
 
     def _replay_start_values(self, in_initialization: bool) -> None:
         """Set the stored start values again: all of them before initialisation mode;
-        in it only ``initial="exact"`` variables and inputs (what FMI allows there)."""
+        in it only ``initial="exact"`` variables and inputs (what FMI allows there).
+
+        Each was set alone when it was given (:meth:`set_parameters`: a refused value
+        names its variable); here the scalars of each type go in one call, in the order
+        they were given, and arrays and array elements one by one as before."""
+        batches: dict[str, tuple[list[int], list[object], list[str]]] = {}
         for name, value in self._start_values.items():
             var = self.interface.variables[name]
             if in_initialization and not (var.initial == "exact" or var.causality == "input"):
                 continue
-            self._set_one(name, value)
+            suffix = self.SUFFIX.get(var.type)
+            if suffix is None or var.shape or var.element_of is not None:
+                self._set_one(name, value)
+                continue
+            refs, converted, names = batches.setdefault(suffix, ([], [], []))
+            refs.append(self._vr[name])
+            converted.append(self.scalar_value(var, value))
+            names.append(name)
+        for suffix, (refs, converted, names) in batches.items():
+            try:
+                getattr(self.slave, f"set{suffix}")(refs, converted)
+            except Exception as exc:
+                raise self._failed_call(
+                    f"{self.PREFIX}Set{suffix}", exc, f"setting {', '.join(names)} again"
+                ) from exc
 
     def _set_one(self, name: str, value: object) -> None:
         """Set one variable: a scalar, an FMI 3 array (a list, nested by dimension or

@@ -80,6 +80,9 @@ class FunctionUnit(PythonUnit):
         self.tables = [np.array(t.values, dtype=np.float64) for t in block.tables]
         self._function: NativeFunction | None = None
         self._evaluate: Callable[[], None] | None = None
+        # the binding the kernels call (made again with the one of evaluate)
+        self._native: CasadiBinding | None = None
+        self._arrays: tuple[int, ...] = ()
 
     def default_block(self) -> FunctionBlock:
         """The block of a unit built without one (a subclass's law)."""
@@ -116,10 +119,19 @@ class FunctionUnit(PythonUnit):
     def start(self, time: float) -> None:
         # the compiled code is shared; each binding has work arrays of its own: units may
         # run in several threads (a Dask worker with more than one thread), and the native
-        # kernel calls them without the GIL
-        self._function = _compiled(self.block)
-        self._evaluate = self._function.bound_call([self.u, self.p, *self.tables], [self.y])
+        # kernel calls them without the GIL. A unit keeps its bindings from run to run
+        # (a campaign's master restarts it): use_block drops them.
+        arrays = self._bound_arrays()
+        if self._function is None or self._evaluate is None or arrays != self._arrays:
+            self._function = _compiled(self.block)
+            self._evaluate = self._function.bound_call([self.u, self.p, *self.tables], [self.y])
+            self._arrays, self._native = arrays, None
         self._status_index = self.block.status_index
+
+    def _bound_arrays(self) -> tuple[int, ...]:
+        """Which arrays the bindings point into (a state restored by assignment makes new
+        ones, and the bindings are made again)."""
+        return tuple(id(a) for a in (self.u, self.p, self.y, *self.tables))
 
     def evaluate(self, time: float) -> None:
         if self._evaluate is None:
@@ -135,6 +147,9 @@ class FunctionUnit(PythonUnit):
         calls from C; None without native code or when a subclass changes ``evaluate``."""
         if type(self).evaluate is not FunctionUnit.evaluate:
             return None
-        if self._function is None:
+        if self._function is None or self._bound_arrays() != self._arrays:
             self.start(self.time)
-        return self._function.bind([self.u, self.p, *self.tables], [self.y])  # type: ignore[union-attr]
+        if self._native is None:
+            function = self._function
+            self._native = function.bind([self.u, self.p, *self.tables], [self.y])  # type: ignore[union-attr]
+        return self._native

@@ -107,7 +107,6 @@ class Master:
             self.seeds = apply_parameters(scenario, self.units)
             self.connections = collect_connections(scenario, self.units, self.system.connections)
             signal_connections, texts = text_connections(self.connections, self.units)
-            self._links = (texts, signal_connections)
             extrapolating = {
                 n for n, u in self.units.items() if getattr(u, "can_interpolate_inputs", False)
             }
@@ -117,6 +116,7 @@ class Master:
                 unit.select_inputs(self.plan.inputs[name])
             self.state = SystemState.build(self.units, self.plan, texts, signal_connections)
             self._fresh = _fresh_states(self.units)
+            self._signals: _SignalVariables | None = None
         except BaseException:
             self.close()
             raise
@@ -146,9 +146,9 @@ class Master:
                 unit.set_state(fresh)
         self.scenario = scenario
         self.seeds = apply_parameters(scenario, self.units)
-        texts, signal_connections = self._links
-        self.state = SystemState.build(self.units, self.plan, texts, signal_connections)
+        self.state.reset()  # the buffers a new master would have, in place
         if hasattr(self, "_run"):
+            self._previous_run = self._run  # its record arrays serve the next run
             del self._run
 
     @property
@@ -195,7 +195,15 @@ class Master:
         A unit that fails ends the run with status ``error`` (no exception).
         """
         sc, settings = self.scenario, self.without_impossible_retries(self.scenario.run)
-        self._run = RunState.start(sc, self.plan.signal_index, self.units, self.y, self.order)
+        self._run = RunState.start(
+            sc,
+            self.plan.signal_index,
+            self.units,
+            self.y,
+            self.order,
+            previous=getattr(self, "_previous_run", None),
+        )
+        self._previous_run = None
         self.algorithm: Algorithm = python_algorithm(self.state, settings)
         self.kernel_fallback: str | None = None  # why the run is on the Python path
         native_wanted = (
@@ -340,21 +348,39 @@ class Master:
             "loops": [
                 {
                     "units": lp.units,
-                    "mean_evaluations": float(np.mean(lp.iterations)) if lp.iterations else 0.0,
+                    # integers: their sum is exact, so this is numpy's mean, bit for bit
+                    "mean_evaluations": sum(lp.iterations) / len(lp.iterations)
+                    if lp.iterations
+                    else 0.0,
                     "max_evaluations": int(max(lp.iterations)) if lp.iterations else 0,
                 }
                 for lp in self.loops
             ],
             "order": self.order,
         }
+        signals = self._signal_variables()
         end_values = {
-            name: typed_value(self._variable_of_signal(name).kind, self.y[i])
-            for name, i in self.plan.signal_index.items()
+            name: typed_value(kind, self.y[i]) for name, i, kind in signals.end_value_kinds
         }
         recorded = st.rec_names + st.other_names
-        units = {s: self._variable_of_signal(s).unit for s in recorded}
-        types = {s: self._variable_of_signal(s).type for s in recorded}
+        variables = signals.variables
+        for name in recorded:  # a recorded parameter is no signal
+            if name not in variables:
+                variables[name] = self._variable_of_signal(name)
+        units = {s: variables[s].unit for s in recorded}
+        types = {s: variables[s].type for s in recorded}
         return st.result(end_values, units, metadata, types)
+
+    def _signal_variables(self) -> _SignalVariables:
+        """The variable of every signal and the kind of each end value (fixed by the
+        plan: found once per master, not once per run)."""
+        if self._signals is None:
+            variables = {s: self._variable_of_signal(s) for s in self.plan.signal_index}
+            self._signals = _SignalVariables(
+                variables,
+                [(s, i, variables[s].kind) for s, i in self.plan.signal_index.items()],
+            )
+        return self._signals
 
     def run(self, progress: bool | None = None) -> RunResult:
         """Initialise, step to the stop time or a stop condition, and return the result.
@@ -423,6 +449,12 @@ def _fresh_states(units: dict[str, Unit]) -> dict[str, object]:
         except (AttributeError, UnitError):  # state that exists only once initialised
             continue
     return saved
+
+
+@dataclasses.dataclass(frozen=True)
+class _SignalVariables:
+    variables: dict[str, Variable]  # signal (or recorded variable) -> its variable
+    end_value_kinds: list[tuple[str, int, str]]  # (signal, index in y, kind)
 
 
 def run(scenario: Scenario | str | Path, progress: bool | None = None) -> RunResult:

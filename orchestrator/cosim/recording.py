@@ -80,8 +80,13 @@ class RunState:
         units: dict[str, Unit],
         y: np.ndarray,
         order: list[str],
+        previous: RunState | None = None,
     ) -> RunState:
         """A run of ``scenario`` at its start time, with room for every recorded row.
+
+        ``previous``, the last run of the same master (restarted), lends its arrays where
+        they are what this run needs (the same record and stop plan): a native kernel
+        bound to them then serves this run too.
 
         Raises
         ------
@@ -93,6 +98,26 @@ class RunState:
         stop_idx, stop_below, stop_above = _stop_arrays(scenario, signal_index)
         rec_names, rec_idx, other_names = _record_plan(scenario, signal_index, units)
         n_rows = n_steps // scenario.record_every + 2
+        rec, times = np.empty((n_rows, len(rec_idx))), np.empty(n_rows)
+        if previous is not None:
+            same = all(
+                mine.dtype == theirs.dtype
+                and mine.shape == theirs.shape
+                and mine.tobytes() == theirs.tobytes()
+                for mine, theirs in (
+                    (stop_idx, previous.stop_idx),
+                    (stop_below, previous.stop_below),
+                    (stop_above, previous.stop_above),
+                    (rec_idx, previous.rec_idx),
+                )
+            )
+            if same and previous.rec.shape == rec.shape:
+                stop_idx, stop_below, stop_above = (
+                    previous.stop_idx,
+                    previous.stop_below,
+                    previous.stop_above,
+                )
+                rec_idx, rec, times = previous.rec_idx, previous.rec, previous.times
         return cls(
             n_steps=n_steps,
             clock=run,
@@ -104,8 +129,8 @@ class RunState:
             rec_names=rec_names,
             rec_idx=rec_idx,
             other_names=other_names,
-            rec=np.empty((n_rows, len(rec_idx))),
-            times=np.empty(n_rows),
+            rec=rec,
+            times=times,
             y=y,
             units=units,
             order=order,

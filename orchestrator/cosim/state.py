@@ -64,6 +64,9 @@ class SystemState:
     retried_steps: int = 0
     text_links: list[Connection] = field(default_factory=list)
     input_steps: dict[str, list[tuple[int, tuple[Step, ...]]]] = field(default_factory=dict)
+    #: native kernels bound to these buffers, by what else they are bound to (a run's
+    #: record and settings): a restarted master's next run takes its kernel from here
+    kernels: dict[tuple, object] = field(default_factory=dict)
 
     @classmethod
     def build(
@@ -103,6 +106,19 @@ class SystemState:
             for loop in plan.loops
         ]
         return state
+
+    def reset(self) -> None:
+        """Every buffer back to zero and every loop without Jacobian or history, as
+        :meth:`build` makes them, in place: a restarted master keeps its buffers, and
+        the kernel bound to them (:attr:`kernels`) stays valid."""
+        self.y.fill(0.0)
+        for buffers in (self.in_buf, self.in_prev, self.in_slope):
+            for buffer in buffers.values():
+                buffer.fill(0.0)
+        for loop in self.loops:
+            loop.jacobian = loop.inverse = None
+            loop.iterations = []
+        self.retried_steps = 0
 
     def pass_texts(self, propagate: bool = True) -> None:
         """Every String and Binary connection's source value into its target.

@@ -55,12 +55,16 @@ RUNS = [  # (overrides, seed): other seeds, an override that comes and goes, one
 
 def test_a_restarted_master_runs_as_a_new_one_bit_for_bit(dive_file: Path) -> None:
     masters.close_masters()
-    reused = []
+    reused, kernels = [], []
     for overrides, seed in RUNS:
         master = masters.master_for_run("job", _document(dive_file), dive_file, overrides, seed)
         reused.append(master.run(progress=False).data)  # type: ignore[attr-defined]
+        assert master.result().metadata["kernel"] == "gs_kernel"  # type: ignore[attr-defined]
+        kernels += list(master.state.kernels.values())  # type: ignore[attr-defined]
         masters.release_master(master)
     assert len(masters.kept_masters()) == 1  # one master took every run
+    # its buffers kept over each restart: the kernel bound for the first run served all
+    assert len(kernels) == len(RUNS) and all(k is kernels[0] for k in kernels)
     for (overrides, seed), table in zip(RUNS, reused, strict=True):
         # same arithmetic on the same units: equal to the last bit (NaN-free tables)
         fresh = fresh_run(dive_file, overrides, seed)

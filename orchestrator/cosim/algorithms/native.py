@@ -27,6 +27,7 @@ from orchestrator.cosim.native.gauss_seidel import (
     GsSystem,
 )
 from orchestrator.cosim.native.jacobi import JacobiKernel
+from orchestrator.cosim.native.kernel_reuse import run_key
 from orchestrator.cosim.native.unit_binding import UnitBuffers
 from orchestrator.cosim.recording import RunState
 from orchestrator.cosim.scenario import RunSettings
@@ -147,8 +148,14 @@ class NativeGaussSeidel(GaussSeidel):
             loop_max_iterations=settings.loop_max_iterations,
             save_states=settings.max_step_retries > 0,
         )
-        kernel = GaussSeidelKernel.build(GsSystem(units, loops, schedule, state.y, record, timing))
-        return kernel if isinstance(kernel, str) else cls(state, settings, kernel)
+        key = run_key(settings, run)
+        system = GsSystem(units, loops, schedule, state.y, record, timing)
+        kernel = GaussSeidelKernel.build(system, state.kernels.get(key))  # type: ignore[arg-type]
+        if isinstance(kernel, str):
+            return kernel
+        state.kernels.clear()  # one kernel per buffers: the last run's
+        state.kernels[key] = kernel
+        return cls(state, settings, kernel)
 
     def advance(self, run: RunState, max_steps: int) -> None:
         """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path; a

@@ -54,6 +54,7 @@ from orchestrator.cosim.function_unit import FunctionUnit
 from orchestrator.cosim.loops import LoopState
 from orchestrator.cosim.native import load_library, writeable_address
 from orchestrator.cosim.native.casadi_native import CasadiBinding, call_failure
+from orchestrator.cosim.native.kernel_reuse import same_calls
 from orchestrator.cosim.native.unit_binding import (
     BUFFER_FIELDS,
     KcTypedOutputs,
@@ -361,6 +362,10 @@ class GaussSeidelKernel:
             {i: f for i, f in enumerate(self.functions) if isinstance(f, CallbackUnit)}
         )
         self._units = self._bind_units(system)
+        self.fmu_handles = [  # what the FMU units were bound with (kernel_reuse)
+            u.native_handles() if f is None else None  # type: ignore[attr-defined]
+            for u, f in zip(self.units, self.functions, strict=True)
+        ]
         self._loops = (KcLoop * max(1, len(self.loops)))()
         self._loop_buffers = [
             self._bind_loop(slot, plan, system.settings.n_steps)
@@ -509,10 +514,14 @@ class GaussSeidelKernel:
         )
 
     @classmethod
-    def build(cls, system: GsSystem) -> GaussSeidelKernel | str:
+    def build(
+        cls, system: GsSystem, previous: GaussSeidelKernel | None = None
+    ) -> GaussSeidelKernel | str:
         """The kernel for this system, or why it does not apply (one line): a unit is
         neither an :class:`FmuUnit` (exactly: a subclass may change the calls) with Real
-        inputs nor a :func:`function_unit_call`, or the library cannot be built."""
+        inputs nor a :func:`function_unit_call`, or the library cannot be built.
+        ``previous``, a kernel bound to the same buffers, record and settings, is
+        returned when its units make the same calls (:func:`same_calls`)."""
         functions: list[NativeCall | None] = []
         for buffers in system.units:
             if affine_steps(buffers.input_steps) is None:
@@ -536,6 +545,11 @@ class GaussSeidelKernel:
                     return f"unit '{buffers.name}' ({kind}) is not a unit the kernel can call"
                 function = CallbackUnit(buffers.unit, buffers.in_buf, buffers.out)
             functions.append(function)
+        units = [b.unit for b in system.units]
+        if previous is not None and same_calls(
+            previous.functions, previous.fmu_handles, functions, units
+        ):
+            return previous
         library = load_library("gs_kernel")
         if library is None:
             return "the gs_kernel library could not be built"
