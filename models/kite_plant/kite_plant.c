@@ -64,19 +64,15 @@ int kp_check_parameters(const KitePlantData *d, KcError *err) {
     return 0;
 }
 
-int kp_forces(const KitePlantData *d, const KpPolar *polar, double theta, double dtheta,
-              double alpha0, double r, double dr, KpForces *f, KcError *err) {
-    const double st = sin(theta), ct = cos(theta);
-    /* eq. (1), phi = 0: W_e = R_i^l W_1 - [r dtheta, 0, dr] in (e_theta, e_phi, e_r) */
-    const double we_t = ct * d->wind_x - st * d->wind_z - r * dtheta;
-    const double we_p = d->wind_y;
-    const double we_r = st * d->wind_x + ct * d->wind_z - dr;
+int kp_aero(const KitePlantData *d, const KpPolar *polar, const double we[3], double alpha0,
+            double r, KpForces *f, KcError *err) {
+    const double we_t = we[0], we_p = we[1], we_r = we[2];
     const double va = sqrt(we_t * we_t + we_p * we_p + we_r * we_r);
     if (!(va > 0.0)) {
         return kc_fail(err,
                        "airspeed |W_e| = %g m/s: angle of attack undefined (wind_x = %g, wind_y = "
-                       "%g, wind_z = %g, theta = %g rad, dtheta = %g rad/s, r = %g m, dr = %g m/s)",
-                       va, d->wind_x, d->wind_y, d->wind_z, theta, dtheta, r, dr);
+                       "%g, wind_z = %g, W_e = [%g, %g, %g] m/s in (e_theta, e_phi, e_r), r = %g m)",
+                       va, d->wind_x, d->wind_y, d->wind_z, we_t, we_p, we_r, r);
     }
     const double n_xz = sqrt(we_t * we_t + we_r * we_r); /* |W_e x e_phi| */
     if (!(n_xz > 0.0)) {
@@ -92,19 +88,6 @@ int kp_forces(const KitePlantData *d, const KpPolar *polar, double theta, double
         return 1;
     }
     const double q = 0.5 * d->rho_air * va * va;
-    const double lift = q * d->area * cl;
-    const double drag = q * (d->area * cd +
-                             0.25 * d->tether_drag_coefficient * r * d->tether_diameter * cos(da));
-    /* drag along W_e, lift along (W_e x e_phi)/|W_e x e_phi| = (-W_er, 0, W_etheta)/n_xz;
-     * the e_phi components are taken by the roll controller */
-    const double aero_t = drag * we_t / va - lift * we_r / n_xz;
-    const double aero_r = drag * we_r / va + lift * we_t / n_xz;
-    const double mc = 0.25 * d->tether_density * KP_PI * d->tether_diameter * d->tether_diameter * r;
-    const double mg = (d->mass + 0.5 * mc) * d->gravity;
-    const double g_t = mg * st, g_r = -mg * ct;
-    const double p_t = -2.0 * d->mass * dr * dtheta; /* phi_dot = 0 */
-    const double p_r = d->mass * r * dtheta * dtheta;
-
     f->we[0] = we_t;
     f->we[1] = we_p;
     f->we[2] = we_r;
@@ -113,9 +96,33 @@ int kp_forces(const KitePlantData *d, const KpPolar *polar, double theta, double
     f->alpha = alpha;
     f->cl = cl;
     f->cd = cd;
-    f->lift = lift;
-    f->drag = drag;
-    f->mass_cable = mc;
+    f->lift = q * d->area * cl;
+    f->drag = q * (d->area * cd +
+                   0.25 * d->tether_drag_coefficient * r * d->tether_diameter * cos(da));
+    f->mass_cable = 0.25 * d->tether_density * KP_PI * d->tether_diameter * d->tether_diameter * r;
+    f->span_normal = n_xz;
+    return 0;
+}
+
+int kp_forces(const KitePlantData *d, const KpPolar *polar, double theta, double dtheta,
+              double alpha0, double r, double dr, KpForces *f, KcError *err) {
+    const double st = sin(theta), ct = cos(theta);
+    /* eq. (1), phi = 0: W_e = R_i^l W_1 - [r dtheta, 0, dr] in (e_theta, e_phi, e_r) */
+    const double we_t = ct * d->wind_x - st * d->wind_z - r * dtheta;
+    const double we_r = st * d->wind_x + ct * d->wind_z - dr;
+    const double we[3] = {we_t, d->wind_y, we_r};
+    if (kp_aero(d, polar, we, alpha0, r, f, err) != 0) {
+        return 1;
+    }
+    const double va = f->airspeed, n_xz = f->span_normal, lift = f->lift, drag = f->drag;
+    /* drag along W_e, lift along (W_e x e_phi)/|W_e x e_phi| = (-W_er, 0, W_etheta)/n_xz;
+     * the e_phi components are taken by the roll controller */
+    const double aero_t = drag * we_t / va - lift * we_r / n_xz;
+    const double aero_r = drag * we_r / va + lift * we_t / n_xz;
+    const double mg = (d->mass + 0.5 * f->mass_cable) * d->gravity;
+    const double g_t = mg * st, g_r = -mg * ct;
+    const double p_t = -2.0 * d->mass * dr * dtheta; /* phi_dot = 0 */
+    const double p_r = d->mass * r * dtheta * dtheta;
     f->f_theta = g_t + p_t + aero_t;
     f->f_r = g_r + p_r + aero_r;
     return 0;

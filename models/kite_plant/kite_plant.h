@@ -70,6 +70,7 @@ typedef struct {
     double lift;        /* 0.5 rho A C_l |W_e|^2 [N] */
     double drag;        /* kite + cable drag 0.5 rho (A C_d + C_c r d_c cos(da)/4) |W_e|^2 [N] */
     double mass_cable;  /* [kg] */
+    double span_normal; /* |W_e x e_phi| = sqrt(W_etheta^2 + W_er^2), the lift's normaliser [m/s] */
     double f_theta;     /* (G + P + aero) . e_theta [N] */
     double f_r;         /* (G + P + aero) . e_r [N] */
 } KpForces;
@@ -79,6 +80,12 @@ void kp_derive_from_starts(KitePlantData *d);
 
 /* Validates the parameters and the tether length. */
 int kp_check_parameters(const KitePlantData *d, KcError *err);
+
+/* The aerodynamic magnitudes of the effective wind we (in e_theta, e_phi, e_r) at base angle
+ * of attack alpha0 and tether length r: every field of f but f_theta and f_r.  Shared with
+ * the 3-D plant (kite_plant_3d.c). */
+int kp_aero(const KitePlantData *d, const KpPolar *polar, const double we[3], double alpha0,
+            double r, KpForces *f, KcError *err);
 
 /* Forces at (theta, dtheta, alpha0, r, dr) with the wind inputs of d. */
 int kp_forces(const KitePlantData *d, const KpPolar *polar, double theta, double dtheta,

@@ -26,7 +26,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
-from support.fmu_harness import LoadedFmu
+from support.fmu_harness import LoadedFmu, expect_error
 from support.kite_outputs import FORCE_BALANCE_OUTPUTS
 
 from orchestrator.paths import REPO_ROOT
@@ -826,15 +826,6 @@ def test_c_polar_reproduces_quadratics_on_uneven_knots(
 # ---------------------------------------------------------------------------
 # Tests: errors
 # ---------------------------------------------------------------------------
-
-
-def expect_error(fmu: LoadedFmu, action: Callable[[], object], *fragments: str) -> None:
-    """``action`` fails with fmi2Error and the error log names every fragment."""
-    with pytest.raises(FMICallException):
-        action()
-    log = fmu.errors()
-    for fragment in fragments:
-        assert fragment in log, f"{fragment!r} not in log: {log!r}"
 
 
 @pytest.mark.parametrize(

@@ -107,19 +107,19 @@ MUTATIONS = {
         "u_alpha: causality is 'input' in C, 'parameter' in XML",
     ),
     "c start": (
-        "kite_plant_adapter.c",
+        "kite_plant_variables.h",
         "KC_REAL_PARAMETER(gravity, 9.81,",
         "KC_REAL_PARAMETER(gravity, 9.80665,",
         "gravity: start is 9.80665 in C, 9.81 in XML",
     ),
     "c max": (
-        "kite_plant_adapter.c",
+        "kite_plant_variables.h",
         "KC_REAL_PARAMETER(solver_step, 1e-3, 1e-6, 10.0, 0)",
         "KC_REAL_PARAMETER(solver_step, 1e-3, 1e-6, 20.0, 0)",
         "solver_step: range is (1e-06, 20.0) in C, (1e-06, 10.0) in XML",
     ),
     "c string start": (
-        "kite_plant_adapter.c",
+        "kite_plant_variables.h",
         'KC_STRING_PARAMETER(polar_file, "naca4415.csv")',
         'KC_STRING_PARAMETER(polar_file, "clarky.csv")',
         "polar_file: start is 'clarky.csv' in C, 'naca4415.csv' in XML",

@@ -4,10 +4,13 @@ get and set variables by name."""
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
 
+import pytest
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from orchestrator.cosim.fmu import make_callbacks, release_callbacks
@@ -97,3 +100,12 @@ class LoadedFmu:
         finally:
             release_callbacks(self._log_key)
             shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+
+def expect_error(fmu: LoadedFmu, action: Callable[[], object], *fragments: str) -> None:
+    """``action`` fails with fmi2Error and the error log names every fragment."""
+    with pytest.raises(FMICallException):
+        action()
+    log = fmu.errors()
+    for fragment in fragments:
+        assert fragment in log, f"{fragment!r} not in log: {log!r}"
