@@ -61,6 +61,7 @@ PYTEST_FILES = [
     "tests/fmus/test_fmu_conformance.py",
     "tests/fmus/test_block_fmus.py",
     "tests/fmus/test_kite_plant.py",
+    "tests/fmus/test_kite_plant_3d.py",
     "tests/fmus/test_winch_motor.py",
     "tests/fmus/test_dryden_wind.py",
     "tests/fmus/test_fuzz_fmus.py",

@@ -3,7 +3,7 @@
 # binaries/linux64/<id>.so and packs it with modelDescription.xml, resources/ and
 # sources/ (every .c and .h of all of them, flat) into fmus/<id>.fmu.
 #
-# `add_fmu3(<ModelIdentifier> <folder>)` builds the same unit as an FMI 3.0 FMU,
+# `add_fmu3(<ModelIdentifier> <folder> [<file>...])` builds the same unit as an FMI 3.0 FMU,
 # fmus/fmi3/<id>.fmu: the same model sources and version-neutral core, with the FMI 3.0
 # layer models/common/fmi3/kc3_api.c in place of the FMI 2.0 layer kc_api.c, and a
 # modelDescription.xml generated from the unit's FMI 2.0 one (package_fmu.py --fmi3).
@@ -104,12 +104,23 @@ function(add_fmu3 identifier folder)
   file(GLOB model_sources CONFIGURE_DEPENDS "${model_dir}/*.c")
   file(GLOB model_headers CONFIGURE_DEPENDS "${model_dir}/*.h")
   file(GLOB_RECURSE model_resources CONFIGURE_DEPENDS "${model_dir}/resources/*")
+  set(extra_files ${ARGN})
+  set(extra_sources ${extra_files})
+  list(FILTER extra_sources INCLUDE REGEX "\\.c$")
+  set(extra_headers ${extra_files})
+  list(FILTER extra_headers INCLUDE REGEX "\\.h$")
+  set(extra_dirs "")
+  foreach(file IN LISTS extra_files)
+    get_filename_component(dir "${file}" DIRECTORY)
+    list(APPEND extra_dirs "${dir}")
+  endforeach()
+  list(REMOVE_DUPLICATES extra_dirs)
   set(target ${identifier}_fmi3)
-  set(sources ${KC_CORE_SOURCES} ${KC_FMI3_SOURCES} ${model_sources})
+  set(sources ${KC_CORE_SOURCES} ${KC_FMI3_SOURCES} ${model_sources} ${extra_sources})
   kc_library(${target} ${identifier} "${CMAKE_CURRENT_BINARY_DIR}/fmi3" "${sources}"
-             "${KC_COMMON_DIR};${model_dir}")
+             "${KC_COMMON_DIR};${model_dir};${extra_dirs}")
   set(source_args "")
-  foreach(file IN LISTS sources KC_COMMON_HEADERS model_headers)
+  foreach(file IN LISTS sources KC_COMMON_HEADERS model_headers extra_headers)
     list(APPEND source_args --source "${file}")
   endforeach()
   set(fmu_file "${KC_FMU_DIR}/fmi3/${identifier}.fmu")
@@ -119,18 +130,27 @@ function(add_fmu3 identifier folder)
             --identifier ${identifier} --binary "$<TARGET_FILE:${target}>"
             --model-dir "${model_dir}" ${source_args} --out "${fmu_file}"
     DEPENDS ${target} "${model_dir}/modelDescription.xml" ${sources} ${model_headers}
-            ${model_resources} ${KC_COMMON_HEADERS} "${KC_COMMON_DIR}/package_fmu.py"
+            ${extra_headers} ${model_resources} ${KC_COMMON_HEADERS}
+            "${KC_COMMON_DIR}/package_fmu.py"
     COMMENT "Packing ${fmu_file}"
     VERBATIM)
   add_custom_target(${target}_fmu ALL DEPENDS "${fmu_file}")
 endfunction()
 
-foreach(unit IN ITEMS "KitePlant|kite_plant" "WinchMotor|winch_motor" "DrydenWind|dryden_wind")
+# The plant units, `<id>|<folder>|<file>...`: the files (under models/) a unit compiles
+# and packs beside its own folder's, as orchestrator/kite/fmus.py's UNITS and
+# SHARED_SOURCES list them (tests/fmus/test_fmu_conformance.py checks that they agree).
+set(KC_KITE_PLANT_SOURCES kite_plant/kite_plant.c kite_plant/kite_plant.h
+    kite_plant/kite_plant_polar.c kite_plant/kite_plant_polar.h kite_plant/kite_plant_vr.h
+    kite_plant/kite_plant_variables.h)
+string(REPLACE ";" "|" KC_KITE_PLANT_SOURCES "${KC_KITE_PLANT_SOURCES}")
+foreach(unit IN ITEMS "KitePlant|kite_plant" "WinchMotor|winch_motor" "DrydenWind|dryden_wind"
+                      "KitePlant3D|kite_plant_3d|${KC_KITE_PLANT_SOURCES}")
   string(REPLACE "|" ";" fields "${unit}")
-  list(GET fields 0 identifier)
-  list(GET fields 1 folder)
-  add_fmu(${identifier} ${folder})
-  add_fmu3(${identifier} ${folder})
+  list(POP_FRONT fields identifier folder)
+  list(TRANSFORM fields PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
+  add_fmu(${identifier} ${folder} ${fields})
+  add_fmu3(${identifier} ${folder} ${fields})
 endforeach()
 
 foreach(entry IN LISTS KC_EXTRA_FMUS)

@@ -1,7 +1,7 @@
 """Build the plant FMUs (``kitecosim build``) from ``models/`` with CMake.
 
 The FMUs land in ``fmus/``: the FMI 2.0 ones as ``fmus/<Id>.fmu``, the FMI 3.0
-builds of the three plant units (the same model sources with the FMI 3.0 glue layer,
+builds of the plant units (the same model sources with the FMI 3.0 glue layer,
 ``models/common/fmi3``) as ``fmus/fmi3/<Id>.fmu`` (:data:`FMI3_FMU_DIR`,
 ``fmu_paths(version=3)``). :func:`ensure_fmus` rebuilds only when an FMU of either
 version is missing or older than any file under ``models/``, so every command can
@@ -40,7 +40,40 @@ UNITS: dict[str, str] = {
     "KitePlant": "kite_plant",
     "WinchMotor": "winch_motor",
     "DrydenWind": "dryden_wind",
+    "KitePlant3D": "kite_plant_3d",
 }
+#: model identifier -> the files (under ``models/``) a unit compiles and packs beside its
+#: own folder's, as ``models/CMakeLists.txt`` lists them: KitePlant3D is built on
+#: KitePlant's force-balance helpers, polar and variable rows
+SHARED_SOURCES: dict[str, tuple[str, ...]] = {
+    "KitePlant3D": (
+        "kite_plant/kite_plant.c",
+        "kite_plant/kite_plant.h",
+        "kite_plant/kite_plant_polar.c",
+        "kite_plant/kite_plant_polar.h",
+        "kite_plant/kite_plant_vr.h",
+        "kite_plant/kite_plant_variables.h",
+    ),
+}
+
+
+def unit_sources(name: str) -> list[Path]:
+    """The C files (``.c`` and ``.h``) of a plant unit beside the glue's: its folder's
+    and its :data:`SHARED_SOURCES`.
+
+    Parameters
+    ----------
+    name : str
+        A model identifier of :data:`UNITS`.
+
+    Returns
+    -------
+    list of Path
+        The files, the unit's folder first.
+    """
+    folder = MODELS_DIR / UNITS[name]
+    own = sorted(p for p in folder.iterdir() if p.suffix in {".c", ".h"})
+    return [*own, *(MODELS_DIR / f for f in SHARED_SOURCES.get(name, ()))]
 
 
 def fmu_paths(
@@ -56,7 +89,7 @@ def fmu_paths(
         Further FMUs (FMI 2.0 only), whose paths follow the plant's.
     version : int
         2: the FMI 2.0 FMUs ``<fmu_dir>/<Id>.fmu``; 3: the FMI 3.0 builds of the
-        three plant units, ``<fmu_dir>/fmi3/<Id>.fmu``.
+        plant units, ``<fmu_dir>/fmi3/<Id>.fmu``.
 
     Returns
     -------

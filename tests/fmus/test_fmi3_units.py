@@ -1,4 +1,4 @@
-"""The FMI 3.0 builds of the three plant units (fmus/fmi3/<Id>.fmu): the same C model and
+"""The FMI 3.0 builds of the plant units (fmus/fmi3/<Id>.fmu): the same C model and
 version-neutral core as the FMI 2.0 FMUs behind the FMI 3.0 layer (models/common/fmi3).
 
 Parity with the FMI 2.0 FMU is bit for bit: the same arithmetic runs on the same data,
@@ -53,23 +53,26 @@ def _signal(times: list[float], **columns: list[float]) -> np.ndarray:
 # Open-loop runs: start values away from rest and input signals of the units' own
 # tests (a tension/voltage step for the winch, a reel-speed ramp for the kite, an
 # altitude ramp for the wind), with a step change inside the run.
+KITE_STARTS = {"theta_start": 1.2, "alpha0_start": -1.1}
+KITE_TIMES = [0.0, 1.0, 1.5]
+KITE_INPUTS = {
+    "reel_speed": [0.0, -2.0, -2.0],
+    "tether_length": [500.0, 499.0, 498.0],
+    "u_alpha": [0.0, 0.5, 0.0],
+    "reel_acceleration": [-2.0, -2.0, 0.0],
+    "wind_x": [10.0, 10.0, 10.0],
+    "wind_z": [0.0, 0.0, 0.0],
+}
 OPEN_LOOP: dict[str, tuple[dict[str, float | int], np.ndarray]] = {
     "WinchMotor": (
         {"speed_start": -2.0},
         _signal([0.0, 0.5, 0.5, 1.5], tension=[900.0, 900.0, 600.0, 600.0], u_e=[120, 120, 90, 90]),
     ),
-    "KitePlant": (
-        {"theta_start": 1.2, "alpha0_start": -1.1},
-        _signal(
-            [0.0, 1.0, 1.5],
-            reel_speed=[0.0, -2.0, -2.0],
-            tether_length=[500.0, 499.0, 498.0],
-            u_alpha=[0.0, 0.5, 0.0],
-            reel_acceleration=[-2.0, -2.0, 0.0],
-            wind_x=[10.0, 10.0, 10.0],
-            wind_y=[0.0, 0.0, 0.0],
-            wind_z=[0.0, 0.0, 0.0],
-        ),
+    "KitePlant": (KITE_STARTS, _signal(KITE_TIMES, **KITE_INPUTS, wind_y=[0.0, 0.0, 0.0])),
+    # the same off the plane, with a lateral wind and a roll
+    "KitePlant3D": (
+        {**KITE_STARTS, "phi_start": 0.1, "dphi_start": 0.01},
+        _signal(KITE_TIMES, **KITE_INPUTS, wind_y=[0.0, 1.0, 1.0], roll_angle=[0.0, 0.1, -0.1]),
     ),
     "DrydenWind": (
         {"seed": 7, "intensity_factor": 0.2},

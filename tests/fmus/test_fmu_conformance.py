@@ -1,4 +1,4 @@
-"""Standard conformance of the three plant FMUs: validators (also of their FMI 3.0
+"""Standard conformance of the plant FMUs: validators (also of their FMI 3.0
 builds), value-reference tables, sources, state save/restore, declared dependencies,
 time handling, rebuild."""
 
@@ -20,28 +20,31 @@ from support.fmu_harness import LoadedFmu
 from support.tools import fmpy_compiled_copy, interpreter_tool
 
 from orchestrator.dive.block_fmus import BLOCKS
-from orchestrator.kite.fmus import MODELS_DIR, UNITS
+from orchestrator.kite.fmus import MODELS_DIR, SHARED_SOURCES, UNITS, unit_sources
 from orchestrator.kite.fmus import fmu_paths as unit_fmu_paths
 
 UNIT_NAMES = list(UNITS)
 #: the plant's FMUs, the dive's block FMUs and the plant's FMI 3.0 builds ("fmi3/<Id>"):
-#: the standard checks apply to all nine
+#: the standard checks apply to all of them
 FMI3_FMUS = [f"fmi3/{name}" for name in UNIT_NAMES]
 ALL_FMUS = [*UNIT_NAMES, *BLOCKS, *FMI3_FMUS]
 
 # Operating points away from zero so that every declared dependency shows up
 # numerically (e.g. T*reel_speed does not move with T while reel_speed = 0).
+KITE_POINT = {
+    "reel_speed": -2.0,
+    "reel_acceleration": 0.3,
+    "u_alpha": 0.5,
+    "wind_x": 10.0,
+    "wind_y": 1.0,
+    "wind_z": 0.5,
+}
 OPERATING_POINT: dict[str, dict[str, float | int]] = {
     "WinchMotor": {"speed_start": -2.0, "tension": 900.0, "u_e": 120.0},
-    "KitePlant": {
-        "reel_speed": -2.0,
-        "reel_acceleration": 0.3,
-        "u_alpha": 0.5,
-        "wind_x": 10.0,
-        "wind_y": 1.0,
-        "wind_z": 0.5,
-    },
+    "KitePlant": KITE_POINT,
     "DrydenWind": {"intensity_factor": 0.1, "seed": 7},
+    # off the plane (phi, dphi != 0) and rolled, so that every term of the 3-D balance counts
+    "KitePlant3D": {**KITE_POINT, "phi_start": 0.2, "dphi_start": 0.01, "roll_angle": 0.1},
 }
 
 
@@ -78,10 +81,19 @@ def test_fmutool_check_passes(all_fmu_paths: dict[str, Path], name: str) -> None
     assert "ERROR" not in output.replace("logStatusError", ""), output
 
 
+def _value_reference_header(name: str) -> str:
+    """A unit's ``<folder>_vr.h`` with the value-reference headers it includes (its own
+    folder's or a shared one's, e.g. KitePlant3D's includes KitePlant's)."""
+    text = (MODELS_DIR / UNITS[name] / f"{UNITS[name]}_vr.h").read_text()
+    shared = {Path(f).name: MODELS_DIR / f for f in SHARED_SOURCES.get(name, ())}
+    for included in re.findall(r'#include "(\w+_vr\.h)"', text):
+        text += shared[included].read_text()
+    return text
+
+
 @pytest.mark.parametrize("name", UNIT_NAMES)
 def test_value_reference_enum_matches_model_description(name: str) -> None:
-    folder = MODELS_DIR / UNITS[name]
-    header = (folder / f"{UNITS[name]}_vr.h").read_text()
+    header = _value_reference_header(name)
     enum = {m.group(1): int(m.group(2)) for m in re.finditer(r"\bVR_(\w+)\s*=\s*(\d+)", header)}
     md = read_model_description(str(_xml_path(name)), validate=False)
     xml = {v.name: v.valueReference for v in md.modelVariables}
@@ -96,8 +108,8 @@ def test_source_files_list_every_c_file(fmu_paths: dict[str, Path], name: str) -
     listed = sorted(md.buildConfigurations[0].sourceFileSets[0].sourceFiles)
     on_disk = sorted(
         p.name
-        for folder in (MODELS_DIR / "common", MODELS_DIR / UNITS[name])
-        for p in folder.glob("*.c")
+        for p in [*(MODELS_DIR / "common").glob("*.c"), *unit_sources(name)]
+        if p.suffix == ".c"
     )
     assert listed == on_disk
     with zipfile.ZipFile(fmu_paths[name]) as archive:

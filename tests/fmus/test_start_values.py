@@ -62,3 +62,24 @@ def test_start_values_are_typed_and_in_si_units() -> None:
 def test_unknown_variables_are_named(unit: str, name: str, reason: str) -> None:
     with pytest.raises(UnknownVariableError, match=reason.replace("*", r"\*")):
         start_value(unit, name)
+
+
+def test_the_3d_plant_declares_the_planar_plant_variables_as_they_are() -> None:
+    """KitePlant3D is KitePlant plus azimuth and roll: the reader sees KitePlant's
+    declarations (value reference, causality, start, range) unchanged, then its own."""
+    planar = declared_variables("KitePlant")
+    spatial = declared_variables("KitePlant3D")
+    assert {name: spatial[name] for name in planar} == dict(planar)
+    assert [name for name in spatial if name not in planar] == [
+        "phi_start",
+        "dphi_start",
+        "roll_angle",
+        "phi",
+        "dphi",
+        "y",
+    ]
+    assert real_start("KitePlant3D", "phi_start") == 0.0
+    assert real_start("KitePlant3D", "roll_angle") == 0.0
+    assert declared_variables("KitePlant3D")["roll_angle"].max == pytest.approx(
+        3.141592653589793 / 2
+    )

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from support.kc_native import CVariable, compiled_variable_table
 
-from orchestrator.kite.fmus import MODELS_DIR, UNITS
+from orchestrator.kite.fmus import MODELS_DIR, SHARED_SOURCES, UNITS
 from orchestrator.kite.parameters import DeclaredVariable, read_declared_variables
 
 COMMON_DIR = MODELS_DIR / "common"
@@ -69,7 +69,8 @@ def build_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_c_table_equals_model_description(name: str, build_dir: Path) -> None:
     unit_dir = MODELS_DIR / UNITS[name]
     declared = read_declared_variables(unit_dir / "modelDescription.xml")
-    compiled = compiled_variable_table(COMMON_DIR, unit_dir, build_dir)
+    shared = [MODELS_DIR / f for f in SHARED_SOURCES.get(name, ())]
+    compiled = compiled_variable_table(COMMON_DIR, unit_dir, build_dir, shared)
     assert table_mismatches(declared, compiled) == []
 
 
@@ -140,3 +141,27 @@ def test_a_changed_side_is_found(mutation: str, tmp_path: Path) -> None:
     declared = read_declared_variables(unit_dir / "modelDescription.xml")
     compiled = compiled_variable_table(COMMON_DIR, unit_dir, tmp_path / "bin")
     assert expected in table_mismatches(declared, compiled)
+
+
+def test_a_changed_side_of_a_unit_with_shared_rows_is_found(tmp_path: Path) -> None:
+    """KitePlant3D's table is KitePlant's rows (kite_plant_variables.h) and its own: a copy
+    of its XML that changes a shared row no longer agrees, nor one that changes its own."""
+    unit_dir = tmp_path / "kite_plant_3d"
+    shutil.copytree(MODELS_DIR / "kite_plant_3d", unit_dir, symlinks=True)
+    path = unit_dir / "modelDescription.xml"
+    source = path.read_text()
+    for text, replacement in [
+        ('min="0" start="7"', 'min="0" start="7.5"'),
+        ('min="-1.5707963267948966" max="1.5707963267948966" start="0"', 'start="0"'),
+    ]:
+        assert source.count(text) == 1, text
+        source = source.replace(text, replacement)
+    path.write_text(source)
+    declared = read_declared_variables(path)
+    shared = [MODELS_DIR / f for f in SHARED_SOURCES["KitePlant3D"]]
+    compiled = compiled_variable_table(COMMON_DIR, unit_dir, tmp_path / "bin", shared)
+    half_pi = math.pi / 2
+    assert table_mismatches(declared, compiled) == [
+        "mass: start is 7.0 in C, 7.5 in XML",
+        f"roll_angle: range is ({-half_pi!r}, {half_pi!r}) in C, (-inf, inf) in XML",
+    ]

@@ -9,6 +9,7 @@ import re
 import shutil
 import subprocess
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -96,7 +97,9 @@ class CVariable:
     min_exclusive: bool
 
 
-def compiled_variable_table(common_dir: Path, unit_dir: Path, out_dir: Path) -> list[CVariable]:
+def compiled_variable_table(
+    common_dir: Path, unit_dir: Path, out_dir: Path, shared: Sequence[Path] = ()
+) -> list[CVariable]:
     """Compile ``kc_variable_dump.c`` with a unit's C sources and read its table.
 
     Parameters
@@ -107,6 +110,9 @@ def compiled_variable_table(common_dir: Path, unit_dir: Path, out_dir: Path) -> 
         The unit's folder (``models/<unit>``).
     out_dir : Path
         Where the executable goes.
+    shared : sequence of Path
+        Files of other folders the unit is built with (its ``SHARED_SOURCES``,
+        orchestrator/kite/fmus.py): the ``.c`` ones compiled, their folders included.
 
     Returns
     -------
@@ -116,6 +122,8 @@ def compiled_variable_table(common_dir: Path, unit_dir: Path, out_dir: Path) -> 
     out_dir.mkdir(parents=True, exist_ok=True)
     exe = out_dir / f"kc_variable_dump_{unit_dir.name}"
     sources = sorted(common_dir.glob("*.c")) + sorted(unit_dir.glob("*.c"))
+    sources += [p for p in shared if p.suffix == ".c"]
+    shared_dirs = [f"-I{d}" for d in dict.fromkeys(p.parent for p in shared)]
     command = [
         _compiler(),
         "-std=c11",
@@ -125,6 +133,7 @@ def compiled_variable_table(common_dir: Path, unit_dir: Path, out_dir: Path) -> 
         "-Werror",
         f"-I{common_dir}",
         f"-I{unit_dir}",
+        *shared_dirs,
         f"-I{FMI_HEADERS}",
         "-o",
         str(exe),
