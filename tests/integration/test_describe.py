@@ -28,6 +28,7 @@ from orchestrator.cosim.describe import describe_fmu, describe_scenario, describ
 from orchestrator.cosim.fmi_description import read_description
 from orchestrator.cosim.ssp import read_ssd
 from orchestrator.errors import ScenarioError
+from orchestrator.kite.fmus import UNITS
 from orchestrator.paths import REPO_ROOT
 
 _TYPES = {"Real": float, "Float64": float, "Float32": float, "String": str}
@@ -71,7 +72,7 @@ def assert_parity(rows: list, fmu: Path, unit_name: str = "") -> None:
 # -- an FMU -----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("model", ["KitePlant", "WinchMotor", "DrydenWind"])
+@pytest.mark.parametrize("model", list(UNITS))
 def test_an_fmu_is_described_as_fmpy_reads_it(fmu_paths: dict[str, Path], model: str) -> None:
     desc = describe_fmu(fmu_paths[model])
     (unit,) = desc.units
