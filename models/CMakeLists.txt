@@ -139,7 +139,8 @@ endfunction()
 
 # The plant units, `<id>|<folder>|<file>...`: the files (under models/) a unit compiles
 # and packs beside its own folder's, as orchestrator/kite/fmus.py's UNITS and
-# SHARED_SOURCES list them (tests/fmus/test_fmu_conformance.py checks that they agree).
+# SHARED_SOURCES list them (tests/fmus/test_fmu_conformance.py checks that each FMU's
+# sources/ holds what they say).
 set(KC_KITE_PLANT_SOURCES kite_plant/kite_plant.c kite_plant/kite_plant.h
     kite_plant/kite_plant_polar.c kite_plant/kite_plant_polar.h kite_plant/kite_plant_vr.h
     kite_plant/kite_plant_variables.h)

@@ -117,6 +117,20 @@ def test_source_files_list_every_c_file(fmu_paths: dict[str, Path], name: str) -
     assert set(listed) <= packed
 
 
+@pytest.mark.parametrize("name", UNIT_NAMES)
+def test_sources_hold_the_glue_the_unit_and_its_shared_files(
+    fmu_paths: dict[str, Path], name: str
+) -> None:
+    """sources/ is exactly models/common's .c and .h, the unit's folder's and its
+    SHARED_SOURCES: what models/CMakeLists.txt builds a unit from is what
+    orchestrator.kite.fmus says it is."""
+    glue = [p for p in (MODELS_DIR / "common").iterdir() if p.suffix in {".c", ".h"}]
+    expected = {p.name for p in [*glue, *unit_sources(name)]}
+    with zipfile.ZipFile(fmu_paths[name]) as archive:
+        packed = {n.split("/", 1)[1] for n in archive.namelist() if n.startswith("sources/")}
+    assert packed == expected
+
+
 def _outputs(md) -> list:  # noqa: ANN001
     return [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
 
