@@ -113,9 +113,9 @@ static int check_starts(const KitePlant3DData *d, KcError *err) {
 }
 
 int k3_prepare(KitePlant3DData *d, KpPolar **polar, const char *resource_dir, KcError *err) {
-    *polar = NULL;
+    /* *polar: NULL, or the polar of the initialisation before a reset (kp_prepare) */
     if (check_starts(d, err) != 0) {
-        return 1;
+        return 1; /* the glue releases *polar */
     }
     if (kp_prepare(&d->planar, polar, resource_dir, err) != 0) {
         return 1;

@@ -65,7 +65,8 @@ int k3_forces(const KitePlant3DData *d, const KpPolar *polar, const K3Point *p, 
 int k3_derivatives(const KitePlant3DData *d, const KpPolar *polar, const double *x, double *dx,
                    KcError *err);
 
-/* Validates the parameters, loads the polar and sets the states. */
+/* Validates the parameters, loads the polar and sets the states; *polar as kp_prepare
+ * takes it (the polar of the initialisation before a reset is kept when unchanged). */
 int k3_prepare(KitePlant3DData *d, KpPolar **polar, const char *resource_dir, KcError *err);
 
 /* Resets r and dr from the inputs at the start of a communication step. */

@@ -34,7 +34,7 @@ static void hook_derive_from_starts(void *data) {
 }
 
 static int hook_prepare(void *data, void **resources, const char *resource_dir, KcError *err) {
-    KpPolar *polar = NULL;
+    KpPolar *polar = (KpPolar *)*resources; /* kept over a reset, or NULL */
     const int rc = k3_prepare((KitePlant3DData *)data, &polar, resource_dir, err);
     *resources = polar;
     return rc;
@@ -71,6 +71,7 @@ const KcModelSpec kc_model_spec = {
     .derive_from_starts = hook_derive_from_starts,
     .prepare = hook_prepare,
     .release = hook_release,
+    .keeps_resources = 1, /* the polar is read again only when its file changed */
     .begin_step = hook_begin_step,
     .derivatives = hook_derivatives,
     .sample_update = NULL,
