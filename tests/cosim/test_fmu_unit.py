@@ -19,7 +19,7 @@ from orchestrator.errors import UnitError
 def test_units_load_from_several_threads_at_once(fmu_paths: dict[str, Path]) -> None:
     """fmpy chdirs into an FMU's folder to load its library and validates the model
     description with lxml's schema parser; neither is safe in two threads at once. Four
-    threads loading 45 units each (the three FMUs in turn): every load succeeds, every
+    threads loading 45 units each (the plant FMUs in turn): every load succeeds, every
     unit steps like one loaded alone, and the working directory is where it was.
     (Without the load lock, most of these 180 loads fail: "No such file or directory" from
     os.getcwd, or a spurious "Document is not valid XML Schema".)"""
@@ -64,7 +64,7 @@ def test_units_load_from_several_threads_at_once(fmu_paths: dict[str, Path]) -> 
             expected = first_outputs(alone)
         finally:
             alone.close()
-        assert len(outputs[name]) == 60
+        assert len(outputs[name]) == 4 * 45 // len(names)  # every FMU loaded as often
         for got in outputs[name]:
             np.testing.assert_array_equal(got, expected)  # same start, same step: same bits
 
