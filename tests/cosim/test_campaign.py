@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -262,12 +263,16 @@ def test_the_driver_lets_go_of_each_finished_run(
     held: list[int] = []
 
     def count(finished: list[dict[str, object]]) -> bool:
-        held.append(len(client_two.futures))  # type: ignore[attr-defined]
+        # a released future leaves the client's table from the client's own thread: give
+        # it up to 2 s (a loaded or sanitized run is slow), then count what is left
+        bound = len(runs) - len(finished) + 2  # + the job's files and the loop's current
+        deadline = time.monotonic() + 2.0
+        while len(client_two.futures) > bound and time.monotonic() < deadline:  # type: ignore[attr-defined]
+            time.sleep(0.01)
+        held.append(len(client_two.futures) - bound)  # type: ignore[attr-defined]
         return False
 
     run_campaign(TURBULENT, runs, tmp_path / "runs.sqlite", client=client_two, stop_when=count)
     assert len(held) == len(runs)
-    for done, futures in enumerate(held, start=1):
-        # + the job's files, the loop's current future and one whose release is still
-        # on its way to the client's thread: with every future kept (before), all 13
-        assert futures <= len(runs) - done + 3, held
+    # with every future kept until the campaign ends (before), the client held all 13
+    assert max(held) <= 0, held
