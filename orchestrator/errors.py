@@ -175,6 +175,12 @@ class EquilibriaError(InvalidValueError):
     """A bad argument of the equilibrium or map analysis; ``reason`` says what is admissible."""
 
 
+class WindProfileError(InvalidValueError):
+    """A wind profile W_n(z) that cannot be built or a height outside its domain."""
+
+    subject = "wind profile"
+
+
 class PolarParameterError(InvalidValueError):
     """A :class:`~orchestrator.kite.aero.build_default_polar.PolarParameters` value the
     polar cannot be built with."""

@@ -16,7 +16,7 @@
 
 /* ---- MIL-F-8785C low altitude --------------------------------------------- */
 
-void dryden_scales(double altitude, double altitude_min, double wind_nominal,
+void dryden_scales(double altitude, double altitude_min, double wind_20ft,
                    double intensity_factor, DrydenScales *out) {
     /* the floor is the documented parameter altitude_min, not a silent clamp */
     const double h = altitude > altitude_min ? altitude : altitude_min; /* [m] */
@@ -24,8 +24,23 @@ void dryden_scales(double altitude, double altitude_min, double wind_nominal,
     const double c = 0.177 + 0.000823 * h_ft; /* [-] */
     out->scale_length_w = h;                  /* L_w = h (any length unit) */
     out->scale_length_u = h / pow(c, 1.2);    /* L_u = L_v = h / c^1.2 */
-    out->sigma_w = intensity_factor * wind_nominal;
+    out->sigma_w = intensity_factor * wind_20ft;
     out->sigma_u = out->sigma_w / pow(c, 0.4); /* sigma_u = sigma_v */
+}
+
+/* ---- mean wind profile ------------------------------------------------------ */
+
+double dryden_profile_speed(const DrydenWindData *d, double z) {
+    /* the same operations, in the same order, as orchestrator.kite.wind_profile */
+    switch (d->wind_profile) {
+    case DRYDEN_PROFILE_LOG:
+        return d->wind_nominal * log(z / d->roughness_length) /
+               log(d->reference_height / d->roughness_length);
+    case DRYDEN_PROFILE_POWER:
+        return d->wind_nominal * pow(z / d->reference_height, d->shear_exponent);
+    default: /* DRYDEN_PROFILE_CONSTANT (check_parameters refuses other values) */
+        return d->wind_nominal;
+    }
 }
 
 /* ---- exact discrete equivalents ------------------------------------------ */
@@ -186,6 +201,39 @@ static void forget_coefficients(DrydenWindData *d) {
 
 void dryden_derive_from_starts(DrydenWindData *d) { forget_coefficients(d); }
 
+static int check_profile(const DrydenWindData *d, KcError *err) {
+    if (d->wind_profile != DRYDEN_PROFILE_CONSTANT && d->wind_profile != DRYDEN_PROFILE_LOG &&
+        d->wind_profile != DRYDEN_PROFILE_POWER)
+        return kc_fail(err, "wind_profile = %d must be 0 (constant), 1 (log) or 2 (power law)",
+                       d->wind_profile);
+    if (!(d->reference_height > 0.0 && d->reference_height <= DBL_MAX))
+        return kc_fail(err, "reference_height = %.17g m must be finite and > 0",
+                       d->reference_height);
+    if (!(d->roughness_length > 0.0 && d->roughness_length <= DBL_MAX))
+        return kc_fail(err, "roughness_length = %.17g m must be finite and > 0",
+                       d->roughness_length);
+    if (!(d->shear_exponent >= 0.0 && d->shear_exponent <= DBL_MAX))
+        return kc_fail(err, "shear_exponent = %.17g must be finite and >= 0", d->shear_exponent);
+    if (d->wind_profile != DRYDEN_PROFILE_LOG) return 0;
+    /* ln(z/z0) > 0 at every height the unit evaluates: z_ref, 20 ft and h >= altitude_min */
+    if (!(d->reference_height > d->roughness_length))
+        return kc_fail(err,
+                       "reference_height = %.17g m must exceed roughness_length = %.17g m "
+                       "(log profile)",
+                       d->reference_height, d->roughness_length);
+    if (!(d->altitude_min > d->roughness_length))
+        return kc_fail(err,
+                       "altitude_min = %.17g m must exceed roughness_length = %.17g m "
+                       "(log profile: W_n(h) > 0 at every h >= altitude_min)",
+                       d->altitude_min, d->roughness_length);
+    if (!(DRYDEN_W20_HEIGHT > d->roughness_length))
+        return kc_fail(err,
+                       "roughness_length = %.17g m must be below 20 ft = %.17g m (log profile: "
+                       "sigma_w = mu W20 needs W20 > 0)",
+                       d->roughness_length, DRYDEN_W20_HEIGHT);
+    return 0;
+}
+
 static int check_parameters(const DrydenWindData *d, KcError *err) {
     /* the glue range-checks every set; this repeats it for data that did not
      * come through a set (defaults, restored states) */
@@ -205,7 +253,7 @@ static int check_parameters(const DrydenWindData *d, KcError *err) {
                        d->airspeed_source);
     if (!(d->altitude_min > 0.0 && d->altitude_min <= DBL_MAX))
         return kc_fail(err, "altitude_min = %.17g m must be finite and > 0", d->altitude_min);
-    return 0;
+    return check_profile(d, err);
 }
 
 static int check_altitude(const DrydenWindData *d, KcError *err) {
@@ -215,6 +263,15 @@ static int check_altitude(const DrydenWindData *d, KcError *err) {
                        "and intensities need a height above ground >= 0",
                        d->altitude);
     return 0;
+}
+
+/* Turbulence scales and the mean wind at h = max(altitude, altitude_min), the
+ * height the MIL-F-8785C law uses (readme.md, "Wind shear"). */
+static void scales_at_altitude(const DrydenWindData *d, DrydenScales *s, double *mean) {
+    const double h = d->altitude > d->altitude_min ? d->altitude : d->altitude_min;
+    *mean = dryden_profile_speed(d, h);
+    dryden_scales(d->altitude, d->altitude_min, dryden_profile_speed(d, DRYDEN_W20_HEIGHT),
+                  d->intensity_factor, s);
 }
 
 static void store_scales(DrydenWindData *d, const DrydenScales *s) {
@@ -242,7 +299,7 @@ int dryden_prepare(DrydenWindData *d, KcError *err) {
         d->state_v[0] = d->state_v[1] = 0.0;
         d->state_w[0] = d->state_w[1] = 0.0;
     }
-    dryden_scales(d->altitude, d->altitude_min, d->wind_nominal, d->intensity_factor, &s);
+    scales_at_altitude(d, &s, &d->wind_mean);
     store_scales(d, &s);
     dryden_outputs(d);
     return 0;
@@ -256,7 +313,7 @@ static void advance2(double x[2], const DrydenCoeffs2 *c, double n1, double n2) 
 
 int dryden_sample_update(DrydenWindData *d, KcError *err) {
     DrydenScales s;
-    double speed, tn_u, tn_w, n[5];
+    double mean, speed, tn_u, tn_w, n[5];
     int i;
     if (check_altitude(d, err)) return 1;
     if (d->airspeed_source == DRYDEN_AIRSPEED_INPUT) {
@@ -265,11 +322,9 @@ int dryden_sample_update(DrydenWindData *d, KcError *err) {
                            "airspeed = %.17g m/s must be > 0 with airspeed_source = 1 (it "
                            "advects the frozen turbulence field)",
                            d->airspeed);
-        speed = d->airspeed;
-    } else {
-        speed = d->wind_nominal;
     }
-    dryden_scales(d->altitude, d->altitude_min, d->wind_nominal, d->intensity_factor, &s);
+    scales_at_altitude(d, &s, &mean);
+    speed = d->airspeed_source == DRYDEN_AIRSPEED_INPUT ? d->airspeed : mean;
     /* normalised steps T' = T_s V / L (may overflow to +inf: treated as independent) */
     tn_u = d->noise_sample_time * speed / s.scale_length_u;
     tn_w = d->noise_sample_time * speed / s.scale_length_w;
@@ -283,6 +338,7 @@ int dryden_sample_update(DrydenWindData *d, KcError *err) {
     advance2(d->state_v, &d->coeffs_v, n[1], n[2]);
     advance2(d->state_w, &d->coeffs_w, n[3], n[4]);
     store_scales(d, &s);
+    d->wind_mean = mean;
     return 0;
 }
 
@@ -296,7 +352,7 @@ void dryden_outputs(DrydenWindData *d) {
     d->turbulence_y = v;
     d->turbulence_z = w;
     d->turbulence_norm = sqrt(u * u + v * v + w * w);
-    d->wind_x = d->wind_nominal + u;
+    d->wind_x = d->wind_mean + u;
     d->wind_y = v;
     d->wind_z = w;
 }

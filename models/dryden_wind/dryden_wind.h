@@ -23,6 +23,12 @@
 
 enum { DRYDEN_AIRSPEED_NOMINAL = 0, DRYDEN_AIRSPEED_INPUT = 1 };
 
+/* Mean wind profiles W_n(z) (readme.md, "Wind shear"). */
+enum { DRYDEN_PROFILE_CONSTANT = 0, DRYDEN_PROFILE_LOG = 1, DRYDEN_PROFILE_POWER = 2 };
+
+/* MIL-F-8785C's W20: the mean wind at 20 ft sets sigma_w = mu W20. */
+#define DRYDEN_W20_HEIGHT (20.0 * 0.3048) /* [m] */
+
 /* xoshiro256** generator state plus the cached second normal of a polar pair. */
 typedef struct {
     uint64_t s[4];
@@ -61,6 +67,10 @@ typedef struct {
     int airspeed_source;      /* 0: V = W_n, 1: V = airspeed input */
     double altitude_min;      /* floor for h in sigma and L [m] */
     int initial_state;        /* 0: stationary draw at t = 0, 1: at rest (zero filter states) */
+    int wind_profile;         /* DRYDEN_PROFILE_*: W_n(z) */
+    double reference_height;  /* z_ref [m]: W_n(z_ref) = wind_nominal (log, power) */
+    double roughness_length;  /* z0 [m] (log) */
+    double shear_exponent;    /* a [-] (power) */
     /* inputs */
     double altitude; /* z_a [m] */
     double airspeed; /* [m/s], used only with airspeed_source = 1 */
@@ -70,6 +80,7 @@ typedef struct {
     double turbulence_norm;                          /* |W_t| [m/s] */
     double sigma_u, sigma_w;               /* held at the last sample [m/s] */
     double scale_length_u, scale_length_w; /* held at the last sample [m] */
+    double wind_mean;                      /* W_n(h) held at the last sample [m/s] */
     /* discrete states: normalised, unit-variance filter states */
     double state_u;
     double state_v[2];
@@ -83,9 +94,14 @@ typedef struct {
 
 /* ---- physics, usable without FMI ---- */
 
-/* MIL-F-8785C low-altitude law at h = max(altitude, altitude_min) [m]. */
-void dryden_scales(double altitude, double altitude_min, double wind_nominal,
+/* MIL-F-8785C low-altitude law at h = max(altitude, altitude_min) [m],
+ * sigma_w = intensity_factor * wind_20ft. */
+void dryden_scales(double altitude, double altitude_min, double wind_20ft,
                    double intensity_factor, DrydenScales *out);
+/* Mean wind W_n(z) [m/s] of the profile of d at height z [m] (z > z0 for the
+ * log profile, z > 0 for the power law: check_parameters and the altitude
+ * floor guarantee it). */
+double dryden_profile_speed(const DrydenWindData *d, double z);
 /* Exact discrete equivalents for a normalised step t_norm = T_s V / L >= 0. */
 void dryden_coeffs1(double t_norm, DrydenCoeffs1 *c);
 void dryden_coeffs2(double t_norm, DrydenCoeffs2 *c);

@@ -34,6 +34,11 @@ static const KcVariable variables[DRYDEN_N_VARIABLES] = {
     KC_REAL_OUTPUT(scale_length_u),
     KC_REAL_OUTPUT(scale_length_w),
     KC_INTEGER_PARAMETER(initial_state, 0, 0.0, 1.0),
+    KC_INTEGER_PARAMETER(wind_profile, DRYDEN_PROFILE_CONSTANT, 0.0, 2.0),
+    KC_REAL_PARAMETER(reference_height, 10.0, 0.0, KC_UNBOUNDED, 1),
+    KC_REAL_PARAMETER(roughness_length, 0.1, 0.0, KC_UNBOUNDED, 1),
+    KC_REAL_PARAMETER(shear_exponent, 1.0 / 7.0, 0.0, KC_UNBOUNDED, 0),
+    KC_REAL_OUTPUT(wind_mean),
 };
 
 static void derive_from_starts(void *data) { dryden_derive_from_starts((DrydenWindData *)data); }

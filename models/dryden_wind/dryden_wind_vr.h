@@ -22,6 +22,11 @@ typedef enum {
     VR_scale_length_u = 17,
     VR_scale_length_w = 18,
     VR_initial_state = 19,
-    DRYDEN_N_VARIABLES = 20
+    VR_wind_profile = 20,
+    VR_reference_height = 21,
+    VR_roughness_length = 22,
+    VR_shear_exponent = 23,
+    VR_wind_mean = 24,
+    DRYDEN_N_VARIABLES = 25
 } DrydenWindValueReference;
 #endif
