@@ -38,6 +38,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -49,6 +50,7 @@ from orchestrator.errors import EquilibriaError
 from orchestrator.kite.aero.polar import DEFAULT_POLAR, Polar, read_polar
 from orchestrator.kite.model import KiteModel, KiteParameters, robustness_index
 from orchestrator.kite.quasi_steady import solve_quasi_steady_alpha
+from orchestrator.kite.wind_profile import WindProfile, kite_height
 
 __all__ = [
     "EquilibriaError",
@@ -66,16 +68,30 @@ SADDLE = "saddle"
 UNSTABLE = "unstable"
 
 
+def _checked_profile(wind: float | WindProfile) -> WindProfile:
+    """``wind`` as a profile; a number must be a finite W_n > 0 [m/s]."""
+    if isinstance(wind, WindProfile):
+        return wind
+    if not (math.isfinite(wind) and wind > 0.0):
+        raise EquilibriaError("wind", wind, "must be finite and > 0")
+    return WindProfile.constant(wind)
+
+
+def _wind_at(profile: WindProfile, theta: Any, r: Any) -> tuple[Any, float, float]:
+    """The total wind (W_n(r cos θ), 0, 0) [m/s]; the float W_n for a constant profile."""
+    return (profile.speed(kite_height(theta, r)), 0.0, 0.0)
+
+
 def _f_theta_grid(
     model: KiteModel,
     theta: FloatArray,
     alpha: FloatArray,
     r: float,
     dr: float,
-    wind: float,
+    wind: WindProfile,
     dtheta: float = 0.0,
 ) -> FloatArray:
-    fb = model.numeric_balance(theta, dtheta, r, dr, (wind, 0.0, 0.0), alpha=alpha)
+    fb = model.numeric_balance(theta, dtheta, r, dr, _wind_at(wind, theta, r), alpha=alpha)
     return np.asarray(fb.f_theta)
 
 
@@ -86,7 +102,7 @@ def _refine_roots(
     a_hi: FloatArray,
     r: float,
     dr: float,
-    wind: float,
+    wind: WindProfile,
     dtheta: float = 0.0,
     iterations: int = 60,
 ) -> FloatArray:
@@ -111,7 +127,12 @@ def _alpha_scan(model: KiteModel) -> FloatArray:
 
 
 def _roots_at(
-    model: KiteModel, theta: FloatArray, r: float, dr: float, wind: float, dtheta: float = 0.0
+    model: KiteModel,
+    theta: FloatArray,
+    r: float,
+    dr: float,
+    wind: WindProfile,
+    dtheta: float = 0.0,
 ) -> tuple[FloatArray, FloatArray]:
     """All (θ, α) with F_θ = 0 for the θ values given."""
     scan = _alpha_scan(model)
@@ -190,15 +211,16 @@ def _stable_at(
     alpha_prev: float,
     r: float,
     dr: float,
-    wind: float,
+    wind: WindProfile,
 ) -> tuple[bool, float]:
     """Is the equilibrium nearest (in α) to ``alpha_prev`` at θ stable? And its α."""
     th, al = _roots_at(model, np.array([theta]), r, dr, wind)
     if th.size == 0:
         return False, math.nan
     k = int(np.argmin(np.abs(al - alpha_prev)))
-    fb = model.numeric_balance(theta, 0.0, r, dr, (wind, 0.0, 0.0), alpha=al[k])
-    a, b, _ = stab(theta, 0.0, float(fb.alpha0), r, dr, [wind, 0.0, 0.0])
+    w = _wind_at(wind, theta, r)
+    fb = model.numeric_balance(theta, 0.0, r, dr, w, alpha=al[k])
+    a, b, _ = stab(theta, 0.0, float(fb.alpha0), r, dr, [float(c) for c in w])
     kind = _classify(np.array([float(a)]), np.array([float(b)]))[0]
     return kind in (STABLE_NODE, STABLE_FOCUS), float(al[k])
 
@@ -211,7 +233,7 @@ def _refine_edge(
     theta_beyond: float,
     r: float,
     dr: float,
-    wind: float,
+    wind: WindProfile,
     tol: float = 1e-4 * DEG,
 ) -> float:
     """Bisect between the last stable θ of the main branch and the next grid θ."""
@@ -231,7 +253,7 @@ def find_equilibria(
     reel_speed: float,
     *,
     tether_length: float = 500.0,
-    wind: float = 10.0,
+    wind: float | WindProfile = 10.0,
     alpha_crit: float = -2.0 * DEG,
     theta_step: float = 0.25 * DEG,
 ) -> EquilibriumSet:
@@ -245,8 +267,9 @@ def find_equilibria(
         ṙ [m/s].
     tether_length : float, optional
         r [m] (500, Section 3).
-    wind : float, optional
-        Nominal wind W_n [m/s] (10).
+    wind : float or WindProfile, optional
+        Nominal wind W_n [m/s] (10), or its height profile W_n(z): each θ sees W_n at
+        ``r cos θ``, and σ divides by it.
     alpha_crit : float, optional
         α∘ for σ [rad] (−2°, Section 3).
     theta_step : float, optional
@@ -263,8 +286,7 @@ def find_equilibria(
     """
     if not (math.isfinite(tether_length) and tether_length > 0.0):
         raise EquilibriaError("tether_length", tether_length, "must be finite and > 0")
-    if not (math.isfinite(wind) and wind > 0.0):
-        raise EquilibriaError("wind", wind, "must be finite and > 0")
+    wind = _checked_profile(wind)
     if not (math.isfinite(reel_speed)):
         raise EquilibriaError("reel_speed", reel_speed, "must be finite")
     if not (theta_step > 0.0):
@@ -304,12 +326,13 @@ def _equilibrium_table(
     grid: FloatArray,
     tether_length: float,
     reel_speed: float,
-    wind: float,
+    wind: WindProfile,
     alpha_crit: float,
 ) -> pd.DataFrame:
     """Every equilibrium on the θ grid with its α, forces, σ and linear stability."""
     th, alpha = _roots_at(model, grid, tether_length, reel_speed, wind)
-    fb = model.numeric_balance(th, 0.0, tether_length, reel_speed, (wind, 0.0, 0.0), alpha=alpha)
+    w_n = wind.speed(kite_height(th, tether_length)) if th.size else wind.reference_speed
+    fb = model.numeric_balance(th, 0.0, tether_length, reel_speed, (w_n, 0.0, 0.0), alpha=alpha)
     alpha0 = np.asarray(fb.alpha0)
     if th.size:
         a, b, f_r = stab.map(th.size)(
@@ -318,7 +341,7 @@ def _equilibrium_table(
             alpha0.reshape(1, -1),
             tether_length,
             reel_speed,
-            np.array([[wind], [0.0], [0.0]]),
+            np.vstack([np.broadcast_to(w_n, th.shape), np.zeros((2, th.size))]),
         )
         a = np.asarray(a).ravel()
         b = np.asarray(b).ravel()
@@ -338,7 +361,7 @@ def _equilibrium_table(
             "delta_alpha_deg": np.asarray(fb.delta_alpha) / DEG,
             "airspeed_mps": airspeed,
             "tension_N": f_r,
-            "sigma_deg": robustness_index(airspeed, alpha, alpha_crit, wind) / DEG,
+            "sigma_deg": robustness_index(airspeed, alpha, alpha_crit, w_n) / DEG,
             "a_per_s2": a,
             "b_per_s": b,
             "eig1_re": np.where(real, 0.5 * (b + sq), 0.5 * b),
@@ -391,7 +414,7 @@ def quasi_steady_map(
     reel_speeds: Sequence[float],
     *,
     tether_length: float = 500.0,
-    wind: float = 10.0,
+    wind: float | WindProfile = 10.0,
     alpha_crit: float = -2.0 * DEG,
     alpha_bracket: tuple[float, float] = (-8.0 * DEG, 10.0 * DEG),
     theta_values: FloatArray | None = None,
@@ -407,8 +430,8 @@ def quasi_steady_map(
         ṙ [m/s].
     tether_length : float, optional
         r [m].
-    wind : float, optional
-        W_n [m/s].
+    wind : float or WindProfile, optional
+        W_n [m/s], or its height profile (W_n at ``r cos θ``, σ divided by it).
     alpha_crit : float, optional
         α∘ [rad].
     alpha_bracket : tuple of float, optional
@@ -425,6 +448,7 @@ def quasi_steady_map(
     """
     if not (math.isfinite(tether_length) and tether_length > 0.0):
         raise EquilibriaError("tether_length", tether_length, "must be finite and > 0")
+    profile = _checked_profile(wind)
     theta = (
         np.arange(-30.0, 90.0 + 1e-9, 0.5) * DEG
         if theta_values is None
@@ -437,9 +461,10 @@ def quasi_steady_map(
             d = np.full_like(th, dth)
             rr = np.full_like(th, tether_length)
             drr = np.full_like(th, dr)
-            a, ok = solve_quasi_steady_alpha(model, th, d, rr, drr, (wind, 0.0, 0.0), alpha_bracket)
-            fb = model.numeric_balance(th, d, rr, drr, (wind, 0.0, 0.0), alpha=a)
-            sigma = robustness_index(np.asarray(fb.airspeed), a, alpha_crit, wind)
+            w = _wind_at(profile, th, rr)
+            a, ok = solve_quasi_steady_alpha(model, th, d, rr, drr, w, alpha_bracket)
+            fb = model.numeric_balance(th, d, rr, drr, w, alpha=a)
+            sigma = robustness_index(np.asarray(fb.airspeed), a, alpha_crit, w[0])
             frames.append(
                 pd.DataFrame(
                     {

@@ -12,6 +12,7 @@ flies at when θ̈ = 0. The slot model of the reference optimiser
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,7 +32,7 @@ _TOL_ABS, _TOL_REL = 1e-15, 1e-13
 def _f_theta_and_slope(
     model: KiteModel,
     state: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-    wind: tuple[float, float, float],
+    wind: tuple[Any, Any, Any],
     alpha: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     """F_θ [N] at the total angles α [rad] and its slope ∂F_θ/∂α [N/rad] (θ̇, ṙ fixed)."""
@@ -100,7 +101,7 @@ def solve_quasi_steady_alpha(
     dtheta: FloatArray,
     r: FloatArray,
     dr: FloatArray,
-    wind: tuple[float, float, float],
+    wind: tuple[float | FloatArray, float | FloatArray, float | FloatArray],
     bracket: tuple[float, float],
     guess: FloatArray | None = None,
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
@@ -118,8 +119,9 @@ def solve_quasi_steady_alpha(
         Parameters and polar.
     theta, dtheta, r, dr : ndarray, shape (K,)
         States: θ [rad], θ̇ [rad/s], r [m], ṙ [m/s].
-    wind : tuple of 3 float
-        Total wind (W_x, W_y, W_z) [m/s].
+    wind : tuple of 3 float or ndarray of shape (K,)
+        Total wind (W_x, W_y, W_z) [m/s], per state where a component is an array
+        (W_n at each state's height under shear).
     bracket : tuple of float
         Attached-flow range of the total α [rad], inside the polar.
     guess : ndarray, shape (K,), optional
@@ -134,7 +136,8 @@ def solve_quasi_steady_alpha(
     """
 
     def f_and_slope(a: FloatArray, k: NDArray[np.intp] | slice) -> tuple[FloatArray, FloatArray]:
-        return _f_theta_and_slope(model, (theta[k], dtheta[k], r[k], dr[k]), wind, a)
+        w = tuple(c[k] if np.ndim(c) else c for c in wind)
+        return _f_theta_and_slope(model, (theta[k], dtheta[k], r[k], dr[k]), w, a)
 
     x_out = np.full_like(theta, 0.5 * (bracket[0] + bracket[1]))
     root_out = np.zeros(theta.shape, dtype=bool)

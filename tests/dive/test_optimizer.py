@@ -29,6 +29,7 @@ from orchestrator.dive.optimizer import (
     get_optimizer,
     optimize,
 )
+from orchestrator.kite.wind_profile import WindProfile
 
 
 @pytest.fixture(scope="module")
@@ -246,3 +247,35 @@ def test_cli_infeasible_is_one_clear_line() -> None:
     assert out.returncode == 2
     last = out.stderr.strip().splitlines()[-1]
     assert "infeasible" in last and "best sigma reachable" in last
+
+
+# ---- under a wind profile W_n(z) ---------------------------------------------------
+
+
+def test_flat_power_law_gives_the_constant_optimum_bit_for_bit(
+    row_m2_s6: OptimizerResult,
+) -> None:
+    flat = PassivePhaseSpec().with_wind_profile(WindProfile(10.0, "power", exponent=0.0))
+    assert flat.wind_profile is not None  # a power law, not folded into the constant spec
+    assert optimize(-2 * DEG, 6 * DEG, spec=flat).to_json_dict() == row_m2_s6.to_json_dict()
+
+
+def test_optimum_under_shear_reevaluates_with_the_slot_model() -> None:
+    """The NLP (casadi) and the numpy slot model build W_n(r cos θ) separately: the log
+    profile's optimum, evaluated again by the slot model, gives the same P_cyc and σ_min."""
+    log = WindProfile(kind="log", roughness_length=0.1).scaled_to(500.0 * math.cos(70 * DEG), 10)
+    opt = get_optimizer(spec=PassivePhaseSpec().with_wind_profile(log))
+    res = opt.optimize(-2 * DEG, 6 * DEG)
+    assert res.feasible
+    ev = evaluate_slots(opt.model, opt.spec, res.omega, res.alpha_crit)
+    assert float(ev.p_cyc[0]) == pytest.approx(res.p_cyc, rel=1e-12)  # root-finding rounding
+    assert float(ev.sigma_min[0]) == pytest.approx(res.sigma_min, abs=1e-12)
+    assert res.sigma_min >= res.sigma_ref - 1e-6 * DEG
+
+
+def test_profile_and_nominal_wind_must_agree() -> None:
+    with pytest.raises(OptimizerError) as info:
+        PassivePhaseSpec(wind_profile=WindProfile(7.0, "log"))  # nominal_wind is 10
+    assert info.value.name == "wind_profile"
+    constant = PassivePhaseSpec().with_wind_profile(WindProfile.constant(8.0))
+    assert constant == PassivePhaseSpec(nominal_wind=8.0)  # no profile: today's spec

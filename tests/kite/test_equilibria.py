@@ -26,6 +26,7 @@ from orchestrator.kite.equilibria import (
     quasi_steady_map,
 )
 from orchestrator.kite.model import KiteModel
+from orchestrator.kite.wind_profile import WindProfile
 
 
 @pytest.fixture(scope="module")
@@ -201,3 +202,44 @@ def test_cli_bad_options_name_the_option(args: list[str], option: str, tmp_path:
     out = run_cli(*args, "--out", str(tmp_path))
     assert out.returncode == 2
     assert option in out.stderr.strip().splitlines()[-1]
+
+
+# ---- under a wind profile W_n(z) ---------------------------------------------------
+
+
+def test_flat_power_law_gives_the_constant_wind_bit_for_bit(model: KiteModel) -> None:
+    flat = WindProfile(10.0, "power", exponent=0.0)  # (z/z_ref)**0 == 1.0 exactly
+    a = find_equilibria(model, -2.0, theta_step=1.0 * DEG)
+    b = find_equilibria(model, -2.0, theta_step=1.0 * DEG, wind=flat)
+    pd.testing.assert_frame_equal(a.table, b.table, check_exact=True)
+    assert a.theta_edge == b.theta_edge
+    m_a = quasi_steady_map(model, [-2 * DEG], [-3.0])
+    m_b = quasi_steady_map(model, [-2 * DEG], [-3.0], wind=flat)
+    pd.testing.assert_frame_equal(m_a, m_b, check_exact=True)
+
+
+def test_equilibria_under_shear_balance_with_the_wind_at_their_height(model: KiteModel) -> None:
+    log = WindProfile(kind="log").scaled_to(171.0, 10.0)
+    es = find_equilibria(model, -2.0, theta_step=1.0 * DEG, wind=log)
+    t = es.table
+    theta = t["theta_deg"].to_numpy() * DEG
+    w_n = log.speed(500.0 * np.cos(theta))
+    fb = model.numeric_balance(
+        theta, 0.0, 500.0, -2.0, (w_n, 0.0, 0.0), alpha=t["alpha_deg"].to_numpy() * DEG
+    )
+    # bisection to 60 halvings of a knot interval: F_θ = 0 to rounding of forces ~1e3 N
+    assert np.max(np.abs(fb.f_theta)) < 1e-6
+    sigma = t["airspeed_mps"] / w_n * (t["alpha_deg"] - es.alpha_crit / DEG)
+    np.testing.assert_allclose(t["sigma_deg"], sigma, rtol=1e-12)  # σ divides by W_n(z)
+
+
+def test_map_under_shear_equals_the_constant_map_where_the_profile_is_its_reference(
+    model: KiteModel,
+) -> None:
+    """At r cos θ = z_ref the log profile's W_n is W_ref: the same row as a constant W_ref."""
+    log = WindProfile(7.0, "log", reference_height=100.0, roughness_length=0.1)
+    theta = np.array([math.acos(100.0 / 500.0)])
+    sheared = quasi_steady_map(model, [-2 * DEG], [-3.0], wind=log, theta_values=theta)
+    flat = quasi_steady_map(model, [-2 * DEG], [-3.0], wind=7.0, theta_values=theta)
+    # 500 cos(acos(0.2)) is 100 to an ulp: W_n to 1e-15, the map to 1e-12 (the root solve)
+    pd.testing.assert_frame_equal(sheared, flat, check_exact=False, rtol=1e-12)

@@ -40,6 +40,7 @@ from orchestrator.dive.optimizer import spec as spec_module
 from orchestrator.dive.optimizer.slots import SlotEvaluation
 from orchestrator.dive.optimizer.spec import FloatArray, OptimizerError, PassivePhaseSpec
 from orchestrator.kite import model as model_module
+from orchestrator.kite import wind_profile as wind_module
 from orchestrator.kite.aero import polar as polar_module
 from orchestrator.kite.aero.polar import Polar
 from orchestrator.kite.model import (
@@ -49,6 +50,7 @@ from orchestrator.kite.model import (
     force_balance,
     robustness_index,
 )
+from orchestrator.kite.wind_profile import kite_height
 
 __all__ = ["NlpSolution", "SlotNlp"]
 
@@ -143,7 +145,7 @@ def _slot_terms(
     g_th, m_th, g_r, m_r = z[0], z[1], z[2], z[3]
     slot_width_deg = s.slot_width / DEG
     theta_bar_deg = s.theta_start / DEG
-    wind = (s.nominal_wind, 0.0, 0.0)
+    profile = s.profile
     r_end = s.tether_end
     coef = CasadiPolar(model.polar, bounds).coefficients
 
@@ -164,6 +166,8 @@ def _slot_terms(
         dth_deg = active[i] * dth_deg_raw + (1 - active[i]) * (-1.0)
         dr = active[i] * dr_raw + (1 - active[i]) * (-1.0)
         a_deg = z[4 + i]
+        w_n = profile.speed(kite_height(theta, r))  # the float nominal_wind when constant
+        wind = (w_n, 0.0, 0.0)
         fb = force_balance(
             model.params, coef, theta, dth_deg * DEG, r, dr, wind, alpha=a_deg * DEG, xp=CASADI_MATH
         )
@@ -173,7 +177,7 @@ def _slot_terms(
         energy = energy + fb.f_r * dr * slot_dt
         duration = duration + slot_dt
         g_balance.append(active[i] * fb.f_theta / _FORCE_SCALE + (1 - active[i]) * a_deg)
-        sigma_deg = robustness_index(fb.airspeed, a_deg, alpha_crit_deg, s.nominal_wind)
+        sigma_deg = robustness_index(fb.airspeed, a_deg, alpha_crit_deg, w_n)
         g_sigma.append(active[i] * (sigma_deg - sigma_ref_deg))
         g_tension.append(active[i] * fb.f_r / _FORCE_SCALE)
         dth_last = dth_last + last[i] * dth_deg_raw
@@ -250,7 +254,7 @@ def _window_expressions(
 def _builder_source() -> str:
     """Digest of the code the NLP's expressions are built by (part of the cache key)."""
     return source_digest(
-        [sys.modules[__name__], model_module, polar_module, spec_module, constants]
+        [sys.modules[__name__], model_module, polar_module, spec_module, constants, wind_module]
     )
 
 

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from orchestrator.dive.optimizer.spec import FloatArray, OptimizerError, PassivePhaseSpec
 from orchestrator.kite.model import KiteModel, force_balance, robustness_index
 from orchestrator.kite.quasi_steady import solve_quasi_steady_alpha
+from orchestrator.kite.wind_profile import kite_height
 
 __all__ = ["GRID_SHAPE", "SlotEvaluation", "coarse_grid", "evaluate_slots"]
 
@@ -114,7 +115,7 @@ class _SlotWalk:
 
     def step(self, i: int) -> bool:
         """Evaluate slot ``i`` of the references still in flight; False when none is left."""
-        spec, wind = self.spec, (self.spec.nominal_wind, 0.0, 0.0)
+        spec = self.spec
         idx = np.flatnonzero(self.active)
         if idx.size == 0:
             return False
@@ -126,6 +127,8 @@ class _SlotWalk:
         moving = dth < 0.0  # else the slot never ends: θ̇ must be negative
         safe_dth = np.where(moving, dth, -1.0)
         guess = self.alpha_prev[idx] if i > 0 else None
+        w_n = spec.profile.speed(kite_height(th, rr))  # the float nominal_wind when constant
+        wind = (w_n, 0.0, 0.0)
         a, root = solve_quasi_steady_alpha(
             self.model, th, safe_dth, rr, drr, wind, spec.alpha_bracket, guess=guess
         )
@@ -148,7 +151,7 @@ class _SlotWalk:
         self.alpha0[idx, i] = np.where(root, fb.alpha0, np.nan)
         self.tension[idx, i] = np.where(root, fb.f_r, np.nan)
         self.airspeed[idx, i] = fb.airspeed
-        sigma = robustness_index(fb.airspeed, a, self.alpha_crit, spec.nominal_wind)
+        sigma = robustness_index(fb.airspeed, a, self.alpha_crit, w_n)
         self.sigma[idx, i] = np.where(root, sigma, -np.inf)
         full = spec.slot_width / np.abs(safe_dth)
         step = drr * full

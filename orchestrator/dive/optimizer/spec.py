@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -11,6 +12,7 @@ from numpy.typing import NDArray
 
 from orchestrator.constants import DEG
 from orchestrator.errors import OptimizerError
+from orchestrator.kite.wind_profile import WindProfile
 
 __all__ = ["FloatArray", "OptimizerError", "PassivePhaseSpec"]
 
@@ -44,7 +46,12 @@ class PassivePhaseSpec:
         (eq. 8, reading note 3); ``"multiply"``: η × mechanical (eq. 11 as
         printed).
     nominal_wind : float
-        W_n [m/s] along inertial x (10).
+        W_n [m/s] along inertial x (10); with ``wind_profile``, W_n at its reference height.
+    wind_profile : WindProfile or None
+        The nominal wind's height profile W_n(z) (None: constant, ``nominal_wind`` at
+        every height, the paper's). Its ``reference_speed`` must equal ``nominal_wind``
+        (:meth:`with_wind_profile` sets both). Every slot sees W_n at the kite's height
+        r cos θ, and σ of eq. (6) divides by that local W_n.
     gamma_theta_bounds : tuple of float
         γ_θ box [rad/s] ((−8, −0.1) deg/s).
     mu_theta_bounds : tuple of float
@@ -95,8 +102,16 @@ class PassivePhaseSpec:
     alpha_bracket: tuple[float, float] = (-8.0 * DEG, 10.0 * DEG)
     fast_alpha_window: tuple[float, float] = (-5.0 * DEG, 6.0 * DEG)
     require_positive_tension: bool = False
+    wind_profile: WindProfile | None = None
 
     def __post_init__(self) -> None:
+        if self.wind_profile is not None and self.wind_profile.reference_speed != self.nominal_wind:
+            raise OptimizerError(
+                "wind_profile",
+                self.wind_profile,
+                f"its reference_speed must equal nominal_wind = {self.nominal_wind!r} m/s "
+                "(use PassivePhaseSpec.with_wind_profile)",
+            )
         positive = (
             "slot_width",
             "tether_start",
@@ -149,6 +164,21 @@ class PassivePhaseSpec:
             )
         if not self.theta_floor < self.theta_start:
             raise OptimizerError("theta_floor", self.theta_floor, "must be below theta_start")
+
+    @property
+    def profile(self) -> WindProfile:
+        """W_n(z): ``wind_profile``, or the constant ``nominal_wind``."""
+        if self.wind_profile is None:
+            return WindProfile.constant(self.nominal_wind)
+        return self.wind_profile
+
+    def with_wind_profile(self, profile: WindProfile) -> PassivePhaseSpec:
+        """This spec under the profile ``profile`` (``nominal_wind`` its reference speed);
+        a constant profile gives the spec without one (the same cache key as before)."""
+        wind = float(profile.reference_speed)
+        return dataclasses.replace(
+            self, nominal_wind=wind, wind_profile=None if profile.is_constant else profile
+        )
 
     @property
     def tether_end(self) -> float:
