@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 from orchestrator.cli.campaign import add_set_option, add_store_options, parse_overrides
+from orchestrator.cli.wind_options import add_wind_profile_options, wind_profile_from_args
 from orchestrator.constants import DEG
 from orchestrator.errors import KitecosimError, UsageError
 
@@ -60,6 +61,23 @@ def _spec(args: argparse.Namespace) -> object:
     if not (math.isfinite(eff) and 0.0 < eff <= 1.0):
         raise UsageError.invalid("--efficiency", eff, "must lie in (0, 1]")
     return PassivePhaseSpec(efficiency=eff, efficiency_mode=args.eta_mode)
+
+
+def _start_height(tether_length: float) -> float:
+    """r cos θ̄ [m]: the height where a dive of the optimiser's θ̄ (70°) starts."""
+    from orchestrator.dive.optimizer import PassivePhaseSpec
+
+    return tether_length * math.cos(PassivePhaseSpec().theta_start)
+
+
+def _spec_under_shear(args: argparse.Namespace, spec: object) -> object:
+    """``spec`` under the ``--wind-profile`` options (W_n its nominal wind)."""
+    profile = wind_profile_from_args(
+        args,
+        spec.nominal_wind,  # type: ignore[attr-defined]
+        spec.tether_start * math.cos(spec.theta_start),  # type: ignore[attr-defined]
+    )
+    return spec.with_wind_profile(profile)  # type: ignore[attr-defined]
 
 
 def _add_polar_option(p: argparse.ArgumentParser) -> None:
@@ -148,11 +166,12 @@ def _cmd_equilibria(args: argparse.Namespace) -> int:
     if step > 5.0:
         raise UsageError.invalid("--theta-step-deg", step, "must be <= 5")
     params, _ = _plant(args, wind=False)
+    profile = wind_profile_from_args(args, wind, _start_height(r))
     out = _out_dir("--out", args.out)
     model = KiteModel(_polar("--polar", args.polar), params)  # type: ignore[arg-type]
     sets = [
         find_equilibria(
-            model, dr, tether_length=r, wind=wind, alpha_crit=alpha_crit, theta_step=step * DEG
+            model, dr, tether_length=r, wind=profile, alpha_crit=alpha_crit, theta_step=step * DEG
         )
         for dr in speeds
     ]
@@ -183,7 +202,7 @@ def _cmd_equilibria(args: argparse.Namespace) -> int:
     lines = [
         "# θ-equilibria (θ̇ = 0), paper Fig. 4",
         "",
-        f"r = {r:g} m, W_n = {wind:g} m/s, α∘ = {args.alpha_crit_deg:g}° (for σ).",
+        f"r = {r:g} m, W_n: {profile.describe()}, α∘ = {args.alpha_crit_deg:g}° (for σ).",
         "",
         "| ṙ [m/s] | θ† [deg] | MSNS θ̂ range [deg] | σ on MSNS [deg] | T̂ min on MSNS [N] |",
         "|---|---|---|---|---|",
@@ -222,10 +241,11 @@ def _cmd_maps(args: argparse.Namespace) -> int:
     r = _positive("--tether-length", args.tether_length)
     wind = _positive("--wind-speed", args.wind_speed)
     params, _ = _plant(args, wind=False)
+    profile = wind_profile_from_args(args, wind, _start_height(r))
     out = _out_dir("--out", args.out)
     model = KiteModel(_polar("--polar", args.polar), params)  # type: ignore[arg-type]
     frame = quasi_steady_map(
-        model, rates, speeds, tether_length=r, wind=wind, alpha_crit=alpha_crit
+        model, rates, speeds, tether_length=r, wind=profile, alpha_crit=alpha_crit
     )
     from orchestrator.cosim.results import write_table
 
@@ -259,11 +279,12 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     params, wind = _plant(args, wind=True)
     if wind is not None:
         spec = dataclasses.replace(spec, nominal_wind=wind)  # type: ignore[type-var]
+    spec = _spec_under_shear(args, spec)
     _polar("--polar", args.polar)  # a readable polar, or an error naming the option
     opt = get_optimizer(args.polar, spec, params)  # type: ignore[arg-type]
     res = opt.optimize(alpha_crit * DEG, sigma_ref * DEG, starts=args.starts)
     values: dict[str, object] = dict(res.to_reference_json())
-    plant = plant_changes(params, spec.nominal_wind)  # type: ignore[attr-defined]
+    plant = plant_changes(params, spec.nominal_wind, spec.profile)  # type: ignore[attr-defined]
     if plant:  # the kite it was optimised for: `dive --reference` checks it
         values["plant"] = plant
     if args.out is not None:
@@ -335,7 +356,8 @@ def _cmd_table1(args: argparse.Namespace) -> int:
         write_table1,
     )
 
-    spec = _spec(args)
+    spec = _spec_under_shear(args, _spec(args))
+    profile = spec.profile  # type: ignore[attr-defined]
     polar = _polar("--polar", args.polar) if args.polar is not None else None
     out = _out_dir("--out", args.out)
     rows = PAPER_TABLE1
@@ -359,7 +381,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     if not args.optimizer_only:  # a row store of another job: refused before anything is written
         from orchestrator.dive.table1_campaign import claim_row_stores
 
-        claim_row_stores(solved, out, args.runs, args.seed, args.force_new)
+        claim_row_stores(solved, out, args.runs, args.seed, args.force_new, profile)
     frame = write_table1(out, solved)
     plot_table1(frame, out / "table1.png")
     if not args.optimizer_only:
@@ -374,6 +396,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             master_seed=args.seed,
             workers=args.workers,
             scheduler=args.scheduler,  # the row stores were claimed (and --force-new done) above
+            wind_profile=profile,
         )
         plot_table1_campaign(full, out / "table1_campaign.png")
     print((out / "table1.md").read_text(encoding="utf-8"))
@@ -424,6 +447,7 @@ def _register_equilibria(sub: argparse._SubParsersAction) -> None:
     )
     _add_polar_option(p)
     _add_plant_option(p, wind=False)
+    add_wind_profile_options(p)
     p.add_argument("--out", default="results/equilibria", help="output folder")
     p.set_defaults(func=_cmd_equilibria)
 
@@ -442,6 +466,7 @@ def _register_maps(sub: argparse._SubParsersAction) -> None:
     _add_operating_point(p)
     _add_polar_option(p)
     _add_plant_option(p, wind=False)
+    add_wind_profile_options(p)
     p.add_argument("--out", default="results/maps", help="output folder")
     p.set_defaults(func=_cmd_maps)
 
@@ -464,6 +489,7 @@ def _register_optimize(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=None, help="also write optimum.json and slots.csv here")
     _add_optimizer_options(p)
     _add_plant_option(p, wind=True)
+    add_wind_profile_options(p)
     p.set_defaults(func=_cmd_optimize)
 
 
@@ -493,4 +519,5 @@ def _register_table1(sub: argparse._SubParsersAction) -> None:
         workers_help="local Dask workers (2)",
     )
     _add_optimizer_options(p)
+    add_wind_profile_options(p)
     p.set_defaults(func=_cmd_table1)

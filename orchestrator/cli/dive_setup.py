@@ -186,11 +186,14 @@ def dive_definition(
     }
 
 
-def plant_changes(params: object, wind_nominal: float) -> dict[str, float]:
+def plant_changes(
+    params: object, wind_nominal: float, wind_profile: object | None = None
+) -> dict[str, float]:
     """The plant parameters of a dive that differ from the FMUs' defaults, by their scenario
-    keys (``units.kite.parameters.mass``)."""
+    keys (``units.kite.parameters.mass``); with a non-constant ``wind_profile``
+    (:class:`~orchestrator.kite.wind_profile.WindProfile`) its wind-unit parameters too."""
     from orchestrator.kite.model import KiteParameters
-    from orchestrator.kite.parameters import real_start
+    from orchestrator.kite.parameters import real_start, start_value
     from orchestrator.kite.scenario_parameters import (
         NOMINAL_WIND_SOURCE,
         kite_parameter_keys,
@@ -205,6 +208,10 @@ def plant_changes(params: object, wind_nominal: float) -> dict[str, float]:
     }
     if wind_nominal != real_start(*NOMINAL_WIND_SOURCE):
         changed[scenario_parameter_key(*NOMINAL_WIND_SOURCE)] = float(wind_nominal)
+    if wind_profile is not None and not wind_profile.is_constant:  # type: ignore[attr-defined]
+        for variable, value in wind_profile.fmu_parameters().items():  # type: ignore[attr-defined]
+            if value != start_value("DrydenWind", variable):
+                changed[scenario_parameter_key("DrydenWind", variable)] = float(value)
     return changed
 
 

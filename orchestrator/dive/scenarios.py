@@ -13,13 +13,17 @@ of a dive's run folder, :func:`dive_source_dict`) states:
 - the kite's and winch's parameters where the plant FMUs read them,
   ``[units.kite.parameters]`` and ``[units.winch.parameters]``
   (:mod:`orchestrator.kite.scenario_parameters`), the nominal wind W_n as
-  ``units.wind.parameters.wind_nominal`` and r̄ as ``units.winch.parameters.length_start``;
+  ``units.wind.parameters.wind_nominal`` (with its height profile, if any, as the wind
+  unit's ``wind_profile``, ``reference_height``, ``roughness_length``, ``shear_exponent``)
+  and r̄ as ``units.winch.parameters.length_start``;
 - Ω and θ̄ in the reference's options, α∘ and r̲ in the monitor's.
 
 :func:`complete_dive_scenario` derives the rest before the dive runs (:data:`DERIVED`):
 the controller's model parameters (the plant's), the start state (θ̄, θ̇_ref(θ̄),
 ṙ_ref(θ̄), the α0 of :func:`~orchestrator.dive.control.quasi_steady_alpha0` for these
-parameters, W_n, r̄ and the controller's polar) and the monitor's W_n. A derived key that
+parameters, W_n at the start height r̄ cos θ̄, r̄ and the controller's polar) and the
+monitor's W_n (the same start-height value: under shear the monitor's σ is normalised by
+the wind where the dive starts, not by the wind at the kite). A derived key that
 the scenario states itself is kept (a deliberate perturbed start, or a controller whose
 model differs from the plant) and named in a note when it differs from the derived value.
 ``kitecosim dive``, ``run`` and ``campaign`` complete every dive scenario
@@ -48,15 +52,19 @@ from orchestrator.dive.control import (
     quasi_steady_alpha0,
 )
 from orchestrator.dive.outcome import dive_outcome
-from orchestrator.errors import ScenarioError, UnitError
+from orchestrator.errors import DiveSetupError, ScenarioError, UnitError
 from orchestrator.kite.aero.polar import DEFAULT_POLAR
 from orchestrator.kite.model import PARAMETER_SOURCES, KiteParameters
 from orchestrator.kite.parameters import real_start
 from orchestrator.kite.scenario_parameters import (
+    NOMINAL_WIND_SOURCE,
     PLANT_COMPONENTS,
     kite_parameters_from_units,
     nominal_wind_from_units,
+    scenario_parameter_key,
+    wind_profile_from_units,
 )
+from orchestrator.kite.wind_profile import WindProfile, kite_height
 from orchestrator.paths import REPO_ROOT
 
 SYSTEM = REPO_ROOT / "systems" / "kite_plant"
@@ -171,6 +179,7 @@ def dive_source_dict(
     controller: dict[str, float] | None = None,
     params: KiteParameters | None = None,
     wind_nominal: float | None = None,
+    wind_profile: WindProfile | None = None,
 ) -> dict:
     """The dive as a scenario document that states each fact once (the form of
     ``scenarios/dive.toml``; SI except *_deg keys). :func:`complete_dive_scenario`
@@ -194,10 +203,22 @@ def dive_source_dict(
         The kite and winch (default: the FMUs' defaults).
     wind_nominal : float, optional
         W_n [m/s] (default: the DrydenWind FMU's).
+    wind_profile : WindProfile, optional
+        W_n(z) instead of ``wind_nominal`` (not both): its DrydenWind parameters are
+        stated; a constant profile states ``wind_nominal`` only, as without one.
     """
     params = KiteParameters() if params is None else params
-    if wind_nominal is None:
-        wind_nominal = real_start("DrydenWind", "wind_nominal")
+    if wind_profile is not None and wind_nominal is not None:
+        raise DiveSetupError("give wind_nominal or wind_profile, not both")
+    wind_table: dict[str, float | int] = {}
+    if wind_profile is not None and not wind_profile.is_constant:
+        wind_table.update(wind_profile.fmu_parameters())
+    elif wind_profile is not None:
+        wind_table["wind_nominal"] = float(wind_profile.reference_speed)
+    else:
+        wind_table["wind_nominal"] = float(
+            real_start("DrydenWind", "wind_nominal") if wind_nominal is None else wind_nominal
+        )
     plant = _plant_parameters(params)
     paper = {
         "gamma_theta_degps": reference.gamma_theta / DEG,
@@ -223,7 +244,7 @@ def dive_source_dict(
             # t = 0, before the controller acts)
             "wind": {
                 "parameters": {
-                    "wind_nominal": float(wind_nominal),
+                    **wind_table,
                     "intensity_factor": intensity_factor,
                     "initial_state": 1,
                 }
@@ -293,13 +314,16 @@ class DiveSetup:
     params : KiteParameters
         The kite and winch the scenario states.
     wind_nominal : float
-        W_n [m/s].
+        W_n [m/s] at the kite's start height ``r̄ cos θ̄`` (the wind its start state and
+        the monitor's σ use; ``wind_profile`` gives it at any height).
     reference : Reference
         Ω and θ̄ of the reference's options.
     alpha_crit : float
         α∘ [rad] of the monitor's options.
     notes : tuple of str
         Derived keys the scenario states with other values, and recorded signals added.
+    wind_profile : WindProfile
+        W_n(z) the wind unit's parameters state (constant by default).
     """
 
     document: dict
@@ -308,6 +332,7 @@ class DiveSetup:
     reference: Reference
     alpha_crit: float
     notes: tuple[str, ...]
+    wind_profile: WindProfile = WindProfile()
 
 
 def _options(doc: dict, unit: str, file: str) -> dict:
@@ -344,6 +369,17 @@ def _polar_file(options: dict, file: str, base: Path) -> Path:
     return polar.resolve()
 
 
+def _start_wind(profile: WindProfile, height: float, units: dict, file: str) -> float:
+    """W_n [m/s] at the start height; a constant wind must be > 0 (the monitor divides)."""
+    if profile.is_constant:
+        return nominal_wind_from_units(units, file)
+    wind = float(profile.speed(height))
+    if not wind > 0.0:
+        key = scenario_parameter_key(*NOMINAL_WIND_SOURCE)
+        raise ScenarioError(file, key, f"W_n at the start height {height:g} m is {wind!r}")
+    return wind
+
+
 def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
     """Derive a dive scenario's controller model, start state and monitor W_n from what it
     states (see the module docstring); a copy, ``doc`` is not changed.
@@ -366,7 +402,7 @@ def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
     out = copy.deepcopy(doc)
     units = out.setdefault("units", {})
     params = kite_parameters_from_units(units, file)
-    wind = nominal_wind_from_units(units, file)
+    profile = wind_profile_from_units(units, file)
     reference = _configured(DiveReference, "reference", _options(out, "reference", file), file)
     monitor = _configured(RobustnessMonitor, "monitor", _options(out, "monitor", file), file)
     controller = _options(out, "controller", file)
@@ -377,6 +413,8 @@ def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
     start_length = winch.get("length_start", real_start("WinchMotor", "length_start"))
     start_length = float(start_length)  # type: ignore[arg-type]
     dtheta0, _, dr0, _ = ref.evaluate(ref.theta_start)
+    # W_n where the dive starts (the constant profile's float itself: as before)
+    wind = _start_wind(profile, kite_height(ref.theta_start, start_length), units, file)
     alpha0 = quasi_steady_alpha0(ref, start_length, wind, polar, params)
     derived: list[tuple[str, dict, str, float]] = [
         ("units.kite.parameters", kite, "theta_start", ref.theta_start),
@@ -410,7 +448,7 @@ def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
             record["signals"] = [*signals, *added]
             notes.append(f"record.signals: added {', '.join(added)} (the dive's metrics read them)")
     alpha_crit = monitor.parameter("alpha_crit")  # type: ignore[attr-defined]
-    return DiveSetup(out, params, wind, ref, alpha_crit, tuple(notes))
+    return DiveSetup(out, params, wind, ref, alpha_crit, tuple(notes), profile)
 
 
 def dive_metrics(result: object) -> dict[str, float | str]:

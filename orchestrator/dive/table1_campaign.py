@@ -30,6 +30,7 @@ from orchestrator.dive.robustness import (
     robustness_job,
 )
 from orchestrator.dive.scenarios import dive_metrics, dive_scenario, dive_scenario_dict
+from orchestrator.kite.wind_profile import WindProfile
 
 #: closed-loop columns added per row (without turbulence)
 CLOSED_LOOP = (
@@ -48,8 +49,10 @@ def claim_row_stores(
     runs: int = 20,
     master_seed: int = 0,
     force_new: bool = False,
+    wind_profile: WindProfile | None = None,
 ) -> None:
-    """Check (or write) the job of every optimised row's store under ``out/campaigns/``.
+    """Check (or write) the job of every optimised row's store under ``out/campaigns/``
+    (the dives under ``wind_profile``, W_n(z); default the constant wind).
 
     Raises
     ------
@@ -63,7 +66,7 @@ def claim_row_stores(
         if isinstance(outcome, OptimizerResult):
             ac = row.alpha_crit_deg  # type: ignore[attr-defined]
             reference = Reference.from_paper_units(outcome.to_json_dict())
-            doc = dive_scenario_dict(reference, ac * DEG)
+            doc = dive_scenario_dict(reference, ac * DEG, wind_profile=wind_profile)
             job = robustness_job(doc, runs, MAX_FAILURES, master_seed)
             claim_store(_row_folder(out, row), job, force_new)
 
@@ -78,8 +81,10 @@ def campaign_columns(
     scheduler: str | None = None,
     progress: bool | None = None,
     force_new: bool = False,
+    wind_profile: WindProfile | None = None,
 ) -> pd.DataFrame:
-    """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`.
+    """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`,
+    the dives flown under ``wind_profile`` (W_n(z) of the wind unit; default constant).
 
     Returns one record per row: ``alpha_crit_deg, sigma_ref_deg``, ``closed_loop_<key>``
     for the keys of :data:`CLOSED_LOOP`, ``closed_loop_status``, ``mu_dagger_pct``,
@@ -94,7 +99,7 @@ def campaign_columns(
     """
     from orchestrator.dive.optimizer import OptimizerResult
 
-    claim_row_stores(solved, out, runs, master_seed, force_new)  # before the first run
+    claim_row_stores(solved, out, runs, master_seed, force_new, wind_profile)  # before any run
     client = start_client(workers, scheduler)
     records = []
     try:
@@ -113,13 +118,14 @@ def campaign_columns(
                 )
             else:
                 reference = Reference.from_paper_units(outcome.to_json_dict())
-                with Master(dive_scenario(reference, ac * DEG)) as master:
+                scenario = dive_scenario(reference, ac * DEG, wind_profile=wind_profile)
+                with Master(scenario) as master:
                     result = master.run(progress=False)
                 metrics = dive_metrics(result)
                 rec.update({f"closed_loop_{k}": metrics[k] for k in CLOSED_LOOP})
                 rec["closed_loop_status"] = result.status
                 search = admissible_turbulence(
-                    dive_scenario_dict(reference, ac * DEG),
+                    dive_scenario_dict(reference, ac * DEG, wind_profile=wind_profile),
                     _row_folder(out, row),
                     runs=runs,
                     max_failures=MAX_FAILURES,

@@ -24,9 +24,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from orchestrator.errors import KiteModelError, ScenarioError
+from orchestrator.errors import KiteModelError, ScenarioError, WindProfileError
 from orchestrator.kite.model import PARAMETER_SOURCES, KiteParameters
 from orchestrator.kite.parameters import real_start
+from orchestrator.kite.wind_profile import PROFILE_KINDS, WIND_PROFILE_SOURCES, WindProfile
 
 __all__ = [
     "NOMINAL_WIND_SOURCE",
@@ -34,6 +35,7 @@ __all__ = [
     "kite_parameter_keys",
     "kite_parameters_from_units",
     "nominal_wind_from_units",
+    "wind_profile_from_units",
     "scenario_parameter_key",
 ]
 
@@ -126,3 +128,37 @@ def nominal_wind_from_units(units: Mapping[str, object] | None, file: str = "<sc
         key = scenario_parameter_key(*NOMINAL_WIND_SOURCE)
         raise ScenarioError(file, key, f"must be > 0, got {value!r}")
     return value
+
+
+def wind_profile_from_units(
+    units: Mapping[str, object] | None, file: str = "<scenario>"
+) -> WindProfile:
+    """The nominal wind's height profile W_n(z) a scenario states: the DrydenWind
+    parameters of :data:`~orchestrator.kite.wind_profile.WIND_PROFILE_SOURCES`
+    (``units.wind.parameters.wind_profile`` 0/1/2, ``reference_height``,
+    ``roughness_length``, ``shear_exponent`` and ``wind_nominal``), the FMU's default
+    where the scenario states none (the constant 10 m/s).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key of a value that is not a finite number, a ``wind_profile`` that
+        is not 0, 1 or 2, or a profile the values cannot build (z0 >= z_ref, ...).
+    """
+    fields: dict[str, object] = {}
+    for field, variable in WIND_PROFILE_SOURCES.items():
+        value = _stated(units, "DrydenWind", variable, file)
+        if value is None:
+            continue
+        if field == "kind":
+            if value not in (0.0, 1.0, 2.0):
+                key = scenario_parameter_key("DrydenWind", variable)
+                raise ScenarioError(file, key, f"must be 0, 1 or 2, got {value!r}")
+            fields[field] = PROFILE_KINDS[int(value)]
+        else:
+            fields[field] = value
+    try:
+        return WindProfile(**fields)  # type: ignore[arg-type]
+    except WindProfileError as exc:
+        key = scenario_parameter_key("DrydenWind", WIND_PROFILE_SOURCES[exc.name])
+        raise ScenarioError(file, key, f"{exc.value!r}: {exc.reason}") from exc

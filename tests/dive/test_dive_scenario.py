@@ -42,7 +42,9 @@ from orchestrator.kite.scenario_parameters import (
     kite_parameter_keys,
     kite_parameters_from_units,
     nominal_wind_from_units,
+    wind_profile_from_units,
 )
+from orchestrator.kite.wind_profile import WindProfile
 from orchestrator.paths import REPO_ROOT
 
 DIVE_TOML = REPO_ROOT / "scenarios" / "dive.toml"
@@ -300,3 +302,64 @@ def test_a_maneuver_that_did_not_complete_has_no_cycle_power(status: str, end_co
     assert dive_outcome(run).flags  # still told
     records = pd.DataFrame([metrics, dive_metrics(fake_dive())])
     assert records["P_cyc_kW"].mean() == pytest.approx(650.0 / 150.0, rel=1e-12)
+
+
+# ------------------------------------------------------------ under wind shear
+
+
+START_HEIGHT = 500.0 * math.cos(REFERENCE.theta_start)
+LOG = WindProfile(kind="log", roughness_length=0.1).scaled_to(START_HEIGHT, 10.0)
+
+
+def test_a_profile_is_stated_as_the_wind_units_parameters_and_read_back() -> None:
+    source = dive_source_dict(REFERENCE, -2 * DEG, wind_profile=LOG)
+    stated = source["units"]["wind"]["parameters"]
+    assert {k: stated[k] for k in LOG.fmu_parameters()} == LOG.fmu_parameters()
+    assert wind_profile_from_units(source["units"]) == LOG
+    constant = dive_source_dict(REFERENCE, -2 * DEG, wind_profile=WindProfile.constant(10.0))
+    assert constant == dive_source_dict(REFERENCE, -2 * DEG)  # the constant: as before
+
+
+def test_a_sheared_dive_starts_in_the_wind_at_its_start_height() -> None:
+    setup = complete_dive_scenario(dive_source_dict(REFERENCE, -2 * DEG, wind_profile=LOG))
+    assert setup.wind_profile == LOG
+    assert setup.wind_nominal == LOG.speed(START_HEIGHT)  # 10 m/s to rounding
+    assert setup.wind_nominal == pytest.approx(10.0, rel=1e-15)
+    doc = setup.document
+    assert _get(doc, "python_units.monitor.options.wind_nominal") == setup.wind_nominal
+    alpha0 = quasi_steady_alpha0(
+        REFERENCE, 500.0, setup.wind_nominal, DEFAULT_POLAR, KiteParameters()
+    )
+    assert _get(doc, "units.kite.parameters.alpha0_start") == alpha0
+
+
+@pytest.mark.parametrize(
+    ("wind", "key"),
+    [
+        ({"wind_profile": 3}, "units.wind.parameters.wind_profile"),
+        ({"wind_profile": 1, "roughness_length": 12.0}, "units.wind.parameters.reference_height"),
+        ({"wind_profile": 2, "shear_exponent": -1.0}, "units.wind.parameters.shear_exponent"),
+    ],
+)
+def test_a_bad_profile_parameter_is_named_by_its_key(wind: dict, key: str) -> None:
+    with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+        wind_profile_from_units({"wind": {"parameters": wind}})
+
+
+def test_a_sheared_dive_flies_in_the_fmus_mean_wind(fmu_paths: dict[str, Path]) -> None:
+    """Without turbulence the wind unit's W_n(h) is the Python profile at the kite's height
+    (held per 0.01 s sample: the height of the step before), and the tether is reeled in."""
+    doc = dive_scenario_dict(REFERENCE, -2 * DEG, wind_profile=LOG)
+    doc["record"]["signals"] += ["wind.wind_x", "wind.wind_mean"]
+    with Master(parse_scenario(doc)) as master:
+        result = master.run(progress=False)
+    assert result.status == "completed", result.reason
+    data = result.data
+    # row 0 is the wind unit's initialisation, at its start altitude (171 m, not yet the
+    # kite's 171.01 m); each later sample reads the kite's height of the step before
+    assert data["wind.wind_mean"].iloc[0] == LOG.speed(171.0)
+    assert data["wind.wind_mean"].iloc[1] == LOG.speed(data["kite.z"].iloc[0])
+    np.testing.assert_array_equal(data["wind.wind_x"], data["wind.wind_mean"])  # μ = 0
+    # sampled at the height of the previous step; the kite moves < 0.1 m per step
+    expected = LOG.speed(np.maximum(data["kite.z"].to_numpy(), 10.0))
+    np.testing.assert_allclose(data["wind.wind_mean"], expected, rtol=1e-3)
