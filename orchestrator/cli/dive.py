@@ -19,6 +19,7 @@ from orchestrator.cli.dive_setup import (
     print_dive_metrics,
     reference_for,
 )
+from orchestrator.cli.wind_options import add_wind_profile_options, wind_profile_from_args
 from orchestrator.errors import KitecosimError, UsageError
 
 
@@ -153,6 +154,17 @@ def _exported_status(folder: Path) -> str:
     return str(json.loads((folder / SUMMARY_FILE).read_text()).get("status"))
 
 
+def _wind_profile(args: argparse.Namespace) -> object:
+    """W_n(z) of the ``--wind-profile`` options, W_n the DrydenWind default (10 m/s) at the
+    reference height or ``--wind-height``; ``start`` is r̄ cos θ̄ of the optimiser."""
+    from orchestrator.dive.optimizer import PassivePhaseSpec
+    from orchestrator.kite.parameters import real_start
+
+    spec = PassivePhaseSpec()
+    start = spec.tether_start * math.cos(spec.theta_start)
+    return wind_profile_from_args(args, real_start("DrydenWind", "wind_nominal"), start)
+
+
 def _cmd_robustness(args: argparse.Namespace) -> int:
     from orchestrator.dive.block_fmus import ensure_fmus
     from orchestrator.dive.robustness import MAX_FAILURES, admissible_turbulence
@@ -162,12 +174,14 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     if not 1 <= args.mu_max_pct <= 100:
         problem = f"--mu-max-pct {args.mu_max_pct} must be within [1, 100]"
         raise UsageError("--mu-max-pct", problem, args.mu_max_pct)
+    profile = _wind_profile(args)
     ensure_fmus()
     scale = 1.0 if args.reel_speed_scale is None else args.reel_speed_scale
     reference, optimised = reference_for(
-        args.alpha_crit_deg, args.sigma_ref_deg, args.reference, scale
+        args.alpha_crit_deg, args.sigma_ref_deg, args.reference, scale, wind_profile=profile
     )
-    doc = dive_scenario_dict(reference, math.radians(optimised["alpha_crit_deg"]))
+    alpha_crit = math.radians(optimised["alpha_crit_deg"])
+    doc = dive_scenario_dict(reference, alpha_crit, wind_profile=profile)
     out = Path(args.out)
     result = admissible_turbulence(
         doc,
@@ -305,6 +319,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mu-max-pct", type=int, default=30, help="highest level [%%] (default 30)")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     add_store_options(p, {"default": "results/robustness", "help": "store and output folder"})
+    add_wind_profile_options(p)
     p.set_defaults(func=_cmd_robustness)
 
     p = sub.add_parser("figure", help="paper figures 6 (one turbulent dive) and 7 (paths)")

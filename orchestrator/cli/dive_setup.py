@@ -43,7 +43,7 @@ def reference_for(
     reference_json: str | None,
     reel_speed_scale: float = 1.0,
     params: object | None = None,
-    wind_nominal: float | None = None,
+    wind_profile: object | None = None,
 ) -> tuple[object, dict[str, float]]:
     """The eq. (10) reference of a row: from an ``optimize --json`` file or solved now.
 
@@ -61,8 +61,8 @@ def reference_for(
     params : KiteParameters, optional
         The kite and winch the optimiser plans for (default: the FMUs' defaults); a
         reference file is flown as it is.
-    wind_nominal : float, optional
-        W_n [m/s] the optimiser plans for (default: the spec's, 10).
+    wind_profile : WindProfile, optional
+        W_n(z) the optimiser plans for (default: the spec's constant 10 m/s).
 
     Returns
     -------
@@ -81,14 +81,16 @@ def reference_for(
         )
     if reference_json:
         values = _reference_file(
-            Path(reference_json), alpha_crit_deg, sigma_ref_deg, params, wind_nominal
+            Path(reference_json), alpha_crit_deg, sigma_ref_deg, params, wind_profile
         )
     else:
         from orchestrator.dive.optimizer import PassivePhaseSpec, optimize
 
         alpha = DEFAULT_ROW_DEG[0] if alpha_crit_deg is None else alpha_crit_deg
         sigma = DEFAULT_ROW_DEG[1] if sigma_ref_deg is None else sigma_ref_deg
-        spec = PassivePhaseSpec(**({} if wind_nominal is None else {"nominal_wind": wind_nominal}))
+        spec = PassivePhaseSpec()
+        if wind_profile is not None:
+            spec = spec.with_wind_profile(wind_profile)  # type: ignore[arg-type]
         values = optimize(
             math.radians(alpha),
             math.radians(sigma),
@@ -103,15 +105,14 @@ def _reference_file(
     alpha_crit_deg: float | None,
     sigma_ref_deg: float | None,
     params: object | None,
-    wind_nominal: float | None,
+    wind_profile: object | None,
 ) -> dict[str, object]:
     """The values of an ``optimize --json`` file, its row completed by the options (which
     must not contradict it), checked against the plant the dive flies: the file's
     ``plant`` (the parameters it was optimised for that differ from the defaults; none in
     a file of the default kite) must be the dive's."""
     from orchestrator.kite.model import KiteParameters
-    from orchestrator.kite.parameters import real_start
-    from orchestrator.kite.scenario_parameters import NOMINAL_WIND_SOURCE
+    from orchestrator.kite.wind_profile import WindProfile
 
     try:
         values = json.loads(path.read_text())
@@ -141,9 +142,11 @@ def _reference_file(
         if values[key] is None:
             values[key] = default
     planned = values.get("plant") or {}
+    profile = WindProfile() if wind_profile is None else wind_profile
     flown = plant_changes(
         KiteParameters() if params is None else params,
-        real_start(*NOMINAL_WIND_SOURCE) if wind_nominal is None else wind_nominal,
+        profile.reference_speed,  # type: ignore[attr-defined]
+        profile,
     )
     if planned != flown:
         raise UsageError(
@@ -289,7 +292,7 @@ def prepare_dive(
     )
     from orchestrator.kite.scenario_parameters import (
         kite_parameters_from_units,
-        nominal_wind_from_units,
+        wind_profile_from_units,
     )
 
     overrides = dict(overrides or {})
@@ -312,17 +315,17 @@ def prepare_dive(
     where = str(path) if path else "--set"
     stated = source if source is not None else apply_overrides({}, overrides, where)
     params = kite_parameters_from_units(stated.get("units"), where)
-    wind = nominal_wind_from_units(stated.get("units"), where)
+    profile = wind_profile_from_units(stated.get("units"), where)
     optimised: dict[str, float] | None = None
     origin = str(path)
     row_given = any(v is not None for v in (alpha_crit_deg, sigma_ref_deg, reference_json))
     if source is None or row_given:
         scale = 1.0 if reel_speed_scale is None else reel_speed_scale
         reference, optimised = reference_for(
-            alpha_crit_deg, sigma_ref_deg, reference_json, scale, params, wind
+            alpha_crit_deg, sigma_ref_deg, reference_json, scale, params, profile
         )
         alpha_crit = math.radians(float(optimised["alpha_crit_deg"]))
-        built = dive_source_dict(reference, alpha_crit, params=params, wind_nominal=wind)
+        built = dive_source_dict(reference, alpha_crit, params=params, wind_profile=profile)
         origin = reference_json or "optimiser"
         if source is None:
             source = apply_overrides(built, overrides, where)
@@ -368,7 +371,11 @@ def setup_definition(setup: object, origin: str, sigma_ref_deg: float | None = N
         int(document.get("run", {}).get("seed", 0)),
         setup.reference.reel_speed_scale,  # type: ignore[attr-defined]
         origin,
-        plant_changes(setup.params, setup.wind_nominal),  # type: ignore[attr-defined]
+        plant_changes(
+            setup.params,  # type: ignore[attr-defined]
+            setup.wind_profile.reference_speed,  # type: ignore[attr-defined]
+            setup.wind_profile,  # type: ignore[attr-defined]
+        ),
     )
 
 

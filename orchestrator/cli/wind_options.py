@@ -12,9 +12,12 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import TYPE_CHECKING
 
 from orchestrator.errors import UsageError, WindProfileError
-from orchestrator.kite.wind_profile import PROFILE_KINDS, WindProfile
+
+if TYPE_CHECKING:
+    from orchestrator.kite.wind_profile import WindProfile
 
 __all__ = ["add_wind_profile_options", "wind_profile_from_args"]
 
@@ -32,7 +35,8 @@ def add_wind_profile_options(p: argparse.ArgumentParser) -> None:
     """Add ``--wind-profile``, ``--roughness-length``, ``--shear-exponent``,
     ``--reference-height`` and ``--wind-height`` to ``p``."""
     g = p.add_argument_group("wind shear (W_n(z); default: constant)")
-    g.add_argument("--wind-profile", choices=PROFILE_KINDS, default="constant")
+    # the kinds are checked by WindProfile (not imported here: casadi at every start)
+    g.add_argument("--wind-profile", default="constant", metavar="constant|log|power")
     g.add_argument("--roughness-length", type=float, metavar="M", help="z0 [m] (log; 0.1)")
     g.add_argument("--shear-exponent", type=float, metavar="A", help="a (power law; 1/7)")
     g.add_argument(
@@ -69,6 +73,8 @@ def wind_profile_from_args(
     UsageError
         An option of another kind, a value the profile refuses, a bad ``--wind-height``.
     """
+    from orchestrator.kite.wind_profile import WindProfile
+
     kind = args.wind_profile
     fields: dict[str, float] = {}
     for field, option in _OPTIONS.items():

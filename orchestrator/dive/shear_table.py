@@ -2,8 +2,9 @@
 
 The log profile has the roughness length z0 (0.1 m) and is scaled so that W_n at the
 passive phase's start height r̄ cos θ̄ = 500 m · cos 70° = 171.0 m is the constant case's
-10 m/s (W_n(10 m) = 6.19 m/s): the kite starts in the same wind, and meets less of it as it
-descends. Every Table 1 row is optimised under both winds (the optimiser columns), and
+10 m/s (W_n(10 m) = 6.19 m/s): the kite starts in the same wind, and meets more of it as it
+climbs over the zenith (θ = 0 at z = r ≈ 420–500 m, W_n ≈ 11.2–11.5 m/s) and less if it
+ends low. Every Table 1 row is optimised under both winds (the optimiser columns), and
 the Monte-Carlo search of μ† (:mod:`orchestrator.dive.table1_campaign`) flies each row's
 own optimum under its own wind, for the rows asked.
 

@@ -63,13 +63,19 @@ def test_flat_power_law_option_gives_the_constant_optimum() -> None:
         (["--wind-profile", "power", "--shear-exponent", "-1"], "--shear-exponent -1.0: must"),
         (["--wind-profile", "power", "--wind-height", "x"], "--wind-height 'x': must be"),
         (["--wind-height", "start"], "--wind-height 'start': needs --wind-profile"),
-        (["--wind-profile", "linear"], "--wind-profile"),
+        (["--wind-profile", "linear"], "--wind-profile 'linear': must be one of constant, log"),
     ],
 )
 def test_bad_wind_options_are_one_line_and_exit_2(args: list[str], message: str) -> None:
     out = run_cli("optimize", *ROW, *args)
     assert out.returncode == 2
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
-    assert message in lines[-1]
-    if args[:2] != ["--wind-profile", "linear"]:  # argparse's own usage line precedes it
-        assert len(lines) == 1
+    assert len(lines) == 1 and message in lines[0]
+
+
+@pytest.mark.parametrize("verb", ["equilibria", "maps", "table1", "robustness"])
+def test_every_verb_with_the_options_refuses_a_bad_profile(verb: str) -> None:
+    out = run_cli(verb, "--wind-profile", "log", "--roughness-length", "0")
+    assert out.returncode == 2
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "--roughness-length 0.0: must be finite and > 0" in lines[0]
