@@ -208,12 +208,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     frame.to_csv(out / "shear_table.csv", index=False, float_format="%.6g")
     note = (
-        f"μ† from {args.runs} maneuvers per level, at most {MAX_FAILURES} failure(s) "
-        f"(seed {args.seed}); "
-        f"{len(mu_rows or [])} of {len(frame)} rows searched; "
-        f"{time.perf_counter() - started:.0f} s. Regenerate: `python -m "
-        f"orchestrator.dive.shear_table --out {args.out} --runs {args.runs} "
-        f"--mu-rows {args.mu_rows}`."
+        f"μ† from {args.runs} maneuvers per level, at most {MAX_FAILURES} failure(s), levels "
+        f"up to {args.mu_max_pct} % (seed {args.seed}); {len(mu_rows or [])} of {len(frame)} "
+        f"rows searched; {time.perf_counter() - started:.0f} s (runs already in the stores "
+        f"under --out are not rerun). Regenerate: `python -m orchestrator.dive.shear_table "
+        f"--out DIR --runs {args.runs} --mu-rows {args.mu_rows} --mu-max-pct {args.mu_max_pct}`."
     )
     text = shear_markdown(frame, profile, note)
     (out / "shear_table.md").write_text(text, encoding="utf-8")
