@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 from orchestrator.cli.campaign import add_set_option, add_store_options, parse_overrides
+from orchestrator.cli.dive_setup import add_wind_source_option, wind_source_option
 from orchestrator.constants import DEG
 from orchestrator.errors import KitecosimError, UsageError
 
@@ -335,6 +336,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
         write_table1,
     )
 
+    wind_source_option(args.wind_source)
     spec = _spec(args)
     polar = _polar("--polar", args.polar) if args.polar is not None else None
     out = _out_dir("--out", args.out)
@@ -359,7 +361,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     if not args.optimizer_only:  # a row store of another job: refused before anything is written
         from orchestrator.dive.table1_campaign import claim_row_stores
 
-        claim_row_stores(solved, out, args.runs, args.seed, args.force_new)
+        claim_row_stores(solved, out, args.runs, args.seed, args.force_new, args.wind_source)
     frame = write_table1(out, solved)
     plot_table1(frame, out / "table1.png")
     if not args.optimizer_only:
@@ -374,6 +376,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             master_seed=args.seed,
             workers=args.workers,
             scheduler=args.scheduler,  # the row stores were claimed (and --force-new done) above
+            wind_source=args.wind_source,
         )
         plot_table1_campaign(full, out / "table1_campaign.png")
     print((out / "table1.md").read_text(encoding="utf-8"))
@@ -485,6 +488,7 @@ def _register_table1(sub: argparse._SubParsersAction) -> None:
         help="highest turbulence level searched [%%] (30)",
     )
     p.add_argument("--seed", type=int, default=0, help="master seed of the campaigns (0)")
+    add_wind_source_option(p, "true")
     add_store_options(
         p,
         {"default": "results/table1", "help": "output folder"},

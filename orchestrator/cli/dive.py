@@ -13,11 +13,14 @@ from pathlib import Path
 
 from orchestrator.cli.campaign import add_set_option, add_store_options, check_runs, parse_overrides
 from orchestrator.cli.dive_setup import (
+    WIND_SOURCE_KEY,
+    add_wind_source_option,
     describe_dive,
     finish_dive_result,
     prepare_dive,
     print_dive_metrics,
     reference_for,
+    wind_source_option,
 )
 from orchestrator.errors import KitecosimError, UsageError
 
@@ -120,6 +123,9 @@ def _cmd_dive(args: argparse.Namespace) -> int:
     export = Path(args.export) if args.export else None
     if export is not None and export.exists() and not export.is_dir():
         raise UsageError("--export", f"--export {export}: is a file, not a folder", export)
+    overrides = parse_overrides(args.set)
+    if args.wind_source is not None:
+        overrides[WIND_SOURCE_KEY] = wind_source_option(args.wind_source)
     metrics = run_dive(
         args.alpha_crit_deg,
         args.sigma_ref_deg,
@@ -132,7 +138,7 @@ def _cmd_dive(args: argparse.Namespace) -> int:
         args.quiet,
         export,
         args.scenario,
-        parse_overrides(args.set),
+        overrides,
     )
     if export is not None and _exported_status(export) == "error":
         return 1  # the exported system's run failed (told on stderr)
@@ -157,8 +163,10 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     from orchestrator.dive.block_fmus import ensure_fmus
     from orchestrator.dive.robustness import MAX_FAILURES, admissible_turbulence
     from orchestrator.dive.scenarios import dive_scenario_dict
+    from orchestrator.dive.wind_source import controller_options
 
     check_runs(args.runs)
+    controller = controller_options(wind_source_option(args.wind_source))
     if not 1 <= args.mu_max_pct <= 100:
         problem = f"--mu-max-pct {args.mu_max_pct} must be within [1, 100]"
         raise UsageError("--mu-max-pct", problem, args.mu_max_pct)
@@ -167,7 +175,9 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     reference, optimised = reference_for(
         args.alpha_crit_deg, args.sigma_ref_deg, args.reference, scale
     )
-    doc = dive_scenario_dict(reference, math.radians(optimised["alpha_crit_deg"]))
+    doc = dive_scenario_dict(
+        reference, math.radians(optimised["alpha_crit_deg"]), controller=controller
+    )
     out = Path(args.out)
     result = admissible_turbulence(
         doc,
@@ -286,6 +296,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "override a scenario key, e.g. units.kite.parameters.mass=10: the plant, the "
         "controller's model, the optimiser and the start state all take it (repeatable)",
     )
+    add_wind_source_option(p, None)
     p.add_argument("--out", default="results/dive", help="output folder")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plots")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -304,6 +315,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-failures", type=int, help="allowed failures (default 1)")
     p.add_argument("--mu-max-pct", type=int, default=30, help="highest level [%%] (default 30)")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    add_wind_source_option(p, "true")
     add_store_options(p, {"default": "results/robustness", "help": "store and output folder"})
     p.set_defaults(func=_cmd_robustness)
 

@@ -10,6 +10,7 @@ raises :class:`~orchestrator.errors.UsageError` naming it.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -21,6 +22,8 @@ __all__ = [
     "DEFAULT_ROW_DEG",
     "OMEGA_KEYS",
     "PreparedDive",
+    "WIND_SOURCE_KEY",
+    "add_wind_source_option",
     "check_mu",
     "describe_dive",
     "dive_definition",
@@ -30,6 +33,7 @@ __all__ = [
     "print_dive_metrics",
     "reference_for",
     "setup_definition",
+    "wind_source_option",
 ]
 
 #: the row of the main job and of every dive verb without options [deg]
@@ -154,6 +158,40 @@ def _reference_file(
             path,
         )
     return values
+
+
+#: the scenario key ``--wind-source`` sets
+WIND_SOURCE_KEY = "python_units.controller.options.wind_source"
+
+
+def add_wind_source_option(p: argparse.ArgumentParser, default: str | None) -> None:
+    """Add ``--wind-source SOURCE`` (checked by :func:`wind_source_option`) to a verb;
+    ``default`` None: the scenario's own (``true`` without one)."""
+    shown = default if default is not None else "true, or the scenario's own"
+    p.add_argument(
+        "--wind-source",
+        default=default,
+        metavar="SOURCE",
+        help="the wind the tracking controller reads: 'true' (the wind unit) or 'estimate' "
+        "(the wind estimator, fed by tether and winch signals only: docs/estimator.md); "
+        f"(default {shown})",
+    )
+
+
+def wind_source_option(value: str) -> str:
+    """``--wind-source``'s value, checked.
+
+    Raises
+    ------
+    UsageError
+        Naming the option and the value, if it is not one of the wind sources.
+    """
+    from orchestrator.dive.wind_source import wind_source_problem
+
+    problem = wind_source_problem(value)
+    if problem is not None:
+        raise UsageError("--wind-source", f"--wind-source {value}: {problem}", value)
+    return value
 
 
 def check_mu(mu_pct: float) -> None:

@@ -283,6 +283,10 @@ def _merge_evaluations(
             later = next((q for q in range(p + 1, len(actions)) if unit in actions[q][0]), None)
             if later is not None:
                 consumers = {u for a in actions[p + 1 : later] for u in a[0]}
+                if actions[later][2] is not None:
+                    # a loop takes its members' inputs before it evaluates their outputs:
+                    # what it reads must be fresh before its first residual
+                    consumers.update(actions[later][0])
                 if not any(reads(u, produced) for u in consumers):
                     actions[later][1].update(produced)
                     del actions[p]

@@ -1,4 +1,5 @@
-"""The dive's block FMUs: ``fmus/DiveReference.fmu``, ``DiveController.fmu``, ``DiveMonitor.fmu``.
+"""The dive's block FMUs: ``fmus/DiveReference.fmu``, ``DiveController.fmu``, ``DiveMonitor.fmu``
+and ``DiveEstimator.fmu``.
 
 Each is generated from its :class:`~orchestrator.cosim.function_block.FunctionBlock`
 (:mod:`orchestrator.dive.blocks`) by :func:`orchestrator.cosim.block_fmu.write_block_fmu`
@@ -6,12 +7,12 @@ into ``build/blocks/<Id>/`` and built with the plant FMUs by
 :mod:`orchestrator.kite.fmus` (CMake). Their FMU parameters are the blocks' parameters
 and their variables the blocks' inputs and outputs, by name.
 
-The controller's polar is its resource ``polar.csv``, a copy of the default polar
-(:data:`~orchestrator.kite.aero.polar.DEFAULT_POLAR`); ``models/dive_controller``
-reads it into the controller's table with the KitePlant's polar reader
+The controller's and the estimator's polar is their resource ``polar.csv``, a copy of
+the default polar (:data:`~orchestrator.kite.aero.polar.DEFAULT_POLAR`);
+``models/dive_controller`` reads it into their tables with the KitePlant's polar reader
 (``models/kite_plant/kite_plant_polar.c``).
 
-:func:`ensure_fmus` and :func:`build` (``kitecosim build``) cover all six FMUs: the
+:func:`ensure_fmus` and :func:`build` (``kitecosim build``) cover all seven FMUs: the
 sources are regenerated first (a file is rewritten only when its content changes), so
 the FMUs are stale exactly when a block, the glue or a model changed.
 """
@@ -23,6 +24,7 @@ from pathlib import Path
 
 from orchestrator.cosim.block_fmu import FmuSources, write_block_fmu
 from orchestrator.dive.blocks import controller_block, monitor_block, reference_block
+from orchestrator.dive.estimator import estimator_block
 from orchestrator.kite import fmus as kite_fmus
 from orchestrator.kite.aero.polar import DEFAULT_POLAR
 from orchestrator.kite.fmus import BUILD_DIR, FMU_DIR, MODELS_DIR
@@ -41,8 +43,9 @@ __all__ = [
 #: where the generated sources go (a build output)
 BLOCKS_DIR = REPO_ROOT / "build" / "blocks"
 #: the block FMUs, by model identifier
-BLOCKS = ("DiveReference", "DiveController", "DiveMonitor")
-#: the hand-written C of the controller's FMU: its polar loader and the plant's reader
+BLOCKS = ("DiveReference", "DiveController", "DiveMonitor", "DiveEstimator")
+#: the hand-written C of the controller's and the estimator's FMUs: their polar loaders
+#: and the plant's reader
 CONTROLLER_SOURCES = tuple(
     MODELS_DIR / name
     for name in (
@@ -59,6 +62,8 @@ CONTROLLER_SOURCES = tuple(
 START_TETHER_LENGTH = 500.0  # [m]
 START_WIND = 10.0  # [m/s]
 START_TENSION = 1000.0  # [N], a taut tether
+#: α0 [rad] of the estimator's start: with the start's tension its α lies in attached flow
+START_ESTIMATOR_ALPHA0 = -1.0
 
 
 def _start_values() -> dict[str, dict[str, float]]:
@@ -85,11 +90,27 @@ def _start_values() -> dict[str, dict[str, float]]:
         "theta": theta,
         "tether_length": START_TETHER_LENGTH,
     }
-    return {"DiveReference": {"theta": theta}, "DiveController": state, "DiveMonitor": monitor}
+    # the estimator's inputs at the same point: the plant's tension and θ̈ there
+    estimator = {
+        "theta": theta,
+        "dtheta": refs["dtheta_ref"],
+        "ddtheta": 0.0,
+        "tether_length": START_TETHER_LENGTH,
+        "reel_speed": refs["dr_ref"],
+        "reel_acceleration": 0.0,
+        "tension": START_TENSION,
+        "alpha0": START_ESTIMATOR_ALPHA0,
+    }
+    return {
+        "DiveReference": {"theta": theta},
+        "DiveController": state,
+        "DiveMonitor": monitor,
+        "DiveEstimator": estimator,
+    }
 
 
 def generate(out_dir: Path = BLOCKS_DIR) -> tuple[FmuSources, ...]:
-    """Write the sources of the three block FMUs into ``out_dir/<Id>/``.
+    """Write the sources of the four block FMUs into ``out_dir/<Id>/``.
 
     Returns
     -------
@@ -97,7 +118,7 @@ def generate(out_dir: Path = BLOCKS_DIR) -> tuple[FmuSources, ...]:
         What :mod:`orchestrator.kite.fmus` builds them from.
     """
     starts = _start_values()
-    controller = controller_block()
+    controller, estimator = controller_block(), estimator_block()
     return (
         write_block_fmu(
             reference_block(),
@@ -113,6 +134,13 @@ def generate(out_dir: Path = BLOCKS_DIR) -> tuple[FmuSources, ...]:
         ),
         write_block_fmu(
             monitor_block(), out_dir / "DiveMonitor", input_starts=starts["DiveMonitor"]
+        ),
+        write_block_fmu(
+            estimator,
+            out_dir / "DiveEstimator",
+            input_starts=starts["DiveEstimator"],
+            resources={estimator.tables[0].resource: DEFAULT_POLAR},
+            sources=CONTROLLER_SOURCES,
         ),
     )
 

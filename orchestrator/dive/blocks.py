@@ -41,7 +41,10 @@ __all__ = [
     "OUT_OF_POLAR",
     "controller_block",
     "default_polar_table",
+    "kite_block_parameters",
     "monitor_block",
+    "polar_segment",
+    "segment_coefficients",
     "polar_table",
     "reference_block",
 ]
@@ -136,7 +139,7 @@ CONTROLLER_OUTPUTS = (
 OUT_OF_POLAR = 1
 
 
-def _kite_parameters() -> tuple[BlockParameter, ...]:
+def kite_block_parameters() -> tuple[BlockParameter, ...]:
     """The plant's parameters the control law uses, with the plant FMUs' defaults and
     ranges (the controller's model of the kite is the plant's)."""
     out = []
@@ -226,6 +229,35 @@ def _hermite(t: ca.SX, h: ca.SX, y0: ca.SX, m0: ca.SX, y1: ca.SX, m1: ca.SX) -> 
     return value, slope
 
 
+def polar_segment(polar: ca.MX, n: int, alpha: ca.MX) -> ca.MX:
+    """The segment of the :func:`polar_table` ``polar`` (``n`` knots) that ``alpha`` [rad]
+    lies in: [k_i, k_i+1, C_l, m_l at both knots, C_d, m_d at both knots]."""
+    knots = polar[0:n]
+    i = ca.low(knots, alpha)
+    return ca.vertcat(
+        knots[i],
+        knots[i + 1],
+        polar[n + i],
+        polar[2 * n + i],
+        polar[n + i + 1],
+        polar[2 * n + i + 1],
+        polar[3 * n + i],
+        polar[4 * n + i],
+        polar[3 * n + i + 1],
+        polar[4 * n + i + 1],
+    )
+
+
+def segment_coefficients(alpha: ca.SX, seg: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """C_l, dC_l/dα, C_d, dC_d/dα [1/rad] at ``alpha`` [rad] on the polar segment ``seg``
+    of :func:`polar_segment`."""
+    h = seg[1] - seg[0]
+    t = (alpha - seg[0]) / h
+    cl, dcl = _hermite(t, h, seg[2], seg[3], seg[4], seg[5])
+    cd, dcd = _hermite(t, h, seg[6], seg[7], seg[8], seg[9])
+    return cl, dcl, cd, dcd
+
+
 def _control_law(n_gains: int) -> ca.Function:
     """``law(u, p, segment) -> y`` in SX: everything but the polar's segment search.
 
@@ -266,11 +298,7 @@ def _control_law(n_gains: int) -> ca.Function:
     )
     xs, ws = u[0:5], u[5:8]
     alpha = terms(xs, ws, ca.DM.zeros(5), p)[3]
-    k0, k1 = seg[0], seg[1]
-    h = k1 - k0
-    t = (alpha - k0) / h
-    cl, dcl = _hermite(t, h, seg[2], seg[3], seg[4], seg[5])
-    cd, dcd = _hermite(t, h, seg[6], seg[7], seg[8], seg[9])
+    cl, dcl, cd, dcd = segment_coefficients(alpha, seg)
     ddtheta_v, f_r, g, _ = terms(xs, ws, ca.vertcat(alpha, cl, dcl, cd, dcd), p)
     dtheta, dr = u[1], u[3]
     dtheta_ref, s_theta, dr_ref, s_r = u[8], u[9], u[10], u[11]
@@ -356,7 +384,7 @@ def controller_block(n_knots: int = 0) -> FunctionBlock:
     default = default_polar_table()
     n = n_knots or default.size // 5
     table = default if n * 5 == default.size else np.zeros(5 * n)
-    kite = _kite_parameters()
+    kite = kite_block_parameters()
     parameters = kite + _GAINS
     law = _control_law(len(_GAINS))
     u = ca.MX.sym("u", len(CONTROLLER_INPUTS))
@@ -369,21 +397,7 @@ def controller_block(n_knots: int = 0) -> FunctionBlock:
         "dive_model_alpha", [u_sx, p_sx], [law(u_sx, p_sx, ca.SX.zeros(10))[6]]
     )
     alpha = model_alpha(u, p)
-    knots = polar[0:n]
-    i = ca.low(knots, alpha)
-    segment = ca.vertcat(
-        knots[i],
-        knots[i + 1],
-        polar[n + i],
-        polar[2 * n + i],
-        polar[n + i + 1],
-        polar[2 * n + i + 1],
-        polar[3 * n + i],
-        polar[4 * n + i],
-        polar[3 * n + i + 1],
-        polar[4 * n + i + 1],
-    )
-    y = law(u, p, segment)
+    y = law(u, p, polar_segment(polar, n, alpha))
     inside = (alpha >= polar[0]) * (alpha <= polar[n - 1])
     status = ca.if_else(inside, 0.0, float(OUT_OF_POLAR))
     function = ca.Function("dive_controller", [u, p, polar], [ca.vertcat(y, status)])

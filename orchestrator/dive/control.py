@@ -71,6 +71,7 @@ from orchestrator.dive.blocks import (
     polar_table,
     reference_block,
 )
+from orchestrator.dive.wind_source import WIND_SOURCES, check_wind_source
 from orchestrator.errors import DiveSetupError, UnitError
 from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar
 from orchestrator.kite.model import KiteModel, KiteParameters
@@ -80,7 +81,9 @@ __all__ = [
     "Reference",
     "RobustnessMonitor",
     "TrackingController",
+    "polar_file_table",
     "quasi_steady_alpha0",
+    "take_polar_file",
 ]
 
 
@@ -186,6 +189,27 @@ def _file_version(path: str) -> tuple[str, int, int]:
     return path, stat.st_mtime_ns, stat.st_size
 
 
+def polar_file_table(polar_file: str) -> np.ndarray:
+    """The :func:`~orchestrator.dive.blocks.polar_table` of a polar file (read-only),
+    read once per version of the file."""
+    return _cached_polar_table(*_file_version(polar_file))
+
+
+def take_polar_file(options: dict[str, object], unit: str) -> str:
+    """Pop option ``polar_file`` (default: the KitePlant's polar) of unit ``unit``; its
+    resolved path.
+
+    Raises
+    ------
+    UnitError
+        If the file does not exist.
+    """
+    polar = options.pop("polar_file", str(DEFAULT_POLAR))
+    if not isinstance(polar, str) or not Path(polar).exists():
+        raise UnitError(unit, "configure", "error", 0.0, f"polar_file {polar!r} not found")
+    return str(Path(polar).resolve())
+
+
 class TrackingController(FunctionUnit):
     """Feedback-linearising tracking of (θ̇_ref, ṙ_ref); see the module docstring
     (:func:`~orchestrator.dive.blocks.controller_block`).
@@ -207,9 +231,8 @@ class TrackingController(FunctionUnit):
 
     def configure(self, options: dict[str, object]) -> None:
         o = dict(options)
-        polar = o.pop("polar_file", str(DEFAULT_POLAR))
-        if not isinstance(polar, str) or not Path(polar).exists():
-            raise UnitError(self.name, "configure", "error", 0.0, f"polar_file {polar!r} not found")
+        check_wind_source(o.pop("wind_source", WIND_SOURCES[0]), self.name)
+        polar = take_polar_file(o, self.name)
         super().configure(o)
         if not self.parameter("u_e_min") < self.parameter("u_e_max"):
             raise UnitError(
@@ -230,8 +253,8 @@ class TrackingController(FunctionUnit):
                 f"torque_constant = {self.parameter('torque_constant')} must be positive "
                 "(the motor voltage must act on the reel speed)",
             )
-        self.polar_file = str(Path(polar).resolve())
-        table = _cached_polar_table(*_file_version(self.polar_file))
+        self.polar_file = polar
+        table = polar_file_table(polar)
         self.use_block(controller_block(table.size // 5), [table])
 
     @property

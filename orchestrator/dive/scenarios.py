@@ -19,7 +19,10 @@ of a dive's run folder, :func:`dive_source_dict`) states:
 :func:`complete_dive_scenario` derives the rest before the dive runs (:data:`DERIVED`):
 the controller's model parameters (the plant's), the start state (θ̄, θ̇_ref(θ̄),
 ṙ_ref(θ̄), the α0 of :func:`~orchestrator.dive.control.quasi_steady_alpha0` for these
-parameters, W_n, r̄ and the controller's polar) and the monitor's W_n. A derived key that
+parameters, W_n, r̄ and the controller's polar) and the monitor's W_n; with the
+controller's ``wind_source = "estimate"`` (:mod:`orchestrator.dive.wind_source`) it wires
+the wind estimator in and derives its options (the plant's kite, the controller's
+polar). A derived key that
 the scenario states itself is kept (a deliberate perturbed start, or a controller whose
 model differs from the plant) and named in a note when it differs from the derived value.
 ``kitecosim dive``, ``run`` and ``campaign`` complete every dive scenario
@@ -47,7 +50,14 @@ from orchestrator.dive.control import (
     TrackingController,
     quasi_steady_alpha0,
 )
+from orchestrator.dive.estimator import BALANCE_PARAMETERS
 from orchestrator.dive.outcome import dive_outcome
+from orchestrator.dive.wind_source import (
+    ESTIMATOR,
+    WIND_SOURCES,
+    wind_source_problem,
+    wire_estimator,
+)
 from orchestrator.errors import ScenarioError, UnitError
 from orchestrator.kite.aero.polar import DEFAULT_POLAR
 from orchestrator.kite.model import PARAMETER_SOURCES, KiteParameters
@@ -344,6 +354,27 @@ def _polar_file(options: dict, file: str, base: Path) -> Path:
     return polar.resolve()
 
 
+def _wind_source(controller: dict, file: str) -> str:
+    """The controller's ``wind_source`` option (default ``"true"``), checked."""
+    value = controller.get("wind_source", WIND_SOURCES[0])
+    problem = wind_source_problem(value)
+    if problem is not None:
+        raise ScenarioError(file, "python_units.controller.options.wind_source", problem)
+    return str(value)
+
+
+def _estimator_derived(
+    estimator: dict, controller: dict, params: KiteParameters
+) -> list[tuple[str, dict, str, float]]:
+    """The estimator's derived options: its model of the kite is the plant's, and its
+    polar the controller's (stated the controller's way, so resolved the same)."""
+    if "polar_file" in controller:
+        estimator.setdefault("polar_file", controller["polar_file"])
+    values = kite_parameter_values(params)
+    where = f"python_units.{ESTIMATOR}.options"
+    return [(where, estimator, name, values[name]) for name in BALANCE_PARAMETERS]
+
+
 def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
     """Derive a dive scenario's controller model, start state and monitor W_n from what it
     states (see the module docstring); a copy, ``doc`` is not changed.
@@ -371,6 +402,13 @@ def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
     monitor = _configured(RobustnessMonitor, "monitor", _options(out, "monitor", file), file)
     controller = _options(out, "controller", file)
     polar = _polar_file(controller, file, path.parent if path else Path.cwd())
+    estimates = _wind_source(controller, file) == "estimate"
+    notes = []
+    if estimates and wire_estimator(out):
+        notes.append(
+            "python_units.controller.options.wind_source = 'estimate': the controller reads "
+            f"the wind of python_units.{ESTIMATOR}, fed by the kite's and the winch's signals"
+        )
     ref = reference.reference  # type: ignore[attr-defined]
     kite = units.setdefault("kite", {}).setdefault("parameters", {})
     winch = units.setdefault("winch", {}).setdefault("parameters", {})
@@ -390,7 +428,8 @@ def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
         ),
         ("python_units.monitor.options", _options(out, "monitor", file), "wind_nominal", wind),
     ]
-    notes = []
+    if estimates:
+        derived += _estimator_derived(_options(out, ESTIMATOR, file), controller, params)
     for where, table, key, value in derived:
         in_degrees = f"{key}_deg"
         if in_degrees in table and key not in table:

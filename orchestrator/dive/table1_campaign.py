@@ -30,6 +30,7 @@ from orchestrator.dive.robustness import (
     robustness_job,
 )
 from orchestrator.dive.scenarios import dive_metrics, dive_scenario, dive_scenario_dict
+from orchestrator.dive.wind_source import WIND_SOURCES, controller_options
 
 #: closed-loop columns added per row (without turbulence)
 CLOSED_LOOP = (
@@ -48,8 +49,10 @@ def claim_row_stores(
     runs: int = 20,
     master_seed: int = 0,
     force_new: bool = False,
+    wind_source: str = WIND_SOURCES[0],
 ) -> None:
-    """Check (or write) the job of every optimised row's store under ``out/campaigns/``.
+    """Check (or write) the job of every optimised row's store under ``out/campaigns/``
+    (the dives of ``wind_source``, :mod:`orchestrator.dive.wind_source`).
 
     Raises
     ------
@@ -63,7 +66,9 @@ def claim_row_stores(
         if isinstance(outcome, OptimizerResult):
             ac = row.alpha_crit_deg  # type: ignore[attr-defined]
             reference = Reference.from_paper_units(outcome.to_json_dict())
-            doc = dive_scenario_dict(reference, ac * DEG)
+            doc = dive_scenario_dict(
+                reference, ac * DEG, controller=controller_options(wind_source)
+            )
             job = robustness_job(doc, runs, MAX_FAILURES, master_seed)
             claim_store(_row_folder(out, row), job, force_new)
 
@@ -78,8 +83,10 @@ def campaign_columns(
     scheduler: str | None = None,
     progress: bool | None = None,
     force_new: bool = False,
+    wind_source: str = WIND_SOURCES[0],
 ) -> pd.DataFrame:
-    """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`.
+    """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`,
+    the controller reading the wind of ``wind_source`` (:mod:`orchestrator.dive.wind_source`).
 
     Returns one record per row: ``alpha_crit_deg, sigma_ref_deg``, ``closed_loop_<key>``
     for the keys of :data:`CLOSED_LOOP`, ``closed_loop_status``, ``mu_dagger_pct``,
@@ -94,7 +101,8 @@ def campaign_columns(
     """
     from orchestrator.dive.optimizer import OptimizerResult
 
-    claim_row_stores(solved, out, runs, master_seed, force_new)  # before the first run
+    claim_row_stores(solved, out, runs, master_seed, force_new, wind_source)  # before any run
+    controller = controller_options(wind_source)
     client = start_client(workers, scheduler)
     records = []
     try:
@@ -113,13 +121,13 @@ def campaign_columns(
                 )
             else:
                 reference = Reference.from_paper_units(outcome.to_json_dict())
-                with Master(dive_scenario(reference, ac * DEG)) as master:
+                with Master(dive_scenario(reference, ac * DEG, controller=controller)) as master:
                     result = master.run(progress=False)
                 metrics = dive_metrics(result)
                 rec.update({f"closed_loop_{k}": metrics[k] for k in CLOSED_LOOP})
                 rec["closed_loop_status"] = result.status
                 search = admissible_turbulence(
-                    dive_scenario_dict(reference, ac * DEG),
+                    dive_scenario_dict(reference, ac * DEG, controller=controller),
                     _row_folder(out, row),
                     runs=runs,
                     max_failures=MAX_FAILURES,

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support.dive_reference import OMEGA
+from support.estimator_states import measured_states
 from support.gs_runs import assert_same_run, run_both
 
 import orchestrator.cosim.native as native
@@ -36,6 +37,7 @@ from orchestrator.dive.control import (
     RobustnessMonitor,
     TrackingController,
 )
+from orchestrator.dive.estimator import WindEstimator
 from orchestrator.dive.scenarios import dive_scenario, dive_scenario_dict
 from orchestrator.errors import UnitError
 from orchestrator.kite.aero.polar import DEFAULT_POLAR
@@ -165,6 +167,17 @@ def test_controller_block_on_its_three_paths(options: dict[str, float]) -> None:
     assert np.sum(column["status"] == OUT_OF_POLAR) >= 20 and np.sum(column["status"] == 0) > 2500
     if options:
         assert np.sum(column["limited"] == 1.0) > 100 and np.sum(column["guard"] == 1.0) > 10
+
+
+@needs_compiler
+def test_estimator_block_on_its_three_paths() -> None:
+    """2000 sensor readings of dive-like states, attached and stalled, and a tighter
+    search interval: the same outputs on the three paths."""
+    unit = started(WindEstimator("estimator"), {"alpha_max": 11.0 * DEG})
+    rng = np.random.default_rng(4)
+    attached, _ = measured_states(rng, 1500)
+    stalled, _ = measured_states(rng, 500, alpha_range_deg=(12.0, 20.0))
+    assert assert_three_paths_agree(unit, np.vstack([attached, stalled])) == 0
 
 
 # ------------------------------------------------------------------ whole dives

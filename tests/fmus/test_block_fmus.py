@@ -1,4 +1,4 @@
-"""The dive's block FMUs (DiveReference, DiveController, DiveMonitor) against the
+"""The dive's block FMUs (DiveReference, DiveController, DiveMonitor, DiveEstimator) against the
 FunctionBlocks they are generated from: validators, the declared structure, the same
 numbers as casadi's virtual machine, the same failure texts, the refused parameters and
 polars, a rebuild from ``sources/``."""
@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
+from support.estimator_states import measured_states
 from support.fmu_harness import LoadedFmu
 from support.tools import fmpy_compiled_copy
 
@@ -22,12 +23,14 @@ from orchestrator.constants import DEG
 from orchestrator.cosim.function_block import FunctionBlock
 from orchestrator.dive.block_fmus import BLOCKS
 from orchestrator.dive.blocks import controller_block, monitor_block, reference_block
+from orchestrator.dive.estimator import estimator_block
 from orchestrator.kite.parameters import read_declared_variables
 
 BLOCK_OF: dict[str, Callable[[], FunctionBlock]] = {
     "DiveReference": reference_block,
     "DiveController": controller_block,
     "DiveMonitor": monitor_block,
+    "DiveEstimator": estimator_block,
 }
 DISCARD = 2
 LAST_SUCCESSFUL_TIME = 2  # fmi2StatusKind
@@ -129,10 +132,25 @@ def _monitor_inputs(rng: np.random.Generator) -> np.ndarray:
     )
 
 
+def _estimator_parameters(rng: np.random.Generator) -> dict[str, float]:
+    return {
+        "mass": rng.uniform(5.0, 30.0),
+        "area": rng.uniform(10.0, 25.0),
+        "rho_air": rng.uniform(1.0, 1.3),
+        "alpha_max": rng.uniform(10.0, 13.0) * DEG,
+    }
+
+
+def _estimator_inputs(rng: np.random.Generator) -> np.ndarray:
+    """What the sensors read at a dive-like state (tests/support/estimator_states.py)."""
+    return measured_states(rng, 1)[0][0]
+
+
 DOMAIN = {
     "DiveReference": (_reference_parameters, _reference_inputs),
     "DiveController": (_controller_parameters, _controller_inputs),
     "DiveMonitor": (_monitor_parameters, _monitor_inputs),
+    "DiveEstimator": (_estimator_parameters, _estimator_inputs),
 }
 
 
