@@ -113,3 +113,24 @@ def test_a_chain_of_thousands_of_units_is_scheduled_in_order() -> None:
     edges = {v: ({nodes[i + 1]} if i + 1 < len(nodes) else set()) for i, v in enumerate(nodes)}
     components = strongly_connected_components(nodes, edges)
     assert [c[0] for c in reversed(components)] == nodes
+
+
+def test_an_output_a_loop_reads_is_evaluated_before_the_loop() -> None:
+    """a.z depends on a.v only (from a source), and c, a member of the a-b-c loop, reads
+    it. A loop takes all its members' inputs before it evaluates their outputs, so a.z
+    must be fresh before the loop: a's own evaluation for it stays before the loop and
+    is not merged into it (as the dive's kite.ddtheta is, read by its wind estimator)."""
+    units = {
+        "s": interface([], ["x"], {}),
+        "a": interface(["u", "v"], ["y", "z"], {"y": {"u"}, "z": {"v"}}),
+        "b": interface(["p", "k"], ["w"], {"w": {"p", "k"}}),
+        "c": interface(["m", "n"], ["q"], {"q": {"m", "n"}}),
+    }
+    links = ("s.x -> a.v", "a.y -> b.p", "b.w -> a.u", "a.y -> c.m", "a.z -> c.n", "c.q -> b.k")
+    plan = make_plan(units, connect(*links))
+    assert [(g.units, g.loop is not None) for g in plan.groups] == [
+        (["a"], False),
+        (["a", "b", "c"], True),
+    ]
+    tear = plan.loops[0].source_index.tolist()
+    assert plan.signal_index["a.z"] not in tear
