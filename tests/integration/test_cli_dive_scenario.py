@@ -214,6 +214,23 @@ def test_optimize_plans_for_the_set_kite_and_dive_checks_a_reference_file(
             ["equilibria", "--set", "units.wind.parameters.wind_nominal=12"],
             "kitecosim equilibria: --set units.wind.parameters.wind_nominal=12: ",
         ),
+        (
+            ["dive", "--wind-source", "truth"],
+            "kitecosim dive: --wind-source truth: wind_source = 'truth' must be one of 'true', ",
+        ),
+        (["robustness", "--wind-source", "x"], "kitecosim robustness: --wind-source x: "),
+        (["table1", "--wind-source", "x"], "kitecosim table1: --wind-source x: "),
+        (
+            [
+                "dive",
+                "--scenario",
+                str(DIVE_TOML),
+                "--set",
+                "python_units.controller.options.wind_source=1",
+            ],
+            f"kitecosim dive: {DIVE_TOML}: python_units.controller.options.wind_source: "
+            "wind_source = 1 must be one of",
+        ),
     ],
 )
 def test_a_bad_dive_scenario_or_set_is_one_line_and_exit_2(
@@ -224,6 +241,26 @@ def test_a_bad_dive_scenario_or_set_is_one_line_and_exit_2(
     assert code == 2 and len(err) == 1, err
     assert err[0].startswith(start), err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_dive_with_the_estimator_is_its_run_folder(tmp_path: Path) -> None:
+    """``dive --wind-source estimate`` flies with the estimator between the plant and the
+    controller, records it, and its run folder's scenario states it: ``run`` of that
+    scenario repeats the dive to the last bit."""
+    flown = run_cli_in_process(
+        "dive", "--wind-source", "estimate", "--out", str(tmp_path / "e"), "--quiet", "--no-plot"
+    )
+    assert flown.returncode == 0, flown.stderr
+    assert "wind_source = 'estimate'" in flown.stdout
+    scenario = tomllib.loads((tmp_path / "e" / "scenario.toml").read_text())
+    assert scenario["python_units"]["controller"]["options"]["wind_source"] == "estimate"
+    again = run_cli_in_process(
+        "run", str(tmp_path / "e" / "scenario.toml"), "--out", str(tmp_path / "r"), "--quiet"
+    )
+    assert again.returncode == 0, again.stderr
+    table = (tmp_path / "e" / "results.csv").read_bytes()
+    assert (tmp_path / "r" / "results.csv").read_bytes() == table
+    assert "estimator.alpha" in read_results(tmp_path / "e").columns
 
 
 def test_equilibria_take_the_set_kite(tmp_path: Path) -> None:
