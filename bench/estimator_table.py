@@ -1,17 +1,18 @@
 """μ† of Table 1 rows with the wind estimator beside μ† with perfect knowledge of the wind.
 
     python bench/estimator_table.py [--rows=-2:6,-2:3,-3:3,-3:5 | --rows all] [--runs 20]
-                                    [--mu-max 30]
+                                    [--mu-max 30] [--model-error rho_air=1.05 ...]
                                     [--seed 0] [--workers 2] [--out DIR]
 
 Every row is optimised once (as ``kitecosim table1``), then its Monte-Carlo columns
 (the closed loop without turbulence and the μ† search of ``kitecosim robustness``)
 are run twice in this process: the controller reading the wind unit
 (``wind_source = "true"``) and reading the wind estimator (``"estimate"``,
-``docs/estimator.md``), on the same seeds. Prints one markdown table (written into
-``docs/estimator.md``) with the campaigns' times and their ratio, measured in turn in
+``docs/estimator.md``), on the same seeds; with ``--model-error``, a third time with an
+estimator whose model is off the plant by the given factors. Prints one markdown table
+(written into ``docs/estimator.md``) with the campaigns' times and their ratio, measured in turn in
 the same run: the machine may be shared, so read the ratio, not the seconds. The row
-stores are ``DIR/<source>/campaigns/`` (default ``results/estimator_table``): a rerun
+stores are ``DIR/<column>/campaigns/`` (default ``results/estimator_table``): a rerun
 with the same options reads them instead of flying again.
 """
 
@@ -25,9 +26,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 from orchestrator.dive.block_fmus import ensure_fmus  # noqa: E402
+from orchestrator.dive.estimator import BALANCE_PARAMETERS  # noqa: E402
 from orchestrator.dive.table1 import PAPER_TABLE1, paper_row, solve_table1  # noqa: E402
 from orchestrator.dive.table1_campaign import campaign_columns, parse_rows  # noqa: E402
-from orchestrator.dive.wind_source import WIND_SOURCES  # noqa: E402
+from orchestrator.kite.model import KiteParameters  # noqa: E402
 
 DEFAULT_ROWS = "-2:6,-2:3,-3:3,-3:5"
 
@@ -39,30 +41,45 @@ def _cell(value: float, capped: bool = False, digits: int = 0) -> str:
 
 
 def markdown(frames: dict[str, object], runs: int) -> str:
-    """The table: one line per row, true and estimate side by side."""
-    true, est = frames["true"], frames["estimate"]  # type: ignore[index]
-    lines = [
-        "| α∘ [°] | σ_ref [°] | μ† paper [%] | μ† true wind [%] | μ† estimate [%] "
-        "| ‖W̄_t‖ true [m/s] | ‖W̄_t‖ estimate [m/s] | closed loop (true / estimate) "
-        "| maneuvers (true / estimate) | campaign time estimate / true |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for (_, a), (_, b) in zip(true.iterrows(), est.iterrows(), strict=True):  # type: ignore[attr-defined]
-        ratio = b["campaign_time_s"] / a["campaign_time_s"]
-        lines.append(
-            f"| {a['alpha_crit_deg']:g} | {a['sigma_ref_deg']:g} | {a['mu_dagger_pct_paper']:g} "
-            f"| {_cell(a['mu_dagger_pct'], bool(a['mu_capped']))} "
-            f"| {_cell(b['mu_dagger_pct'], bool(b['mu_capped']))} "
-            f"| {_cell(a['Wt_max_mps'], digits=2)} | {_cell(b['Wt_max_mps'], digits=2)} "
-            f"| {a['closed_loop_status']} / {b['closed_loop_status']} "
-            f"| {int(a['campaign_runs'])} / {int(b['campaign_runs'])} | {ratio:.2f} |"
-        )
+    """The table: one line per row, the sources side by side (the first is the true
+    wind: the time ratios are against it)."""
+    labels = list(frames)
+    header = ["α∘ [°]", "σ_ref [°]", "μ† paper [%]"]
+    header += [f"μ† {label} [%]" for label in labels]
+    header += [f"‖W̄_t‖ {label} [m/s]" for label in labels]
+    header += ["closed loop", "maneuvers"]
+    header += [f"campaign time {label} / {labels[0]}" for label in labels[1:]]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    tables = [frames[label].to_dict("records") for label in labels]  # type: ignore[attr-defined]
+    for recs in zip(*tables, strict=True):
+        first = recs[0]
+        cells = [f"{first['alpha_crit_deg']:g}", f"{first['sigma_ref_deg']:g}"]
+        cells.append(f"{first['mu_dagger_pct_paper']:g}")
+        cells += [_cell(r["mu_dagger_pct"], bool(r["mu_capped"])) for r in recs]
+        cells += [_cell(r["Wt_max_mps"], digits=2) for r in recs]
+        cells.append(" / ".join(str(r["closed_loop_status"]) for r in recs))
+        cells.append(" / ".join(str(int(r["campaign_runs"])) for r in recs))
+        cells += [f"{r['campaign_time_s'] / first['campaign_time_s']:.2f}" for r in recs[1:]]
+        lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     lines.append(
         f"{runs} maneuvers per turbulence level, at most 1 failure (the paper's criterion); "
-        "the same seeds for both wind sources."
+        "the same seeds for every column; closed loop and maneuvers in the columns' order."
     )
     return "\n".join(lines)
+
+
+def _model_error(texts: list[str]) -> dict[str, float]:
+    """``--model-error NAME=FACTOR``: the estimator's parameter NAME, the plant's times
+    FACTOR."""
+    plant = KiteParameters()
+    out = {}
+    for text in texts:
+        name, _, factor = text.partition("=")
+        if name not in BALANCE_PARAMETERS:
+            raise SystemExit(f"--model-error {text}: {name!r} is not one of {BALANCE_PARAMETERS}")
+        out[name] = getattr(plant, name) * float(factor)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,29 +92,48 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="master seed (0)")
     parser.add_argument("--workers", type=int, default=2, help="local Dask workers (2)")
     parser.add_argument("--out", default="results/estimator_table", help="row stores")
+    parser.add_argument(
+        "--model-error",
+        action="append",
+        default=[],
+        metavar="NAME=FACTOR",
+        help="also fly the estimator whose model has the plant's NAME times FACTOR "
+        "(e.g. rho_air=1.05; repeatable: one column with all of them)",
+    )
     args = parser.parse_args(argv)
+    error = _model_error(args.model_error)
     ensure_fmus()
     keys = [(r.alpha_crit_deg, r.sigma_ref_deg) for r in PAPER_TABLE1]
     rows = tuple(
         paper_row(a, s) for a, s in (keys if args.rows == "all" else parse_rows(args.rows))
     )
     solved = solve_table1(rows)
+    passes = [("true wind", "true", None), ("estimate", "estimate", None)]
+    if error:
+        factors = zip(error, _factors(args), strict=True)
+        label = "estimate, model " + ", ".join(f"{k} ×{v}" for k, v in factors)
+        passes.append((label, "estimate", error))
     frames = {}
-    for source in WIND_SOURCES:
-        print(f"wind_source = {source}:", flush=True)
-        frames[source] = campaign_columns(
+    for i, (label, source, estimator) in enumerate(passes):
+        print(f"{label}:", flush=True)
+        frames[label] = campaign_columns(
             solved,
-            Path(args.out) / source,
+            Path(args.out) / ("true", "estimate", "model_error")[i],
             runs=args.runs,
             mu_max_pct=args.mu_max,
             master_seed=args.seed,
             workers=args.workers,
             progress=False,
             wind_source=source,
+            estimator=estimator,
         )
     print()
     print(markdown(frames, args.runs))
     return 0
+
+
+def _factors(args: argparse.Namespace) -> list[str]:
+    return [text.partition("=")[2] for text in args.model_error]
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from orchestrator.cosim.block_fmu import FmuSources, write_block_fmu
+from orchestrator.cosim.function_block import FunctionBlock
 from orchestrator.dive.blocks import controller_block, monitor_block, reference_block
 from orchestrator.dive.estimator import estimator_block
 from orchestrator.kite import fmus as kite_fmus
@@ -109,6 +110,18 @@ def _start_values() -> dict[str, dict[str, float]]:
     }
 
 
+def _polar_block_fmu(block: FunctionBlock, out_dir: Path, starts: dict) -> FmuSources:
+    """The sources of a block whose table is the default polar, read by
+    ``models/dive_controller``."""
+    return write_block_fmu(
+        block,
+        out_dir / block.identifier,
+        input_starts=starts[block.identifier],
+        resources={block.tables[0].resource: DEFAULT_POLAR},
+        sources=CONTROLLER_SOURCES,
+    )
+
+
 def generate(out_dir: Path = BLOCKS_DIR) -> tuple[FmuSources, ...]:
     """Write the sources of the four block FMUs into ``out_dir/<Id>/``.
 
@@ -118,30 +131,17 @@ def generate(out_dir: Path = BLOCKS_DIR) -> tuple[FmuSources, ...]:
         What :mod:`orchestrator.kite.fmus` builds them from.
     """
     starts = _start_values()
-    controller, estimator = controller_block(), estimator_block()
     return (
         write_block_fmu(
             reference_block(),
             out_dir / "DiveReference",
             input_starts=starts["DiveReference"],
         ),
-        write_block_fmu(
-            controller,
-            out_dir / "DiveController",
-            input_starts=starts["DiveController"],
-            resources={controller.tables[0].resource: DEFAULT_POLAR},
-            sources=CONTROLLER_SOURCES,
-        ),
+        _polar_block_fmu(controller_block(), out_dir, starts),
         write_block_fmu(
             monitor_block(), out_dir / "DiveMonitor", input_starts=starts["DiveMonitor"]
         ),
-        write_block_fmu(
-            estimator,
-            out_dir / "DiveEstimator",
-            input_starts=starts["DiveEstimator"],
-            resources={estimator.tables[0].resource: DEFAULT_POLAR},
-            sources=CONTROLLER_SOURCES,
-        ),
+        _polar_block_fmu(estimator_block(), out_dir, starts),
     )
 
 

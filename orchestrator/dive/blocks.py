@@ -43,6 +43,7 @@ __all__ = [
     "default_polar_table",
     "kite_block_parameters",
     "monitor_block",
+    "polar_block_table",
     "polar_segment",
     "segment_coefficients",
     "polar_table",
@@ -207,6 +208,17 @@ def default_polar_table() -> np.ndarray:
     table = polar_table(read_polar(DEFAULT_POLAR))
     table.setflags(write=False)
     return table
+
+
+def polar_block_table(n_knots: int = 0) -> tuple[int, BlockTable]:
+    """(n, the table ``polar``) of a block for a polar of ``n_knots`` knots (0: the default
+    polar's): the default polar's :func:`polar_table` as its values, or zeros for another
+    count (a unit gives its own polar's table)."""
+    default = default_polar_table()
+    n = n_knots or default.size // 5
+    values = default if n * 5 == default.size else np.zeros(5 * n)
+    description = "knots [rad], C_l, dC_l/dalpha [1/rad], C_d, dC_d/dalpha [1/rad] at the knots"
+    return n, BlockTable("polar", values, description, "polar.csv")
 
 
 def _hermite(t: ca.SX, h: ca.SX, y0: ca.SX, m0: ca.SX, y1: ca.SX, m1: ca.SX) -> tuple:
@@ -381,9 +393,7 @@ def controller_block(n_knots: int = 0) -> FunctionBlock:
     ``polar`` is :func:`polar_table` (5 n_knots numbers). ``status`` is
     :data:`OUT_OF_POLAR` when the model's α (``alpha_model``) leaves the knots.
     """
-    default = default_polar_table()
-    n = n_knots or default.size // 5
-    table = default if n * 5 == default.size else np.zeros(5 * n)
+    n, polar_input = polar_block_table(n_knots)
     kite = kite_block_parameters()
     parameters = kite + _GAINS
     law = _control_law(len(_GAINS))
@@ -407,14 +417,7 @@ def controller_block(n_knots: int = 0) -> FunctionBlock:
         inputs=CONTROLLER_INPUTS,
         outputs=CONTROLLER_OUTPUTS,
         parameters=parameters,
-        tables=(
-            BlockTable(
-                "polar",
-                table,
-                "knots [rad], C_l, dC_l/dalpha [1/rad], C_d, dC_d/dalpha [1/rad] at the knots",
-                "polar.csv",
-            ),
-        ),
+        tables=(polar_input,),
         signal_units=_CONTROLLER_UNITS,
         status="status",
         failures=(BlockFailure(OUT_OF_POLAR, "is outside the controller's polar", "alpha_model"),),

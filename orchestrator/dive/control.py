@@ -217,7 +217,10 @@ class TrackingController(FunctionUnit):
     Options: ``omega`` [rad/s] (2), ``zeta`` (1), ``lambda_r`` [1/s] (4),
     ``b11_min`` [rad/(s³·V)] (floor of |b₁₁|, 1e-5), ``u_alpha_max`` [V] (100),
     ``u_e_min``, ``u_e_max`` [V] (−2000, 2000), ``polar_file`` (the KitePlant
-    default), and the kite and winch parameters of its model by the names of
+    default), ``wind_source`` (``"true"``: its ``wind_*`` come from the wind unit, or
+    ``"estimate"``: from the wind estimator; the dive scenario wires them,
+    :mod:`orchestrator.dive.wind_source`), and the kite and winch parameters of its model
+    by the names of
     :class:`~orchestrator.kite.model.KiteParameters` (the plant FMUs' defaults): the
     scenario gives them the values the plant FMUs get.
     """

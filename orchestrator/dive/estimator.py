@@ -34,18 +34,13 @@ import casadi as ca
 import numpy as np
 
 from orchestrator.constants import DEG
-from orchestrator.cosim.function_block import (
-    BlockFailure,
-    BlockParameter,
-    BlockTable,
-    FunctionBlock,
-)
+from orchestrator.cosim.function_block import BlockFailure, BlockParameter, FunctionBlock
 from orchestrator.cosim.function_unit import FunctionUnit
 from orchestrator.cosim.native.casadi_native import built_once
 from orchestrator.dive.blocks import (
     OUT_OF_POLAR,
-    default_polar_table,
     kite_block_parameters,
+    polar_block_table,
     polar_segment,
     segment_coefficients,
 )
@@ -225,9 +220,7 @@ def estimator_block(n_knots: int = 0) -> FunctionBlock:
     then that end. A stalled α (beyond the peak) has an attached twin of the same force
     direction, which is the estimate (``docs/estimator.md``).
     """
-    default = default_polar_table()
-    n = n_knots or default.size // 5
-    table = default if n * 5 == default.size else np.zeros(5 * n)
+    n, polar_input = polar_block_table(n_knots)
     parameters = _parameters()
     start, step, wind = _estimator_law(len(parameters))
     u = ca.MX.sym("u", len(ESTIMATOR_INPUTS))
@@ -248,14 +241,7 @@ def estimator_block(n_knots: int = 0) -> FunctionBlock:
         inputs=ESTIMATOR_INPUTS,
         outputs=ESTIMATOR_OUTPUTS,
         parameters=parameters,
-        tables=(
-            BlockTable(
-                "polar",
-                table,
-                "knots [rad], C_l, dC_l/dalpha [1/rad], C_d, dC_d/dalpha [1/rad] at the knots",
-                "polar.csv",
-            ),
-        ),
+        tables=(polar_input,),
         signal_units=_UNITS,
         status="status",
         failures=(BlockFailure(OUT_OF_POLAR, "is outside the estimator's polar", "alpha"),),

@@ -54,6 +54,7 @@ from orchestrator.dive.estimator import BALANCE_PARAMETERS
 from orchestrator.dive.outcome import dive_outcome
 from orchestrator.dive.wind_source import (
     ESTIMATOR,
+    ESTIMATOR_CLASS,
     WIND_SOURCES,
     wind_source_problem,
     wire_estimator,
@@ -181,6 +182,7 @@ def dive_source_dict(
     controller: dict[str, float] | None = None,
     params: KiteParameters | None = None,
     wind_nominal: float | None = None,
+    estimator: dict[str, float] | None = None,
 ) -> dict:
     """The dive as a scenario document that states each fact once (the form of
     ``scenarios/dive.toml``; SI except *_deg keys). :func:`complete_dive_scenario`
@@ -204,6 +206,10 @@ def dive_source_dict(
         The kite and winch (default: the FMUs' defaults).
     wind_nominal : float, optional
         W_n [m/s] (default: the DrydenWind FMU's).
+    estimator : dict, optional
+        Options of the wind estimator that differ from what it derives (a model error,
+        e.g. ``{"rho_air": 1.29}``); the controller reads it when its ``wind_source`` is
+        ``"estimate"`` (:mod:`orchestrator.dive.wind_source`).
     """
     params = KiteParameters() if params is None else params
     if wind_nominal is None:
@@ -217,7 +223,7 @@ def dive_source_dict(
         "theta_start_deg": reference.theta_start / DEG,
         "reel_speed_scale": reference.reel_speed_scale,
     }
-    return {
+    doc = {
         "name": "dive",
         "system": str(SYSTEM),
         # no step retries: what a unit rejects in a dive (alpha beyond the polar, an empty
@@ -258,6 +264,10 @@ def dive_source_dict(
         "stop": dive_stop_conditions(),
         "record": {"signals": list(RECORD)},  # a copy: callers may edit the document
     }
+    if estimator is not None:
+        units = doc["python_units"]
+        units[ESTIMATOR] = {"class": ESTIMATOR_CLASS, "options": dict(estimator)}
+    return doc
 
 
 def dive_scenario_dict(reference: Reference, alpha_crit: float, **kwargs: object) -> dict:

@@ -50,9 +50,11 @@ def claim_row_stores(
     master_seed: int = 0,
     force_new: bool = False,
     wind_source: str = WIND_SOURCES[0],
+    estimator: dict[str, float] | None = None,
 ) -> None:
     """Check (or write) the job of every optimised row's store under ``out/campaigns/``
-    (the dives of ``wind_source``, :mod:`orchestrator.dive.wind_source`).
+    (the dives of ``wind_source`` and the ``estimator`` options of
+    :func:`~orchestrator.dive.scenarios.dive_source_dict`).
 
     Raises
     ------
@@ -67,7 +69,10 @@ def claim_row_stores(
             ac = row.alpha_crit_deg  # type: ignore[attr-defined]
             reference = Reference.from_paper_units(outcome.to_json_dict())
             doc = dive_scenario_dict(
-                reference, ac * DEG, controller=controller_options(wind_source)
+                reference,
+                ac * DEG,
+                controller=controller_options(wind_source),
+                estimator=estimator,
             )
             job = robustness_job(doc, runs, MAX_FAILURES, master_seed)
             claim_store(_row_folder(out, row), job, force_new)
@@ -84,9 +89,12 @@ def campaign_columns(
     progress: bool | None = None,
     force_new: bool = False,
     wind_source: str = WIND_SOURCES[0],
+    estimator: dict[str, float] | None = None,
 ) -> pd.DataFrame:
     """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`,
-    the controller reading the wind of ``wind_source`` (:mod:`orchestrator.dive.wind_source`).
+    the controller reading the wind of ``wind_source`` (:mod:`orchestrator.dive.wind_source`;
+    ``estimator``: options of the wind estimator, as
+    :func:`~orchestrator.dive.scenarios.dive_source_dict`'s).
 
     Returns one record per row: ``alpha_crit_deg, sigma_ref_deg``, ``closed_loop_<key>``
     for the keys of :data:`CLOSED_LOOP`, ``closed_loop_status``, ``mu_dagger_pct``,
@@ -101,8 +109,8 @@ def campaign_columns(
     """
     from orchestrator.dive.optimizer import OptimizerResult
 
-    claim_row_stores(solved, out, runs, master_seed, force_new, wind_source)  # before any run
-    controller = controller_options(wind_source)
+    claim_row_stores(solved, out, runs, master_seed, force_new, wind_source, estimator)
+    dive = {"controller": controller_options(wind_source), "estimator": estimator}
     client = start_client(workers, scheduler)
     records = []
     try:
@@ -121,13 +129,13 @@ def campaign_columns(
                 )
             else:
                 reference = Reference.from_paper_units(outcome.to_json_dict())
-                with Master(dive_scenario(reference, ac * DEG, controller=controller)) as master:
+                with Master(dive_scenario(reference, ac * DEG, **dive)) as master:
                     result = master.run(progress=False)
                 metrics = dive_metrics(result)
                 rec.update({f"closed_loop_{k}": metrics[k] for k in CLOSED_LOOP})
                 rec["closed_loop_status"] = result.status
                 search = admissible_turbulence(
-                    dive_scenario_dict(reference, ac * DEG, controller=controller),
+                    dive_scenario_dict(reference, ac * DEG, **dive),
                     _row_folder(out, row),
                     runs=runs,
                     max_failures=MAX_FAILURES,

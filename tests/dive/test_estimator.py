@@ -20,7 +20,11 @@ from orchestrator.cosim.scenario import parse_scenario
 from orchestrator.dive.blocks import OUT_OF_POLAR
 from orchestrator.dive.control import Reference, TrackingController
 from orchestrator.dive.estimator import WindEstimator, estimator_block
-from orchestrator.dive.scenarios import complete_dive_scenario, dive_scenario_dict
+from orchestrator.dive.scenarios import (
+    complete_dive_scenario,
+    dive_scenario_dict,
+    dive_source_dict,
+)
 from orchestrator.dive.wind_source import ESTIMATOR_RECORD, estimator_connections
 from orchestrator.errors import ScenarioError, UnitError
 from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar
@@ -138,6 +142,15 @@ def test_estimate_wires_the_estimator_once() -> None:
     assert options["mass"] == KiteParameters().mass and "polar_file" in options
     again = complete_dive_scenario(copy.deepcopy(doc)).document
     assert again == doc  # completing a completed dive changes nothing
+
+
+def test_a_stated_estimator_option_is_a_model_error_kept_and_noted() -> None:
+    """An estimator whose air density is 5 % off the plant's: kept, named in a note."""
+    rho = 1.05 * KiteParameters().rho_air
+    source = dive_source_dict(REFERENCE, -2 * DEG, controller=ESTIMATE, estimator={"rho_air": rho})
+    setup = complete_dive_scenario(source)
+    assert setup.document["python_units"]["estimator"]["options"]["rho_air"] == rho
+    assert any("estimator.options.rho_air" in note for note in setup.notes)
 
 
 def test_dive_toml_takes_the_estimator() -> None:
