@@ -2,14 +2,16 @@
 
     python bench/estimator_table.py [--rows=-2:6,-2:3,-3:3,-3:5 | --rows all] [--runs 20]
                                     [--mu-max 30] [--model-error rho_air=1.05 ...]
+                                    [--estimator-only]
                                     [--seed 0] [--workers 2] [--out DIR]
 
 Every row is optimised once (as ``kitecosim table1``), then its Monte-Carlo columns
 (the closed loop without turbulence and the μ† search of ``kitecosim robustness``)
 are run twice in this process: the controller reading the wind unit
 (``wind_source = "true"``) and reading the wind estimator (``"estimate"``,
-``docs/estimator.md``), on the same seeds; with ``--model-error``, a third time with an
-estimator whose model is off the plant by the given factors. Prints one markdown table
+``docs/estimator.md``), on the same seeds; with ``--model-error``, twice more with the
+controller's and the estimator's model of the kite off the plant by the given factors
+(``--estimator-only``: once more, only the estimator's off). Prints one markdown table
 (written into ``docs/estimator.md``) with the campaigns' times and their ratio, measured in turn in
 the same run: the machine may be shared, so read the ratio, not the seconds. The row
 stores are ``DIR/<column>/campaigns/`` (default ``results/estimator_table``): a rerun
@@ -97,8 +99,14 @@ def main(argv: list[str] | None = None) -> int:
         action="append",
         default=[],
         metavar="NAME=FACTOR",
-        help="also fly the estimator whose model has the plant's NAME times FACTOR "
-        "(e.g. rho_air=1.05; repeatable: one column with all of them)",
+        help="also fly both with a model of the kite (the controller's and the "
+        "estimator's) whose NAME is the plant's times FACTOR (e.g. rho_air=1.05; "
+        "repeatable: one column with all of them)",
+    )
+    parser.add_argument(
+        "--estimator-only",
+        action="store_true",
+        help="with --model-error: only the estimator's model is off (one column)",
     )
     args = parser.parse_args(argv)
     error = _model_error(args.model_error)
@@ -108,23 +116,26 @@ def main(argv: list[str] | None = None) -> int:
         paper_row(a, s) for a, s in (keys if args.rows == "all" else parse_rows(args.rows))
     )
     solved = solve_table1(rows)
-    passes = [("true wind", "true", None), ("estimate", "estimate", None)]
+    passes = [("true wind", "true", None, None), ("estimate", "estimate", None, None)]
     if error:
-        factors = zip(error, _factors(args), strict=True)
-        label = "estimate, model " + ", ".join(f"{k} ×{v}" for k, v in factors)
-        passes.append((label, "estimate", error))
+        model = ", ".join(f"{k} ×{v}" for k, v in zip(error, _factors(args), strict=True))
+        passes.append((f"true wind, model {model}", "true", error, None))
+        passes.append((f"estimate, model {model}", "estimate", error, error))
+        if args.estimator_only:
+            passes[2:] = [(f"estimate, its model {model}", "estimate", None, error)]
     frames = {}
-    for i, (label, source, estimator) in enumerate(passes):
+    for label, source, controller, estimator in passes:
         print(f"{label}:", flush=True)
         frames[label] = campaign_columns(
             solved,
-            Path(args.out) / ("true", "estimate", "model_error")[i],
+            Path(args.out) / "".join(c if c.isalnum() else "_" for c in label),
             runs=args.runs,
             mu_max_pct=args.mu_max,
             master_seed=args.seed,
             workers=args.workers,
             progress=False,
             wind_source=source,
+            controller=controller,
             estimator=estimator,
         )
     print()

@@ -51,10 +51,11 @@ def claim_row_stores(
     force_new: bool = False,
     wind_source: str = WIND_SOURCES[0],
     estimator: dict[str, float] | None = None,
+    controller: dict[str, float] | None = None,
 ) -> None:
     """Check (or write) the job of every optimised row's store under ``out/campaigns/``
-    (the dives of ``wind_source`` and the ``estimator`` options of
-    :func:`~orchestrator.dive.scenarios.dive_source_dict`).
+    (the dives of ``wind_source``, the further ``controller`` options and the
+    ``estimator`` options of :func:`~orchestrator.dive.scenarios.dive_source_dict`).
 
     Raises
     ------
@@ -69,13 +70,19 @@ def claim_row_stores(
             ac = row.alpha_crit_deg  # type: ignore[attr-defined]
             reference = Reference.from_paper_units(outcome.to_json_dict())
             doc = dive_scenario_dict(
-                reference,
-                ac * DEG,
-                controller=controller_options(wind_source),
-                estimator=estimator,
+                reference, ac * DEG, **_dive(wind_source, controller, estimator)
             )
             job = robustness_job(doc, runs, MAX_FAILURES, master_seed)
             claim_store(_row_folder(out, row), job, force_new)
+
+
+def _dive(
+    wind_source: str, controller: dict[str, float] | None, estimator: dict[str, float] | None
+) -> dict[str, dict | None]:
+    """The controller and estimator options of :func:`dive_scenario_dict` (None where
+    there are none, so that the default dive is the one it always was)."""
+    options = {**(controller_options(wind_source) or {}), **(controller or {})}
+    return {"controller": options or None, "estimator": estimator}
 
 
 def campaign_columns(
@@ -90,11 +97,12 @@ def campaign_columns(
     force_new: bool = False,
     wind_source: str = WIND_SOURCES[0],
     estimator: dict[str, float] | None = None,
+    controller: dict[str, float] | None = None,
 ) -> pd.DataFrame:
     """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`,
     the controller reading the wind of ``wind_source`` (:mod:`orchestrator.dive.wind_source`;
-    ``estimator``: options of the wind estimator, as
-    :func:`~orchestrator.dive.scenarios.dive_source_dict`'s).
+    ``controller`` and ``estimator``: further options of the controller and of the wind
+    estimator, as :func:`~orchestrator.dive.scenarios.dive_source_dict` takes them).
 
     Returns one record per row: ``alpha_crit_deg, sigma_ref_deg``, ``closed_loop_<key>``
     for the keys of :data:`CLOSED_LOOP`, ``closed_loop_status``, ``mu_dagger_pct``,
@@ -109,8 +117,10 @@ def campaign_columns(
     """
     from orchestrator.dive.optimizer import OptimizerResult
 
-    claim_row_stores(solved, out, runs, master_seed, force_new, wind_source, estimator)
-    dive = {"controller": controller_options(wind_source), "estimator": estimator}
+    claim_row_stores(
+        solved, out, runs, master_seed, force_new, wind_source, estimator, controller
+    )  # before any run
+    dive = _dive(wind_source, controller, estimator)
     client = start_client(workers, scheduler)
     records = []
     try:
