@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 from orchestrator.cli.campaign import add_set_option, add_store_options, parse_overrides
+from orchestrator.cli.dive_setup import add_wind_source_option, wind_source_option
 from orchestrator.cli.wind_options import add_wind_profile_options, wind_profile_from_args
 from orchestrator.constants import DEG
 from orchestrator.errors import KitecosimError, UsageError
@@ -356,6 +357,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
         write_table1,
     )
 
+    wind_source_option(args.wind_source)
     spec = _spec_under_shear(args, _spec(args))
     profile = spec.profile  # type: ignore[attr-defined]
     polar = _polar("--polar", args.polar) if args.polar is not None else None
@@ -381,7 +383,15 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     if not args.optimizer_only:  # a row store of another job: refused before anything is written
         from orchestrator.dive.table1_campaign import claim_row_stores
 
-        claim_row_stores(solved, out, args.runs, args.seed, args.force_new, profile)
+        claim_row_stores(
+            solved,
+            out,
+            args.runs,
+            args.seed,
+            args.force_new,
+            wind_source=args.wind_source,
+            wind_profile=profile,
+        )
     frame = write_table1(out, solved)
     plot_table1(frame, out / "table1.png")
     if not args.optimizer_only:
@@ -396,6 +406,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             master_seed=args.seed,
             workers=args.workers,
             scheduler=args.scheduler,  # the row stores were claimed (and --force-new done) above
+            wind_source=args.wind_source,
             wind_profile=profile,
         )
         plot_table1_campaign(full, out / "table1_campaign.png")
@@ -511,6 +522,7 @@ def _register_table1(sub: argparse._SubParsersAction) -> None:
         help="highest turbulence level searched [%%] (30)",
     )
     p.add_argument("--seed", type=int, default=0, help="master seed of the campaigns (0)")
+    add_wind_source_option(p, "true")
     add_store_options(
         p,
         {"default": "results/table1", "help": "output folder"},

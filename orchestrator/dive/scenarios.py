@@ -23,7 +23,10 @@ the controller's model parameters (the plant's), the start state (θ̄, θ̇_ref
 ṙ_ref(θ̄), the α0 of :func:`~orchestrator.dive.control.quasi_steady_alpha0` for these
 parameters, W_n at the start height r̄ cos θ̄, r̄ and the controller's polar) and the
 monitor's W_n (the same start-height value: under shear the monitor's σ is normalised by
-the wind where the dive starts, not by the wind at the kite). A derived key that
+the wind where the dive starts, not by the wind at the kite); with the controller's
+``wind_source = "estimate"`` (:mod:`orchestrator.dive.wind_source`) it wires the wind
+estimator in and derives its options (the plant's kite, the controller's polar). A
+derived key that
 the scenario states itself is kept (a deliberate perturbed start, or a controller whose
 model differs from the plant) and named in a note when it differs from the derived value.
 ``kitecosim dive``, ``run`` and ``campaign`` complete every dive scenario
@@ -51,7 +54,15 @@ from orchestrator.dive.control import (
     TrackingController,
     quasi_steady_alpha0,
 )
+from orchestrator.dive.estimator import BALANCE_PARAMETERS
 from orchestrator.dive.outcome import dive_outcome
+from orchestrator.dive.wind_source import (
+    ESTIMATOR,
+    ESTIMATOR_CLASS,
+    WIND_SOURCES,
+    wind_source_problem,
+    wire_estimator,
+)
 from orchestrator.errors import DiveSetupError, ScenarioError, UnitError
 from orchestrator.kite.aero.polar import DEFAULT_POLAR
 from orchestrator.kite.model import PARAMETER_SOURCES, KiteParameters
@@ -169,6 +180,24 @@ def _plant_parameters(params: KiteParameters) -> dict[str, dict[str, float]]:
     return tables
 
 
+def _wind_parameters(
+    wind_nominal: float | None, wind_profile: WindProfile | None
+) -> dict[str, float | int]:
+    """The wind unit's parameters of W_n: ``wind_nominal`` (default the DrydenWind FMU's),
+    or a profile's (a constant one as its ``wind_nominal`` only)."""
+    if wind_profile is not None and wind_nominal is not None:
+        raise DiveSetupError("give wind_nominal or wind_profile, not both")
+    if wind_profile is not None and not wind_profile.is_constant:
+        return dict(wind_profile.fmu_parameters())
+    if wind_profile is not None:
+        return {"wind_nominal": float(wind_profile.reference_speed)}
+    return {
+        "wind_nominal": float(
+            real_start("DrydenWind", "wind_nominal") if wind_nominal is None else wind_nominal
+        )
+    }
+
+
 def dive_source_dict(
     reference: Reference,
     alpha_crit: float,
@@ -180,6 +209,7 @@ def dive_source_dict(
     params: KiteParameters | None = None,
     wind_nominal: float | None = None,
     wind_profile: WindProfile | None = None,
+    estimator: dict[str, float] | None = None,
 ) -> dict:
     """The dive as a scenario document that states each fact once (the form of
     ``scenarios/dive.toml``; SI except *_deg keys). :func:`complete_dive_scenario`
@@ -206,19 +236,13 @@ def dive_source_dict(
     wind_profile : WindProfile, optional
         W_n(z) instead of ``wind_nominal`` (not both): its DrydenWind parameters are
         stated; a constant profile states ``wind_nominal`` only, as without one.
+    estimator : dict, optional
+        Options of the wind estimator that differ from what it derives (a model error,
+        e.g. ``{"rho_air": 1.29}``); the controller reads it when its ``wind_source`` is
+        ``"estimate"`` (:mod:`orchestrator.dive.wind_source`).
     """
     params = KiteParameters() if params is None else params
-    if wind_profile is not None and wind_nominal is not None:
-        raise DiveSetupError("give wind_nominal or wind_profile, not both")
-    wind_table: dict[str, float | int] = {}
-    if wind_profile is not None and not wind_profile.is_constant:
-        wind_table.update(wind_profile.fmu_parameters())
-    elif wind_profile is not None:
-        wind_table["wind_nominal"] = float(wind_profile.reference_speed)
-    else:
-        wind_table["wind_nominal"] = float(
-            real_start("DrydenWind", "wind_nominal") if wind_nominal is None else wind_nominal
-        )
+    wind_table = _wind_parameters(wind_nominal, wind_profile)
     plant = _plant_parameters(params)
     paper = {
         "gamma_theta_degps": reference.gamma_theta / DEG,
@@ -228,7 +252,7 @@ def dive_source_dict(
         "theta_start_deg": reference.theta_start / DEG,
         "reel_speed_scale": reference.reel_speed_scale,
     }
-    return {
+    doc = {
         "name": "dive",
         "system": str(SYSTEM),
         # no step retries: what a unit rejects in a dive (alpha beyond the polar, an empty
@@ -269,6 +293,10 @@ def dive_source_dict(
         "stop": dive_stop_conditions(),
         "record": {"signals": list(RECORD)},  # a copy: callers may edit the document
     }
+    if estimator is not None:
+        units = doc["python_units"]
+        units[ESTIMATOR] = {"class": ESTIMATOR_CLASS, "options": dict(estimator)}
+    return doc
 
 
 def dive_scenario_dict(reference: Reference, alpha_crit: float, **kwargs: object) -> dict:
@@ -380,6 +408,27 @@ def _start_wind(profile: WindProfile, height: float, units: dict, file: str) -> 
     return wind
 
 
+def _wind_source(controller: dict, file: str) -> str:
+    """The controller's ``wind_source`` option (default ``"true"``), checked."""
+    value = controller.get("wind_source", WIND_SOURCES[0])
+    problem = wind_source_problem(value)
+    if problem is not None:
+        raise ScenarioError(file, "python_units.controller.options.wind_source", problem)
+    return str(value)
+
+
+def _estimator_derived(
+    estimator: dict, controller: dict, params: KiteParameters
+) -> list[tuple[str, dict, str, float]]:
+    """The estimator's derived options: its model of the kite is the plant's, and its
+    polar the controller's (stated the controller's way, so resolved the same)."""
+    if "polar_file" in controller:
+        estimator.setdefault("polar_file", controller["polar_file"])
+    values = kite_parameter_values(params)
+    where = f"python_units.{ESTIMATOR}.options"
+    return [(where, estimator, name, values[name]) for name in BALANCE_PARAMETERS]
+
+
 def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
     """Derive a dive scenario's controller model, start state and monitor W_n from what it
     states (see the module docstring); a copy, ``doc`` is not changed.
@@ -407,6 +456,13 @@ def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
     monitor = _configured(RobustnessMonitor, "monitor", _options(out, "monitor", file), file)
     controller = _options(out, "controller", file)
     polar = _polar_file(controller, file, path.parent if path else Path.cwd())
+    estimates = _wind_source(controller, file) == "estimate"
+    notes = []
+    if estimates and wire_estimator(out):
+        notes.append(
+            "python_units.controller.options.wind_source = 'estimate': the controller reads "
+            f"the wind of python_units.{ESTIMATOR}, fed by the kite's and the winch's signals"
+        )
     ref = reference.reference  # type: ignore[attr-defined]
     kite = units.setdefault("kite", {}).setdefault("parameters", {})
     winch = units.setdefault("winch", {}).setdefault("parameters", {})
@@ -428,7 +484,8 @@ def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
         ),
         ("python_units.monitor.options", _options(out, "monitor", file), "wind_nominal", wind),
     ]
-    notes = []
+    if estimates:
+        derived += _estimator_derived(_options(out, ESTIMATOR, file), controller, params)
     for where, table, key, value in derived:
         in_degrees = f"{key}_deg"
         if in_degrees in table and key not in table:

@@ -30,6 +30,7 @@ from orchestrator.dive.robustness import (
     robustness_job,
 )
 from orchestrator.dive.scenarios import dive_metrics, dive_scenario, dive_scenario_dict
+from orchestrator.dive.wind_source import WIND_SOURCES, controller_options
 from orchestrator.kite.wind_profile import WindProfile
 
 #: closed-loop columns added per row (without turbulence)
@@ -49,10 +50,15 @@ def claim_row_stores(
     runs: int = 20,
     master_seed: int = 0,
     force_new: bool = False,
+    wind_source: str = WIND_SOURCES[0],
+    estimator: dict[str, float] | None = None,
+    controller: dict[str, float] | None = None,
     wind_profile: WindProfile | None = None,
 ) -> None:
     """Check (or write) the job of every optimised row's store under ``out/campaigns/``
-    (the dives under ``wind_profile``, W_n(z); default the constant wind).
+    (the dives of ``wind_source``, the further ``controller`` options and the
+    ``estimator`` options of :func:`~orchestrator.dive.scenarios.dive_source_dict`, flown
+    under ``wind_profile``, W_n(z); default the constant wind).
 
     Raises
     ------
@@ -66,9 +72,24 @@ def claim_row_stores(
         if isinstance(outcome, OptimizerResult):
             ac = row.alpha_crit_deg  # type: ignore[attr-defined]
             reference = Reference.from_paper_units(outcome.to_json_dict())
-            doc = dive_scenario_dict(reference, ac * DEG, wind_profile=wind_profile)
+            doc = dive_scenario_dict(
+                reference, ac * DEG, **_dive(wind_source, controller, estimator, wind_profile)
+            )
             job = robustness_job(doc, runs, MAX_FAILURES, master_seed)
             claim_store(_row_folder(out, row), job, force_new)
+
+
+def _dive(
+    wind_source: str,
+    controller: dict[str, float] | None,
+    estimator: dict[str, float] | None,
+    wind_profile: WindProfile | None,
+) -> dict[str, object]:
+    """The controller and estimator options and the wind profile of
+    :func:`dive_scenario_dict` (None where there are none, so that the default dive is
+    the one it always was)."""
+    options = {**(controller_options(wind_source) or {}), **(controller or {})}
+    return {"controller": options or None, "estimator": estimator, "wind_profile": wind_profile}
 
 
 def campaign_columns(
@@ -81,10 +102,16 @@ def campaign_columns(
     scheduler: str | None = None,
     progress: bool | None = None,
     force_new: bool = False,
+    wind_source: str = WIND_SOURCES[0],
+    estimator: dict[str, float] | None = None,
+    controller: dict[str, float] | None = None,
     wind_profile: WindProfile | None = None,
 ) -> pd.DataFrame:
     """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`,
-    the dives flown under ``wind_profile`` (W_n(z) of the wind unit; default constant).
+    the controller reading the wind of ``wind_source`` (:mod:`orchestrator.dive.wind_source`;
+    ``controller`` and ``estimator``: further options of the controller and of the wind
+    estimator, as :func:`~orchestrator.dive.scenarios.dive_source_dict` takes them), the
+    dives flown under ``wind_profile`` (W_n(z) of the wind unit; default constant).
 
     Returns one record per row: ``alpha_crit_deg, sigma_ref_deg``, ``closed_loop_<key>``
     for the keys of :data:`CLOSED_LOOP`, ``closed_loop_status``, ``mu_dagger_pct``,
@@ -99,7 +126,10 @@ def campaign_columns(
     """
     from orchestrator.dive.optimizer import OptimizerResult
 
-    claim_row_stores(solved, out, runs, master_seed, force_new, wind_profile)  # before any run
+    claim_row_stores(
+        solved, out, runs, master_seed, force_new, wind_source, estimator, controller, wind_profile
+    )  # before any run
+    dive = _dive(wind_source, controller, estimator, wind_profile)
     client = start_client(workers, scheduler)
     records = []
     try:
@@ -118,14 +148,13 @@ def campaign_columns(
                 )
             else:
                 reference = Reference.from_paper_units(outcome.to_json_dict())
-                scenario = dive_scenario(reference, ac * DEG, wind_profile=wind_profile)
-                with Master(scenario) as master:
+                with Master(dive_scenario(reference, ac * DEG, **dive)) as master:
                     result = master.run(progress=False)
                 metrics = dive_metrics(result)
                 rec.update({f"closed_loop_{k}": metrics[k] for k in CLOSED_LOOP})
                 rec["closed_loop_status"] = result.status
                 search = admissible_turbulence(
-                    dive_scenario_dict(reference, ac * DEG, wind_profile=wind_profile),
+                    dive_scenario_dict(reference, ac * DEG, **dive),
                     _row_folder(out, row),
                     runs=runs,
                     max_failures=MAX_FAILURES,
