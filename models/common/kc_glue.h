@@ -153,6 +153,10 @@ typedef struct {
     double *input_slope; /* per value reference */
     double *input_base;  /* per value reference */
     int has_slopes;
+    /* during a doStep: the Real inputs with a slope, listed once at its start, so that
+     * each RK4 stage ramps only those (not a scan of every variable) */
+    size_t *ramped;
+    size_t n_ramped;
     /* the resources were prepared from the data as they are (no value set since):
      * outputs read in initialisation mode need not prepare them again */
     int resources_current;

@@ -130,8 +130,9 @@ Instance *kc_instantiate(const KcInstantiation *args) {
     inst->rk_work = (double *)calloc(6 * (spec->n_continuous + 1), sizeof(double));
     inst->input_slope = (double *)calloc(spec->n_variables + 1, sizeof(double));
     inst->input_base = (double *)calloc(spec->n_variables + 1, sizeof(double));
+    inst->ramped = (size_t *)calloc(spec->n_variables + 1, sizeof(size_t));
     if (!inst->name || !inst->data || !inst->scratch || !inst->rk_work || !inst->input_slope ||
-        !inst->input_base) {
+        !inst->input_base || !inst->ramped) {
         kc_free_instance(inst);
         return NULL;
     }
@@ -165,6 +166,7 @@ void kc_free_instance(Instance *inst) {
     free(inst->rk_work);
     free(inst->input_slope);
     free(inst->input_base);
+    free(inst->ramped);
     free(inst);
 }
 

@@ -23,12 +23,23 @@ static void axpy(double *out, const double *x, double a, const double *k, size_t
 
 /* Inputs with a slope follow base + slope * tau, tau = time since t_k [s]. */
 static void ramp_inputs(const Instance *inst, unsigned char *data, double tau) {
+    size_t r;
+    for (r = 0; r < inst->n_ramped; r++) {
+        const size_t i = inst->ramped[r];
+        *kc_data_double(data, inst->spec->variables[i].offset) =
+            inst->input_base[i] + inst->input_slope[i] * tau;
+    }
+}
+
+/* The Real inputs with a non-zero slope (the ones ramp_inputs moves), in variable order;
+ * none without slopes. */
+static void list_ramped_inputs(Instance *inst) {
     size_t i;
-    if (!inst->has_slopes) return;
-    for (i = 0; i < inst->spec->n_variables; i++) {
+    inst->n_ramped = 0;
+    for (i = 0; inst->has_slopes && i < inst->spec->n_variables; i++) {
         const KcVariable *v = &inst->spec->variables[i];
         if (v->kind == KC_INPUT && v->type == KC_REAL && inst->input_slope[i] != 0.0)
-            *kc_data_double(data, v->offset) = inst->input_base[i] + inst->input_slope[i] * tau;
+            inst->ramped[inst->n_ramped++] = i;
     }
 }
 
@@ -159,16 +170,17 @@ KcStatus kc_do_step(Instance *inst, const char *function, double communication_p
     const double now = kc_current_time(inst);
     unsigned char *work_data = inst->scratch;
     StepPlan plan = {0, 0, 0};
-    size_t i;
+    size_t r;
     if (plan_step(inst, function, communication_point, step_size, &plan) != KC_STATUS_OK)
         return KC_STATUS_ERROR;
     if (spec->algebraic) return algebraic_step(inst, function, &plan);
     memcpy(work_data, inst->data, spec->data_size);
     /* ramps start from the inputs as set now, whatever the order of fmi2SetReal
      * and fmi2SetRealInputDerivatives */
-    for (i = 0; inst->has_slopes && i < spec->n_variables; i++)
-        if (inst->input_slope[i] != 0.0)
-            inst->input_base[i] = *kc_data_double(inst->data, spec->variables[i].offset);
+    list_ramped_inputs(inst);
+    for (r = 0; r < inst->n_ramped; r++)
+        inst->input_base[inst->ramped[r]] =
+            *kc_data_double(inst->data, spec->variables[inst->ramped[r]].offset);
     inst->err.message[0] = '\0';
     if (spec->begin_step && spec->begin_step(work_data, inst->resources, &inst->err))
         return kc_error(inst, function, "%s (t = %.17g)", inst->err.message, now);
@@ -179,11 +191,12 @@ KcStatus kc_do_step(Instance *inst, const char *function, double communication_p
         return KC_STATUS_ERROR;
     /* commit; the inputs keep the values that were set, the slopes are used up */
     if (inst->has_slopes) {
-        for (i = 0; i < spec->n_variables; i++)
-            if (inst->input_slope[i] != 0.0)
-                *kc_data_double(work_data, spec->variables[i].offset) = inst->input_base[i];
+        for (r = 0; r < inst->n_ramped; r++)
+            *kc_data_double(work_data, spec->variables[inst->ramped[r]].offset) =
+                inst->input_base[inst->ramped[r]];
         memset(inst->input_slope, 0, spec->n_variables * sizeof(double));
         inst->has_slopes = 0;
+        inst->n_ramped = 0;
     }
     inst->scratch = inst->data;
     inst->data = work_data;

@@ -89,3 +89,25 @@ def test_empty_drum_is_an_error_not_a_negative_length(fmu_paths: dict[str, Path]
         # the step that would cross zero is refused: the last good length stays positive
         (length,) = fmu.get("tether_length")
         assert 0.0 < length < 0.1
+
+
+def test_input_ramps_only_in_the_step_its_slope_was_set_for(fmu_paths: dict[str, Path]) -> None:
+    """A slope (fmi2SetRealInputDerivatives) ramps its input over the next doStep only, and
+    only that input: the next step holds the value set then, and u_e, without a slope, is
+    held in both. The ramped inputs are listed afresh at every doStep."""
+    tension, slope, u_e, h = 1000.0, 200.0, 5.0, 0.1  # [N], [N/s], [V], [s]
+    with LoadedFmu(fmu_paths["WinchMotor"]) as fmu:
+        fmu.initialize()
+        fmu.set(tension=tension, u_e=u_e)
+        fmu.slave.setRealInputDerivatives([fmu.vr("tension")], [1], [slope])
+        fmu.step(h)
+        (first,) = fmu.get("omega")
+        fmu.set(tension=2.0 * tension)  # no slope for this step
+        fmu.step(h)
+        (second,) = fmu.get("omega")
+    # J domega/dt = r_d T(t) - k_m u_e; omega is at most quadratic in t, which RK4
+    # integrates exactly (up to rounding)
+    ramped = (R_D * (tension * h + 0.5 * slope * h * h) - K_M * u_e * h) / J
+    held = (R_D * 2.0 * tension - K_M * u_e) * h / J
+    assert first == pytest.approx(ramped, rel=1e-12)
+    assert second - first == pytest.approx(held, rel=1e-12)
