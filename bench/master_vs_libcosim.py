@@ -32,7 +32,12 @@ Then the shipped open-loop scenario (``scenarios/open_loop_reel_in.toml``: the t
 FMUs and a ``constant`` Python unit) on each path: default settings (step retries) on
 the Gauss-Seidel kernel and on the Python path, retries off on the kernel (the constant
 unit a table in C), the same with the constant unit called back from C (a subclass: the
-kernel's path for any other Python unit) and on the Python path; with the ratios kernel
+kernel's path for any other Python unit) and on the Python path; beside them, in each
+repeat, Ecos and the native C loop on the plant ``.ssd`` with the scenario's inputs as
+start values (the constant unit's values, no turbulence: the same FMU work, without the
+loop solve, the extrapolation, the state saves and the records). Each path is timed over
+its steps alone (after ``Master.start``, as the other tools' loops are timed after their
+initialisation) and over the whole run (``wall_time_s``); with the ratios to Ecos, kernel
 vs Python path, default vs retries off, and the callback's cost per call
 (``--open-loop`` prints only that table).
 
@@ -50,6 +55,7 @@ Jacobi rows did run on the kernel, or on the Python path where said).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import cProfile
 import dataclasses
 import json
@@ -60,7 +66,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -164,8 +170,11 @@ class CountedConstant(CalledBackConstant):
 
 def time_open_loop(
     stop: float, retries: int | None, kernel: bool, unit_class: str
-) -> tuple[float, dict]:
-    """Seconds per step of the open-loop scenario on one path, and its result metadata."""
+) -> tuple[float, float, dict]:
+    """Seconds per step of the open-loop scenario on one path: the whole run (the result's
+    ``wall_time_s``: initialisation, first point, kernel set-up and the end included) and
+    the steps alone (``Master.advance`` after ``start``, as Ecos's and libcosim's loops are
+    timed after their initialisation); and the result metadata."""
     sc = load_scenario(OPEN_LOOP)
     run = dataclasses.replace(sc.run, stop_time=stop)
     if retries is not None:
@@ -174,36 +183,75 @@ def time_open_loop(
     sc = dataclasses.replace(sc, run=run, python_units={**sc.python_units, "inputs": spec})
     with Master(sc) as master:
         master.use_gs_kernel = kernel
-        result = master.run(progress=False)
+        master.start()
+        started = time.perf_counter()
+        while master.advance(sc.run.n_steps):
+            pass
+        stepping = time.perf_counter() - started
+        result = master.result()
     if result.status != "completed":
         raise RuntimeError(f"open-loop run ended with {result.status}: {result.reason}")
-    return result.metadata["wall_time_s"] / result.metadata["steps_done"], result.metadata
+    steps = result.metadata["steps_done"]
+    return result.metadata["wall_time_s"] / steps, stepping / steps, result.metadata
 
 
-def open_loop_table(stop: float, repeat: int) -> None:
-    """Print the open-loop scenario's cost per step on each path, and the ratios."""
-    samples: dict[str, list[float]] = {label: [] for label in OPEN_LOOP_PATHS}
+def open_loop_start_values() -> dict[str, dict[str, float | int]]:
+    """The open-loop scenario as start values of the plant's FMUs, for the tools that
+    cannot run its Python unit: the constant unit's values on the inputs it feeds, and
+    the scenario's parameters (no turbulence)."""
+    sc = load_scenario(OPEN_LOOP)
+    values = sc.python_units["inputs"].options["values"]
+    initial: dict[str, dict[str, float | int]] = {
+        unit: dict(override.parameters) for unit, override in sc.units.items()
+    }
+    for source, target in sc.connections:
+        unit, var = target.split(".")
+        initial.setdefault(unit, {})[var] = values[source.split(".")[1]]
+    return initial
+
+
+def open_loop_table(stop: float, repeat: int, tmp: Path) -> None:
+    """Print the open-loop scenario's cost per step on each path, Ecos's and the C loop's on
+    the same plant with the same inputs (constant, as start values), and the ratios."""
+    samples: dict[str, list[tuple[float, float]]] = {label: [] for label in OPEN_LOOP_PATHS}
     paths: dict[str, str] = {}
+    initial = open_loop_start_values()
+    peers: dict[str, list[float]] = {"Ecos step(n)": [], "native C loop": []}
     for retries, kernel, unit_class in OPEN_LOOP_PATHS.values():
         time_open_loop(STEP * 10, retries, kernel, unit_class)  # warm-up
-    for _ in range(repeat):  # the paths in turn: each repeat sees the same machine load
-        for label, (retries, kernel, unit_class) in OPEN_LOOP_PATHS.items():
-            seconds, metadata = time_open_loop(stop, retries, kernel, unit_class)
-            samples[label].append(seconds)
-            paths[label] = metadata["kernel"] + (
-                f" ({metadata['kernel_fallback']})" if metadata["kernel_fallback"] else ""
-            )
-    best = {label: min(values) for label, values in samples.items()}
+    with native_loop(stop, tmp, initial) as time_c_loop:
+        for _ in range(repeat):  # the paths in turn: each repeat sees the same machine load
+            for label, (retries, kernel, unit_class) in OPEN_LOOP_PATHS.items():
+                whole, stepping, metadata = time_open_loop(stop, retries, kernel, unit_class)
+                samples[label].append((whole, stepping))
+                paths[label] = metadata["kernel"] + (
+                    f" ({metadata['kernel_fallback']})" if metadata["kernel_fallback"] else ""
+                )
+            peers["Ecos step(n)"].append(time_child("--ecos-child", stop, tmp, initial))
+            peers["native C loop"].append(time_c_loop()[0])
+    best = {label: min(s for _, s in values) for label, values in samples.items()}
+    ecos, c_loop = min(peers["Ecos step(n)"]), min(peers["native C loop"])
+    print(f"{'':48s} {'steps':>8s} {'(median)':>10s} {'run':>8s} {'x Ecos':>7s} {'x C':>6s}")
     for label, values in samples.items():
         print(
-            f"{label:48s} {best[label] * 1e6:8.2f} us/step (median "
-            f"{statistics.median(values) * 1e6:.2f})  path {paths[label]}"
+            f"{label:48s} {best[label] * 1e6:8.2f} "
+            f"{f'({statistics.median(s for _, s in values) * 1e6:.2f})':>10s} "
+            f"{min(w for w, _ in values) * 1e6:8.2f} {best[label] / ecos:7.2f} "
+            f"{best[label] / c_loop:6.2f}  path {paths[label]}"
+        )
+    for label, values in peers.items():
+        print(
+            f"{label + ', the plant, same inputs':48s} {min(values) * 1e6:8.2f} "
+            f"{f'({statistics.median(values) * 1e6:.2f})':>10s} {'':8s} "
+            f"{min(values) / ecos:7.2f} {min(values) / c_loop:6.2f}"
         )
     CountedConstant.calls = 0
     time_open_loop(STEP * 100, 0, True, "__main__:CountedConstant")
     calls = CountedConstant.calls / 100  # per step (the start's calls are on the Python side)
     labels = list(OPEN_LOOP_PATHS)
     default, kernel, called_back, default_python, python = (best[x] for x in labels)
+    print("(us per step: 'steps' the stepping alone, best of the repeats; 'run' the whole run)")
+    print(f"ratio default settings, gs kernel / Ecos: {default / ecos:.3f}")
     print(f"ratio kernel / python path, default settings: {default / default_python:.3f}")
     print(f"ratio kernel / python path, no retries: {kernel / python:.3f}")
     print(f"ratio default settings / no retries, kernel: {default / kernel:.2f}")
@@ -294,12 +342,15 @@ def ecos_child(config_path: str) -> int:
     return 0
 
 
-def time_child(flag: str, stop: float, tmp: Path) -> float:
+def time_child(
+    flag: str, stop: float, tmp: Path, initial: dict[str, dict[str, float | int]] = INITIAL
+) -> float:
     """Seconds per step of another tool's loop, ``--libcosim-child`` or ``--ecos-child``,
-    in a subprocess (native code that may end the process)."""
+    in a subprocess (native code that may end the process), from the start values
+    ``initial``."""
     config = tmp / "child.json"
     config.write_text(
-        json.dumps({"ssd": str(SSD), "steps": int(round(stop / STEP)), "initial": INITIAL})
+        json.dumps({"ssd": str(SSD), "steps": int(round(stop / STEP)), "initial": initial})
     )
     proc = subprocess.run(
         [sys.executable, __file__, flag, str(config)],
@@ -315,8 +366,11 @@ def time_child(flag: str, stop: float, tmp: Path) -> float:
 # ---------------------------------------------------------------- native C
 
 
-def native_config(stop: float, work: Path, unzip: dict[str, str]) -> tuple[Path, list[str]]:
-    """Write the C loop's config (units in the .ssd's order); returns it and the sources."""
+def native_config(
+    stop: float, work: Path, unzip: dict[str, str], initial: dict[str, dict[str, float | int]]
+) -> tuple[Path, list[str]]:
+    """Write the C loop's config (units in the .ssd's order, start values ``initial``);
+    returns it and the sources."""
     system = read_ssd(SSD)
     names = list(system.components)
     lines = [f"units {len(names)}"]
@@ -327,7 +381,7 @@ def native_config(stop: float, work: Path, unzip: dict[str, str]) -> tuple[Path,
         ident = md.coSimulation.modelIdentifier
         lib = Path(unzip[name]) / "binaries" / "linux64" / f"{ident}.so"
         uri = (Path(unzip[name]) / "resources").as_uri()
-        params = INITIAL.get(name, {})
+        params = initial.get(name, {})
         lines.append(f"{lib} {md.guid} {uri} {name} {len(params)}")
         for key, value in params.items():
             vr, kind = vrs[name][key]
@@ -354,6 +408,24 @@ def time_native(exe: Path, config: Path, sources: list[str]) -> tuple[float, dic
     seconds = float(out[0].split()[1])
     values = [float(line.split()[1]) for line in out[1:] if line.startswith("value")]
     return seconds, dict(zip(sources, values, strict=True))
+
+
+@contextlib.contextmanager
+def native_loop(
+    stop: float, tmp: Path, initial: dict[str, dict[str, float | int]]
+) -> Iterator[Callable[[], tuple[float, dict[str, float]]]]:
+    """The C loop built and configured for ``initial``: a function timing one run of it
+    (seconds per step, final values of the connection sources)."""
+    system = read_ssd(SSD)
+    work = Path(tempfile.mkdtemp(dir=tmp))
+    unzip = {name: extract(str(path)) for name, path in system.components.items()}
+    try:
+        exe = compile_bench_program("native_plant_loop.c", work, "-Wall", "-Wextra")
+        config, sources = native_config(stop, work, unzip, initial)
+        yield lambda: time_native(exe, config, sources)
+    finally:
+        for folder in unzip.values():
+            shutil.rmtree(folder, ignore_errors=True)
 
 
 # ---------------------------------------------------------------- report
@@ -399,7 +471,8 @@ def main() -> int:
     ensure_fmus()
     if args.open_loop:
         print(f"\nopen loop, {OPEN_LOOP.relative_to(REPO_ROOT)}, best of {args.repeat}")
-        open_loop_table(args.stop, args.repeat)
+        with tempfile.TemporaryDirectory(prefix="kc_bench_") as tmp_name:
+            open_loop_table(args.stop, args.repeat, Path(tmp_name))
         return 0
     steps = int(round(args.stop / STEP))
     rows: dict[str, tuple[float, float]] = {}
@@ -422,19 +495,12 @@ def main() -> int:
         rows["Ecos step(n)"] = best_of(
             args.repeat, lambda: time_child("--ecos-child", args.stop, tmp)
         )
-        system = read_ssd(SSD)
-        unzip = {name: extract(str(path)) for name, path in system.components.items()}
-        try:
-            exe = compile_bench_program("native_plant_loop.c", tmp, "-Wall", "-Wextra")
-            config, sources = native_config(args.stop, tmp, unzip)
+        with native_loop(args.stop, tmp, INITIAL) as time_c_loop:
             native = []
             for _ in range(args.repeat):
-                seconds, finals["native"] = time_native(exe, config, sources)
+                seconds, finals["native"] = time_c_loop()
                 native.append(seconds)
             rows["native C loop"] = (min(native), statistics.median(native))
-        finally:
-            for folder in unzip.values():
-                shutil.rmtree(folder, ignore_errors=True)
         if args.profile:
             for label, (run, kernel) in MODES.items():
                 profile(args.stop, run, kernel, tmp, label)
@@ -459,7 +525,8 @@ def main() -> int:
         print(f"{label} vs native C loop, final values: max relative difference {diff:.1e}")
         worst = max(worst, diff)
     print(f"\nopen loop, {OPEN_LOOP.relative_to(REPO_ROOT)}, best of {args.repeat}")
-    open_loop_table(args.stop, args.repeat)
+    with tempfile.TemporaryDirectory(prefix="kc_bench_") as tmp_name:
+        open_loop_table(args.stop, args.repeat, Path(tmp_name))
     return 0 if worst <= 1e-12 else 1
 
 

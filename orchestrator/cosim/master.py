@@ -265,9 +265,14 @@ class Master:
 
     def step(self) -> bool:
         """Advance one communication step; True while the run goes on."""
+        return self.advance(1)
+
+    def advance(self, max_steps: int) -> bool:
+        """Advance up to ``max_steps`` communication steps (a native kernel does them in one
+        call); True while the run goes on."""
         if self._run.ended:
             return False
-        self._advance(1)
+        self._advance(max_steps)
         return not self._run.ended
 
     def _advance(self, max_steps: int) -> None:

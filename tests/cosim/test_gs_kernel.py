@@ -114,6 +114,24 @@ def test_stepping_api_and_snapshots_on_the_kernel(
     assert len(first.data) == 401
 
 
+@needs_compiler
+def test_advance_by_many_steps_is_the_same_run(fmu_paths: dict[str, Path], tmp_path: Path) -> None:
+    """advance(n) does up to n steps (one kernel call): chunks of 7, then of 50, give the
+    records of run(), and it says when the run is over."""
+    scenario = plant_scenario(tmp_path, intensity=0.3, feedback=FEEDBACK, stop_time=4.0)
+    straight, _ = run_both(scenario)
+    with Master(scenario) as master:
+        master.start()
+        assert master.advance(7)
+        assert master.result().metadata["steps_done"] == 7
+        while master.advance(50):
+            pass
+        assert not master.advance(1)
+        chunked = master.result()
+    assert chunked.metadata["gs_kernel"] is True
+    assert straight.data.equals(chunked.data)
+
+
 @pytest.mark.parametrize(
     ("change", "why"),
     [
