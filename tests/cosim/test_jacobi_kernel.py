@@ -1,7 +1,9 @@
-"""The native fast path of the Jacobi mode (orchestrator/cosim/native/jacobi_kernel.c).
+"""The native fast paths of the Jacobi mode.
 
 With every unit an FMU, ``algorithm = "jacobi"`` steps all units in one call of
-a C kernel. It must be invisible but for the speed: the same FMI calls on the
+a C kernel (orchestrator/cosim/native/jacobi_kernel.c); with Python units or connection
+transformations, the Gauss-Seidel kernel (gs_kernel.c) runs Jacobi's order, many steps
+per call. It must be invisible but for the speed: the same FMI calls on the
 same buffers as the Python path, hence bit-identical records, the same stop,
 the same UnitError text for an FMU that fails inside the kernel, the same
 rollback on a rejected step, and the stepping API (snapshot/restore) unchanged.
@@ -14,10 +16,12 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from support.gs_runs import assert_same_run, plant_scenario
 from support.master_paths import run_on_both_paths, snapshot_and_restore
 
 import orchestrator.cosim.native as native
 from orchestrator.cosim.master import Master
+from orchestrator.cosim.python_unit import ConstantInputs
 from orchestrator.cosim.scenario import parse_scenario
 from orchestrator.paths import REPO_ROOT
 
@@ -158,3 +162,88 @@ def test_without_a_compiler_the_python_path_runs(
     assert result.status == "completed"
     assert result.metadata["jacobi_kernel"] is False
     assert len(result.data) == 21
+
+
+# ------------------------------------ Python units: the Gauss-Seidel kernel in Jacobi's order
+
+
+def with_inputs_unit(
+    tmp_path: Path,
+    unit_class: str = "constant",
+    u_alpha: float = 0.5,
+    stop: list[dict[str, object]] | None = None,
+    **run: object,
+) -> object:
+    """The plant in Jacobi mode with its open inputs fed by a Python unit (a ``constant``,
+    a table in C on the kernel, or a subclass of it, called back)."""
+    data = {
+        "name": "jacobi_units",
+        "system": str(SSD),
+        "run": {"stop_time": 3.0, "step": 0.01, **JACOBI, **run},
+        "units": {"wind": {"parameters": {"seed": 7}}},
+        "python_units": {
+            "inputs": {
+                "class": unit_class,
+                "options": {"values": {"u_alpha": u_alpha, "u_e": 20.0}},
+            }
+        },
+        "connections": [
+            {"from": "inputs.u_alpha", "to": "kite.u_alpha"},
+            {"from": "inputs.u_e", "to": "winch.u_e"},
+        ],
+        "stop": stop or [],
+    }
+    return parse_scenario(data, tmp_path / "jacobi_units.toml")
+
+
+class CalledBack(ConstantInputs):
+    """A subclass of a built-in unit: the kernel calls it back."""
+
+
+@needs_compiler
+@pytest.mark.parametrize("retries", [0, 2], ids=["no-retries", "states-saved"])
+@pytest.mark.parametrize("unit_class", ["constant", f"{__name__}:CalledBack"])
+def test_jacobi_with_a_python_unit_runs_on_the_gs_kernel_as_on_the_python_path(
+    fmu_paths: dict[str, Path], tmp_path: Path, retries: int, unit_class: str
+) -> None:
+    """The Jacobi kernel takes FMUs only; with a Python unit the Gauss-Seidel kernel runs
+    Jacobi's order (every input set at the top of the step, every output read after it):
+    the same records, stop and end values as the Python path, to the last bit."""
+    stop = [{"signal": "winch.tether_length", "below": 499.9, "status": "completed"}]
+    scenario = with_inputs_unit(tmp_path, unit_class, stop=stop, max_step_retries=retries)
+    fast, slow = run_both(scenario)
+    assert fast.metadata["kernel"] == "gs_kernel" and fast.metadata["kernel_fallback"] is None
+    assert slow.metadata["kernel"] == "python"
+    assert_same_run(fast, slow)
+    assert "tether_length" in fast.reason and 10 < len(fast.data) < 301
+
+
+@needs_compiler
+def test_a_refused_step_with_a_python_unit_is_retried_as_on_the_python_path(
+    fmu_paths: dict[str, Path], tmp_path: Path
+) -> None:
+    """A called-back Python unit refuses the step at 1.5 s on the Gauss-Seidel kernel in
+    Jacobi's order: every unit rolled back, the step redone in halves on the Python path,
+    the outputs read after it as Jacobi reads them, then the kernel goes on; the same run
+    as the Python path, one retried step. And a refusal that halving does not cure (the
+    kite's alpha out of its polar): the same error and records."""
+    scenario = plant_scenario(
+        tmp_path,
+        intensity=0.3,
+        feedback={"gain": 5.0, "alpha_set": 0.05, "refuse_at": 1.5},
+        feedback_class="support.made_up_block:PlainFeedback",
+        stop_time=3.0,
+        max_step_retries=2,
+        **JACOBI,
+    )
+    fast, slow = run_both(scenario)
+    assert fast.metadata["kernel"] == "gs_kernel"
+    assert_same_run(fast, slow)
+    assert fast.metadata["retried_steps"] == slow.metadata["retried_steps"] == 1
+    assert fast.status == "completed" and len(fast.data) == 301
+    scenario = with_inputs_unit(tmp_path, u_alpha=-3000.0, stop_time=10.0, max_step_retries=2)
+    fast, slow = run_both(scenario)
+    assert fast.metadata["kernel"] == "gs_kernel"
+    assert fast.status == "error" and "outside the polar range" in fast.error
+    assert_same_run(fast, slow)
+    assert len(fast.data) > 2

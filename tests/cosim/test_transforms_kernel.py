@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from support import typed_fmu
 from support.gs_runs import assert_same_run, run_both
+from support.master_paths import run_on_both_paths
 from support.ssp_parity import material
 
 import orchestrator.cosim.native as native
@@ -32,12 +33,15 @@ def typed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return typed_fmu.build(tmp_path_factory.mktemp("typed_fmu"))
 
 
-def scenario_on(system: Path, folder: Path, retries: int, record: list[str] = RECORD) -> object:
-    """The default mode on ``system``, its Real signals recorded (the kernel's record)."""
+def scenario_on(
+    system: Path, folder: Path, retries: int, record: list[str] = RECORD, **run: object
+) -> object:
+    """The default mode (or ``run``'s) on ``system``, its Real signals recorded (the
+    kernel's record)."""
     data = {
         "name": "ssp",
         "system": str(system),
-        "run": {"step": STEP, "max_step_retries": retries},
+        "run": {"step": STEP, "max_step_retries": retries, **run},
         "record": {"signals": record},
     }
     path = folder / "scenario.toml"
@@ -57,6 +61,22 @@ def test_affine_transformations_on_the_kernel_are_the_python_run(
     with Master(scenario) as master:
         assert master.state.input_steps  # the material has transformed connections
     fast, slow = run_both(scenario)
+    assert_same_run(fast, slow)
+    assert fast.status == "completed"
+
+
+@needs_compiler
+@pytest.mark.parametrize("name", ["linear", "units"])
+def test_affine_transformations_in_jacobi_mode_on_the_kernel_are_the_python_run(
+    typed: Path, tmp_path: Path, name: str
+) -> None:
+    """Jacobi with transformed connections: not the FMU-only Jacobi kernel but the
+    Gauss-Seidel kernel in Jacobi's order, the transformations applied in C at the
+    transfer; the same run as the Python Jacobi path."""
+    jacobi = {"algorithm": "jacobi", "solve_loops": False, "input_extrapolation": False}
+    scenario = scenario_on(material(name, typed, tmp_path), tmp_path, 2, **jacobi)
+    fast, slow = run_on_both_paths(scenario, "use_jacobi_kernel")
+    assert fast.metadata["kernel"] == "gs_kernel" and slow.metadata["kernel"] == "python"
     assert_same_run(fast, slow)
     assert fast.status == "completed"
 

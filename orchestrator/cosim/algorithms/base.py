@@ -158,13 +158,22 @@ class SteppedAlgorithm(ABC):
 
 def python_only_links(state: SystemState) -> str | None:
     """Why the connections of ``state`` keep a run on the Python path (String or Binary
-    links, connection transformations), or None."""
+    links: the kernels pass numbers only), or None. (Affine connection transformations
+    are applied in C; a mapping one keeps the Python path, said by the Gauss-Seidel
+    kernel's build.)"""
     if state.text_links:
         return "String or Binary connections are passed on the Python path"
-    if state.input_steps:
-        into = ", ".join(repr(n) for n in sorted(state.input_steps))
-        return f"connection transformations (into {into}) are applied on the Python path"
     return None
 
 
-__all__ = ["Algorithm", "SteppedAlgorithm", "python_only_links"]
+def gs_kernel_obstacle(run: RunState) -> str | None:
+    """Why ``run`` cannot go on on the Gauss-Seidel kernel, which records in C (a recorded
+    signal that is not a Real output, or the run ended at its start), or None."""
+    if run.other_names:
+        return f"recorded signals that are not Real outputs ({', '.join(run.other_names)})"
+    if run.ended:
+        return "the run ended at its start"
+    return None
+
+
+__all__ = ["Algorithm", "SteppedAlgorithm", "gs_kernel_obstacle", "python_only_links"]

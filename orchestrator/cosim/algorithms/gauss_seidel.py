@@ -15,7 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestrator.cosim.algorithms.base import Algorithm, SteppedAlgorithm, python_only_links
+from orchestrator.cosim.algorithms.base import (
+    Algorithm,
+    SteppedAlgorithm,
+    gs_kernel_obstacle,
+    python_only_links,
+)
 from orchestrator.cosim.loops import LoopState, solve_loop
 from orchestrator.cosim.recording import RunState
 from orchestrator.cosim.scenario import RunSettings
@@ -119,12 +124,12 @@ class GaussSeidel(SteppedAlgorithm):
         transformations, or a unit the kernel cannot call (or, with step retries, roll
         back): :meth:`~orchestrator.cosim.native.gauss_seidel.GaussSeidelKernel.build`."""
         state = self.state
-        if run.other_names:
-            return f"recorded signals that are not Real outputs ({', '.join(run.other_names)})"
-        if run.ended:
-            return "the run ended at its start"
-        if state.text_links:  # (connection transformations: the kernel's build decides)
-            return python_only_links(state)
+        obstacle = gs_kernel_obstacle(run)
+        if obstacle:
+            return obstacle
+        links = python_only_links(state)  # (transformations: the kernel's build decides)
+        if links:
+            return links
         from orchestrator.cosim.algorithms.native import NativeGaussSeidel
 
         return NativeGaussSeidel.build(state, self.settings, run)

@@ -7,7 +7,12 @@ follows libcosim's ``fixed_step_algorithm::initialize`` (:meth:`Jacobi.initializ
 
 from __future__ import annotations
 
-from orchestrator.cosim.algorithms.base import Algorithm, SteppedAlgorithm, python_only_links
+from orchestrator.cosim.algorithms.base import (
+    Algorithm,
+    SteppedAlgorithm,
+    gs_kernel_obstacle,
+    python_only_links,
+)
 from orchestrator.cosim.recording import RunState
 from orchestrator.cosim.scenario import RunSettings
 from orchestrator.cosim.state import SystemState
@@ -101,15 +106,23 @@ class Jacobi(SteppedAlgorithm):
         self.transfer()
 
     def native(self, run: RunState) -> Algorithm | str:
-        """The C kernel (``jacobi_kernel.c``), or why it does not apply: String links,
-        connection transformations, or a unit that is not an FMU unit
-        (:meth:`~orchestrator.cosim.native.jacobi.JacobiKernel.build`)."""
-        links = python_only_links(self.state)
-        if links is not None:
+        """The C kernel, or why none applies: ``jacobi_kernel.c`` when every unit is an FMU
+        unit and no connection is transformed
+        (:meth:`~orchestrator.cosim.native.jacobi.JacobiKernel.build`), else the
+        Gauss-Seidel kernel in Jacobi's order (:class:`~orchestrator.cosim.algorithms.
+        native.KernelJacobi`: Python units and affine transformations in C); String links
+        keep the Python path."""
+        state = self.state
+        links = python_only_links(state)
+        if links:
             return links
-        from orchestrator.cosim.algorithms.native import NativeJacobi
+        from orchestrator.cosim.algorithms.native import KernelJacobi, NativeJacobi
 
-        return NativeJacobi.build(self.state, self.settings)
+        if not state.input_steps:
+            native = NativeJacobi.build(state, self.settings)
+            if not isinstance(native, str):
+                return native
+        return gs_kernel_obstacle(run) or KernelJacobi.build(state, self.settings, run)
 
 
 __all__ = ["Jacobi"]

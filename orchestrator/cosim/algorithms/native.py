@@ -4,8 +4,10 @@
 (:class:`~orchestrator.cosim.algorithms.jacobi.Jacobi`,
 :class:`~orchestrator.cosim.algorithms.gauss_seidel.GaussSeidel`) whose steps are done
 by the kernels of :mod:`orchestrator.cosim.native` (same calls on the same buffers,
-bit-identical results); initialisation, and the rollback of a rejected step and its
-retry in halves, stay on the Python path. Imported only when a kernel is wanted.
+bit-identical results), :class:`KernelJacobi` the Jacobi mode on the Gauss-Seidel kernel
+(for Python units and connection transformations, which the Jacobi kernel declines).
+Initialisation, and the rollback of a rejected step and its retry in halves, stay on the
+Python path. Imported only when a kernel is wanted.
 """
 
 from __future__ import annotations
@@ -83,84 +85,63 @@ class NativeJacobi(Jacobi):
         self.read_all()
 
 
-class NativeGaussSeidel(GaussSeidel):
-    """Gauss-Seidel with whole steps, point solves, records and stop tests in
-    ``gs_kernel.c``, many steps per call; with step retries the kernel saves every FMU's
-    state before each step (into the same state object) and a refused step is rolled
-    back and redone in halves on the Python path."""
-
-    kernel_name = "gs_kernel"
-
-    def __init__(
-        self, state: SystemState, settings: RunSettings, kernel: GaussSeidelKernel
-    ) -> None:
-        super().__init__(state, settings)
-        self._kernel = kernel
-
-    @classmethod
-    def build(
-        cls, state: SystemState, settings: RunSettings, run: RunState
-    ) -> NativeGaussSeidel | str:
-        """The algorithm on the kernel for ``run``, or why the kernel does not apply."""
-        plan = state.plan
-        position = {n: i for i, n in enumerate(plan.order)}
-        units = [
-            UnitBuffers(
-                state.units[n],
-                state.in_index[n],
-                state.in_buf[n],
-                state.out_views[n],
-                state.in_prev[n],
-                state.in_slope[n],
-                state.input_steps.get(n, ()),
-            )
-            for n in plan.order
-        ]
-        loops: list[GsLoopPlan] = []
-        actions: list[tuple[int, int]] = []
-        loop_states = iter(state.loops)
-        for group in plan.groups:
-            loop = next(loop_states) if group.loop is not None else None
-            if loop is not None and settings.solve_loops:
-                actions.append((len(loops), ACTION_LOOP))
-                loops.append(GsLoopPlan(loop, [position[n] for n in loop.units]))
-                continue
-            for n in group.units:
-                kind = ACTION_SET_GET if state.in_buf[n].size else ACTION_GET
-                actions.append((position[n], kind))
-        extrapolated = plan.extrapolated if settings.input_extrapolation else []
-        schedule = GsSchedule(
-            order=[position[n] for n in plan.order],
-            reads=[position[n] for n in plan.fresh_units],
-            actions=[a for a, _ in actions],
-            action_kinds=[kind for _, kind in actions],
-            resets=[position[n] for n in plan.reset_inputs],
-            extrapolated=[position[n] for n in extrapolated],
+def _kernel_units(state: SystemState) -> list[UnitBuffers]:
+    """Every unit of ``state`` with its buffers, in the plan's order."""
+    return [
+        UnitBuffers(
+            state.units[n],
+            state.in_index[n],
+            state.in_buf[n],
+            state.out_views[n],
+            state.in_prev[n],
+            state.in_slope[n],
+            state.input_steps.get(n, ()),
         )
-        record = GsRecord(
-            run.rec_idx, run.rec, run.times, run.stop_idx, run.stop_below, run.stop_above
-        )
-        timing = GsSettings(
-            clock=settings,
-            n_steps=run.n_steps,
-            record_every=run.record_every,
-            loop_tolerance=settings.loop_tolerance,
-            loop_max_iterations=settings.loop_max_iterations,
-            save_states=settings.max_step_retries > 0,
-        )
-        key = run_key(settings, run)
-        system = GsSystem(units, loops, schedule, state.y, record, timing)
-        kernel = GaussSeidelKernel.build(system, state.kernels.get(key))  # type: ignore[arg-type]
-        if isinstance(kernel, str):
-            return kernel
+        for n in state.plan.order
+    ]
+
+
+def _gs_system(
+    state: SystemState,
+    settings: RunSettings,
+    run: RunState,
+    schedule: GsSchedule,
+    loops: list[GsLoopPlan],
+) -> GaussSeidelKernel | str:
+    """The Gauss-Seidel kernel on ``state`` with ``schedule`` and ``loops`` for ``run``,
+    or why it does not apply."""
+    record = GsRecord(run.rec_idx, run.rec, run.times, run.stop_idx, run.stop_below, run.stop_above)
+    timing = GsSettings(
+        clock=settings,
+        n_steps=run.n_steps,
+        record_every=run.record_every,
+        loop_tolerance=settings.loop_tolerance,
+        loop_max_iterations=settings.loop_max_iterations,
+        save_states=settings.max_step_retries > 0,
+    )
+    system = GsSystem(_kernel_units(state), loops, schedule, state.y, record, timing)
+    # a restarted master's buffers and record are the last run's: so may its kernel be
+    key = run_key(settings, run)
+    kernel = GaussSeidelKernel.build(system, state.kernels.get(key))  # type: ignore[arg-type]
+    if not isinstance(kernel, str):
         state.kernels.clear()  # one kernel per buffers: the last run's
         state.kernels[key] = kernel
-        return cls(state, settings, kernel)
+    return kernel
+
+
+class KernelStepping:
+    """Many steps per call of the Gauss-Seidel kernel (``gs_kernel.c``); a step a unit
+    refuses is redone in halves on the Python path (step retries) and the kernel goes
+    on after it. Mixed into a Python algorithm (its ``retry_in_halves``,
+    ``solve_point``)."""
+
+    kernel_name = "gs_kernel"
+    _kernel: GaussSeidelKernel
+    settings: RunSettings
+    state: SystemState
 
     def advance(self, run: RunState, max_steps: int) -> None:
-        """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path; a
-        step a unit refuses is redone in halves on the Python path (step retries) and the
-        kernel goes on after it."""
+        """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path."""
         kernel = self._kernel
         end = run.k + max_steps
         try:
@@ -182,7 +163,7 @@ class NativeGaussSeidel(GaussSeidel):
     def retry_refused_step(self, run: RunState, error: Exception) -> None:
         """After the kernel failed at point ``run.k``: raise ``error``, or, for a refused
         step with retries left, roll every unit back to the kernel's saved states and redo
-        the step in halves as :meth:`step_all` does, then arrive at the next point."""
+        the step in halves as ``step_all`` does, then arrive at the next point."""
         units = self.state.units
         retries = self.settings.max_step_retries
         refused = self._kernel.refused_step
@@ -191,8 +172,91 @@ class NativeGaussSeidel(GaussSeidel):
         ):
             raise error
         step = self.settings.point_time(run.k + 1) - run.t
-        self.retry_in_halves(self._kernel.saved_states(run.t), run.t, step, retries)
+        self.retry_in_halves(self._kernel.saved_states(run.t), run.t, step, retries)  # type: ignore[attr-defined]
+        self.after_retried_step()
         run.k += 1
-        run.arrive(self.solve_point)
+        run.arrive(self.solve_point)  # type: ignore[attr-defined]
 
-__all__ = ["NativeGaussSeidel", "NativeJacobi"]
+    def after_retried_step(self) -> None:
+        """What the Python step does after ``step_all`` (Gauss-Seidel: nothing)."""
+
+
+class NativeGaussSeidel(KernelStepping, GaussSeidel):
+    """Gauss-Seidel with whole steps, point solves, records and stop tests in
+    ``gs_kernel.c``, many steps per call; with step retries the kernel saves every FMU's
+    state before each step (into the same state object) and a refused step is rolled
+    back and redone in halves on the Python path."""
+
+    def __init__(
+        self, state: SystemState, settings: RunSettings, kernel: GaussSeidelKernel
+    ) -> None:
+        super().__init__(state, settings)
+        self._kernel = kernel
+
+    @classmethod
+    def build(
+        cls, state: SystemState, settings: RunSettings, run: RunState
+    ) -> NativeGaussSeidel | str:
+        """The algorithm on the kernel for ``run``, or why the kernel does not apply."""
+        plan = state.plan
+        position = {n: i for i, n in enumerate(plan.order)}
+        loops: list[GsLoopPlan] = []
+        actions: list[tuple[int, int]] = []
+        loop_states = iter(state.loops)
+        for group in plan.groups:
+            loop = next(loop_states) if group.loop is not None else None
+            if loop is not None and settings.solve_loops:
+                actions.append((len(loops), ACTION_LOOP))
+                loops.append(GsLoopPlan(loop, [position[n] for n in loop.units]))
+                continue
+            for n in group.units:
+                kind = ACTION_SET_GET if state.in_buf[n].size else ACTION_GET
+                actions.append((position[n], kind))
+        extrapolated = plan.extrapolated if settings.input_extrapolation else []
+        schedule = GsSchedule(
+            order=[position[n] for n in plan.order],
+            reads=[position[n] for n in plan.fresh_units],
+            actions=[a for a, _ in actions],
+            action_kinds=[kind for _, kind in actions],
+            resets=[position[n] for n in plan.reset_inputs],
+            extrapolated=[position[n] for n in extrapolated],
+        )
+        kernel = _gs_system(state, settings, run, schedule, loops)
+        return kernel if isinstance(kernel, str) else cls(state, settings, kernel)
+
+
+class KernelJacobi(KernelStepping, Jacobi):
+    """Jacobi on the Gauss-Seidel kernel, for the systems ``jacobi_kernel.c`` does not
+    take (Python units, connection transformations): every connected input set at the
+    top of each step (the transfer), every unit stepped, every output read after it;
+    no loop solve, no extrapolation; the record and stop tests in C, many steps per
+    call. The same calls in the same order as :class:`Jacobi`."""
+
+    def __init__(
+        self, state: SystemState, settings: RunSettings, kernel: GaussSeidelKernel
+    ) -> None:
+        super().__init__(state, settings)
+        self._kernel = kernel
+
+    @classmethod
+    def build(cls, state: SystemState, settings: RunSettings, run: RunState) -> KernelJacobi | str:
+        """The algorithm on the kernel for ``run``, or why the kernel does not apply."""
+        order = state.plan.order
+        schedule = GsSchedule(
+            order=list(range(len(order))),
+            reads=list(range(len(order))),
+            actions=[],
+            action_kinds=[],
+            resets=[],
+            extrapolated=[],
+            transfers=[i for i, n in enumerate(order) if state.in_buf[n].size],
+        )
+        kernel = _gs_system(state, settings, run, schedule, [])
+        return kernel if isinstance(kernel, str) else cls(state, settings, kernel)
+
+    def after_retried_step(self) -> None:
+        """Jacobi reads every output after the (retried) step."""
+        self.read_all()
+
+
+__all__ = ["KernelJacobi", "NativeGaussSeidel", "NativeJacobi"]

@@ -6,7 +6,10 @@ schedule, record and stop conditions (a :class:`GsSystem`): one
 Python :class:`~orchestrator.cosim.algorithms.gauss_seidel.GaussSeidel` does (input
 extrapolation, every unit's step, the point's schedule) followed by the run's
 arrival (the record row, the stop conditions), with the same calls in the same
-order on the same buffers, so the results are bit-identical.
+order on the same buffers, so the results are bit-identical. With
+:attr:`GsSchedule.transfers` (every input set at the top of each step, every output read
+after it, nothing else) it runs the Jacobi mode in the same way
+(:class:`~orchestrator.cosim.algorithms.native.KernelJacobi`).
 
 It applies when every unit is an :class:`~orchestrator.cosim.fmu.FmuUnit` or a
 :class:`~orchestrator.cosim.function_unit.FunctionUnit` (a stateless unit whose outputs
@@ -45,7 +48,7 @@ from ctypes import (
     c_ssize_t,
     c_void_p,
 )
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -167,6 +170,8 @@ class KcGs(ctypes.Structure):
         ("n_actions", c_size_t),
         ("resets", c_void_p),
         ("n_resets", c_size_t),
+        ("transfers", c_void_p),
+        ("n_transfers", c_size_t),
         ("extrapolated", c_void_p),
         ("n_extrapolated", c_size_t),
         ("start_ns", c_longlong),
@@ -214,6 +219,7 @@ class GsSchedule:
     action_kinds: list[int]
     resets: list[int]  # units whose inputs are set once more at the end of the point
     extrapolated: list[int]  # units whose input slopes are set before the step
+    transfers: list[int] = field(default_factory=list)  # inputs set at each step's top
 
 
 @dataclass(frozen=True, eq=False)
@@ -471,6 +477,7 @@ class GaussSeidelKernel:
         actions, n_actions = self._indices(schedule.actions)
         action_kinds, _ = self._indices(schedule.action_kinds)
         resets, n_resets = self._indices(schedule.resets)
+        transfers, n_transfers = self._indices(schedule.transfers)
         extrapolated, n_extrapolated = self._indices(schedule.extrapolated)
         rec_idx = np.ascontiguousarray(record.index, dtype=np.intp)
         stop_idx = np.ascontiguousarray(record.stop_index, dtype=np.intp)
@@ -496,6 +503,8 @@ class GaussSeidelKernel:
             n_actions=n_actions,
             resets=resets,
             n_resets=n_resets,
+            transfers=transfers,
+            n_transfers=n_transfers,
             extrapolated=extrapolated,
             n_extrapolated=n_extrapolated,
             start_ns=self.clock.start_ns,

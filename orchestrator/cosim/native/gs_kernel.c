@@ -1,7 +1,8 @@
 /* gs_kernel.c -- many Gauss-Seidel communication steps of a whole system in one call.
  *
  * The native fast path of the master's default mode (algorithm = "gauss-seidel",
- * with or without step retries), for systems whose units are all FMUs, function units
+ * with or without step retries; and of the Jacobi mode when a unit is not an FMU or a
+ * connection is transformed, step 0 below), for systems whose units are all FMUs, function units
  * (stateless Python units whose outputs a casadi Function computes: a FunctionUnit of
  * orchestrator/cosim/function_unit.py, called here through casadi's C function ABI
  * on the unit's own arrays) or table units (the built-in Python units of
@@ -13,6 +14,9 @@
  * point (orchestrator/cosim/recording.py) do, with the same calls in the same order
  * on the same buffers, so the results are bit-identical:
  *
+ *   0. the Jacobi mode only (algorithms/native.py, KernelJacobi): the transfer
+ *      (Jacobi.transfer), every connected input set from y, in order (phase KC_GS_SET);
+ *      its point is then the reads of every output, with no actions and no resets
  *   1. input extrapolation (GaussSeidel.set_slopes): for every extrapolated unit,
  *      if k > 0: slope = (in_buf - in_prev) / h, fmi2SetRealInputDerivatives;
  *      (t = (start_ns + k step_ns) / 1e9 and h = t_{k+1} - t_k: the integer-
@@ -177,6 +181,8 @@ typedef struct {
     size_t n_actions;
     const int *resets; /* units whose inputs are set once more at the end of the point */
     size_t n_resets;
+    const int *transfers; /* units whose inputs are set at the top of every step (Jacobi) */
+    size_t n_transfers;
     const int *extrapolated;
     size_t n_extrapolated;
     long long start_ns; /* the start time [ns] */
@@ -468,6 +474,10 @@ int kc_gs_run(KcGs *ctx, long max_steps) {
         const double t_next = point_time(ctx, ctx->k + 1);
         const double h = t_next - t;
         if (ctx->k >= ctx->n_steps) return KC_GS_END;
+        for (a = 0; a < ctx->n_transfers; a++) { /* Jacobi.transfer */
+            status = set_inputs(ctx, ctx->transfers[a]);
+            if (status > KC_WARNING) return fail(ctx, ctx->transfers[a], KC_GS_SET, status);
+        }
         for (a = 0; a < ctx->n_extrapolated; a++) {
             KcGsUnit *u = &ctx->units[ctx->extrapolated[a]];
             if (ctx->k > 0) {

@@ -22,7 +22,8 @@ from orchestrator.cosim.native.unit_callback import CallbackUnit
 
 def run_key(settings: object, run: object) -> tuple:
     """What a kernel is bound to besides the system's buffers: the run's record and stop
-    arrays (by identity) and the settings it reads."""
+    arrays (by identity) and the settings it reads (the algorithm's among them: the
+    schedule follows from it and the plan)."""
     arrays = ("rec_idx", "rec", "times", "stop_idx", "stop_below", "stop_above")
     return (
         *(id(getattr(run, name)) for name in arrays),
@@ -35,6 +36,7 @@ def run_key(settings: object, run: object) -> tuple:
         settings.max_step_retries > 0,  # type: ignore[attr-defined]
         settings.solve_loops,  # type: ignore[attr-defined]
         settings.input_extrapolation,  # type: ignore[attr-defined]
+        settings.algorithm,  # type: ignore[attr-defined]  # the schedule: Gauss-Seidel's or Jacobi's
     )
 
 
