@@ -136,9 +136,14 @@ class KernelStepping:
     ``solve_point``)."""
 
     kernel_name = "gs_kernel"
-    _kernel: GaussSeidelKernel
     settings: RunSettings
     state: SystemState
+
+    def __init__(
+        self, state: SystemState, settings: RunSettings, kernel: GaussSeidelKernel
+    ) -> None:
+        super().__init__(state, settings)  # type: ignore[call-arg]  # the algorithm's
+        self._kernel = kernel
 
     def advance(self, run: RunState, max_steps: int) -> None:
         """Up to ``max_steps`` steps by the kernel, then end or fail as the Python path."""
@@ -172,7 +177,8 @@ class KernelStepping:
         ):
             raise error
         step = self.settings.point_time(run.k + 1) - run.t
-        self.retry_in_halves(self._kernel.saved_states(run.t), run.t, step, retries)  # type: ignore[attr-defined]
+        states = self._kernel.saved_states(run.t)
+        self.retry_in_halves(states, run.t, step, retries)  # type: ignore[attr-defined]
         self.after_retried_step()
         run.k += 1
         run.arrive(self.solve_point)  # type: ignore[attr-defined]
@@ -186,12 +192,6 @@ class NativeGaussSeidel(KernelStepping, GaussSeidel):
     ``gs_kernel.c``, many steps per call; with step retries the kernel saves every FMU's
     state before each step (into the same state object) and a refused step is rolled
     back and redone in halves on the Python path."""
-
-    def __init__(
-        self, state: SystemState, settings: RunSettings, kernel: GaussSeidelKernel
-    ) -> None:
-        super().__init__(state, settings)
-        self._kernel = kernel
 
     @classmethod
     def build(
@@ -231,12 +231,6 @@ class KernelJacobi(KernelStepping, Jacobi):
     top of each step (the transfer), every unit stepped, every output read after it;
     no loop solve, no extrapolation; the record and stop tests in C, many steps per
     call. The same calls in the same order as :class:`Jacobi`."""
-
-    def __init__(
-        self, state: SystemState, settings: RunSettings, kernel: GaussSeidelKernel
-    ) -> None:
-        super().__init__(state, settings)
-        self._kernel = kernel
 
     @classmethod
     def build(cls, state: SystemState, settings: RunSettings, run: RunState) -> KernelJacobi | str:
