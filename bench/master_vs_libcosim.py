@@ -32,7 +32,8 @@ Then the shipped open-loop scenario (``scenarios/open_loop_reel_in.toml``: the t
 FMUs and a ``constant`` Python unit) on each path: default settings (step retries) on
 the Gauss-Seidel kernel and on the Python path, retries off on the kernel (the constant
 unit a table in C), the same with the constant unit called back from C (a subclass: the
-kernel's path for any other Python unit) and on the Python path; beside them, in each
+kernel's path for any other Python unit) and on the Python path, and in Jacobi mode (the
+Gauss-Seidel kernel in Jacobi's order, and the Python path); beside them, in each
 repeat, Ecos and the native C loop on the plant ``.ssd`` with the scenario's inputs as
 start values (the constant unit's values, no turbulence: the same FMU work, without the
 loop solve, the extrapolation, the state saves and the records). Each path is timed over
@@ -139,13 +140,19 @@ def time_master(
 
 
 OPEN_LOOP = REPO_ROOT / "scenarios" / "open_loop_reel_in.toml"
-# label -> (max_step_retries or None for the scenario's, kernels on, constant unit class)
-OPEN_LOOP_PATHS: dict[str, tuple[int | None, bool, str]] = {
-    "default settings, gs kernel": (None, True, "constant"),
-    "no step retries, gs kernel": (0, True, "constant"),
-    "no step retries, gs kernel, unit called back": (0, True, "__main__:CalledBackConstant"),
-    "default settings, python path (kernel off)": (None, False, "constant"),
-    "no step retries, python path (kernel off)": (0, False, "constant"),
+# label -> (run settings over the scenario's, kernels on, constant unit class)
+OPEN_LOOP_PATHS: dict[str, tuple[dict[str, object], bool, str]] = {
+    "default settings, gs kernel": ({}, True, "constant"),
+    "no step retries, gs kernel": ({"max_step_retries": 0}, True, "constant"),
+    "no step retries, gs kernel, unit called back": (
+        {"max_step_retries": 0},
+        True,
+        "__main__:CalledBackConstant",
+    ),
+    "default settings, python path (kernel off)": ({}, False, "constant"),
+    "no step retries, python path (kernel off)": ({"max_step_retries": 0}, False, "constant"),
+    "jacobi, gs kernel in jacobi's order": (JACOBI, True, "constant"),
+    "jacobi, python path (kernel off)": (JACOBI, False, "constant"),
 }
 
 
@@ -169,20 +176,18 @@ class CountedConstant(CalledBackConstant):
 
 
 def time_open_loop(
-    stop: float, retries: int | None, kernel: bool, unit_class: str
+    stop: float, settings: dict[str, object], kernel: bool, unit_class: str
 ) -> tuple[float, float, dict]:
     """Seconds per step of the open-loop scenario on one path: the whole run (the result's
     ``wall_time_s``: initialisation, first point, kernel set-up and the end included) and
     the steps alone (``Master.advance`` after ``start``, as Ecos's and libcosim's loops are
     timed after their initialisation); and the result metadata."""
     sc = load_scenario(OPEN_LOOP)
-    run = dataclasses.replace(sc.run, stop_time=stop)
-    if retries is not None:
-        run = dataclasses.replace(run, max_step_retries=retries)
+    run = dataclasses.replace(sc.run, stop_time=stop, **settings)
     spec = dataclasses.replace(sc.python_units["inputs"], class_name=unit_class)
     sc = dataclasses.replace(sc, run=run, python_units={**sc.python_units, "inputs": spec})
     with Master(sc) as master:
-        master.use_gs_kernel = kernel
+        master.use_gs_kernel = master.use_jacobi_kernel = kernel
         master.start()
         started = time.perf_counter()
         while master.advance(sc.run.n_steps):
@@ -217,12 +222,12 @@ def open_loop_table(stop: float, repeat: int, tmp: Path) -> None:
     paths: dict[str, str] = {}
     initial = open_loop_start_values()
     peers: dict[str, list[float]] = {"Ecos step(n)": [], "native C loop": []}
-    for retries, kernel, unit_class in OPEN_LOOP_PATHS.values():
-        time_open_loop(STEP * 10, retries, kernel, unit_class)  # warm-up
+    for settings, kernel, unit_class in OPEN_LOOP_PATHS.values():
+        time_open_loop(STEP * 10, settings, kernel, unit_class)  # warm-up
     with native_loop(stop, tmp, initial) as time_c_loop:
         for _ in range(repeat):  # the paths in turn: each repeat sees the same machine load
-            for label, (retries, kernel, unit_class) in OPEN_LOOP_PATHS.items():
-                whole, stepping, metadata = time_open_loop(stop, retries, kernel, unit_class)
+            for label, (settings, kernel, unit_class) in OPEN_LOOP_PATHS.items():
+                whole, stepping, metadata = time_open_loop(stop, settings, kernel, unit_class)
                 samples[label].append((whole, stepping))
                 paths[label] = metadata["kernel"] + (
                     f" ({metadata['kernel_fallback']})" if metadata["kernel_fallback"] else ""
@@ -246,16 +251,18 @@ def open_loop_table(stop: float, repeat: int, tmp: Path) -> None:
             f"{min(values) / ecos:7.2f} {min(values) / c_loop:6.2f}"
         )
     CountedConstant.calls = 0
-    time_open_loop(STEP * 100, 0, True, "__main__:CountedConstant")
+    time_open_loop(STEP * 100, {"max_step_retries": 0}, True, "__main__:CountedConstant")
     calls = CountedConstant.calls / 100  # per step (the start's calls are on the Python side)
-    labels = list(OPEN_LOOP_PATHS)
-    default, kernel, called_back, default_python, python = (best[x] for x in labels)
+    default, kernel, called_back, default_python, python, jacobi, jacobi_python = (
+        best[x] for x in OPEN_LOOP_PATHS
+    )
     print("(us per step: 'steps' the stepping alone, best of the repeats; 'run' the whole run)")
     print(f"ratio default settings, gs kernel / Ecos: {default / ecos:.3f}")
     print(f"ratio kernel / python path, default settings: {default / default_python:.3f}")
     print(f"ratio kernel / python path, no retries: {kernel / python:.3f}")
     print(f"ratio default settings / no retries, kernel: {default / kernel:.2f}")
     print(f"ratio default settings / no retries, python path: {default_python / python:.2f}")
+    print(f"ratio jacobi, kernel / python path: {jacobi / jacobi_python:.3f}")
     print(
         f"callback: {calls:.2f} calls per step, "
         f"{(called_back - kernel) / calls * 1e9:.0f} ns per call more than the table in C"
