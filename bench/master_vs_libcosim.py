@@ -42,8 +42,9 @@ initialisation) and over the whole run (``wall_time_s``); with the ratios to Eco
 vs Python path, default vs retries off, and the callback's cost per call
 (``--open-loop`` prints only that table).
 
-Prints microseconds per step and the ratios to libcosim, to Ecos and to the native C
-loop. Each figure is the
+Prints microseconds per step (our master's steps alone, after ``Master.start``: the
+other tools' loops are timed after their initialisation) and the ratios to libcosim, to
+Ecos and to the native C loop. Each figure is the
 best of ``--repeat`` runs (the least disturbed by the rest of the machine);
 the median is printed beside it. ``--profile`` adds a cProfile of both master
 modes (top functions by own time).
@@ -79,6 +80,7 @@ from fmi_c_build import compile_bench_program  # noqa: E402
 from orchestrator.cosim.algorithms.jacobi import Jacobi  # noqa: E402
 from orchestrator.cosim.master import Master  # noqa: E402
 from orchestrator.cosim.python_unit import ConstantInputs  # noqa: E402
+from orchestrator.cosim.results import RunResult  # noqa: E402
 from orchestrator.cosim.scenario import load_scenario, parse_scenario  # noqa: E402
 from orchestrator.cosim.ssp import read_ssd  # noqa: E402
 from orchestrator.kite.fmus import ensure_fmus  # noqa: E402
@@ -120,23 +122,34 @@ def scenario(stop: float, run: dict[str, object], tmp: Path) -> object:
     return parse_scenario(data, tmp / "bench.toml")
 
 
+def timed_steps(master: Master) -> tuple[float, RunResult]:
+    """Start ``master``, then time its steps alone (``Master.advance``, as Ecos's and
+    libcosim's loops are timed after their initialisation): the seconds and the result."""
+    master.start()
+    started = time.perf_counter()
+    while master.advance(master.scenario.run.n_steps):
+        pass
+    seconds = time.perf_counter() - started
+    return seconds, master.result()
+
+
 def time_master(
     stop: float, run: dict[str, object], tmp: Path, kernel: bool = True
 ) -> tuple[float, dict[str, float]]:
-    """Seconds per step of one master run (C kernels on or off), and its final values.
+    """Seconds per step of one master run's steps (C kernels on or off), and its final
+    values.
 
     The Jacobi kernel applies to the Jacobi mode, the Gauss-Seidel kernel to the
     default mode (with or without step retries)."""
     with Master(scenario(stop, run, tmp)) as master:
         master.use_jacobi_kernel = master.use_gs_kernel = kernel
-        result = master.run(progress=False)
+        seconds, result = timed_steps(master)
     if result.status != "completed":
         raise RuntimeError(f"bench run ended with {result.status}: {result.reason}")
     used = result.metadata["jacobi_kernel"] or result.metadata["gs_kernel"]
     if used != kernel:
         raise RuntimeError(f"the C kernel was {'not ' * kernel}used (compiler missing?)")
-    steps = result.metadata["steps_done"]
-    return result.metadata["wall_time_s"] / steps, result.end_values
+    return seconds / result.metadata["steps_done"], result.end_values
 
 
 OPEN_LOOP = REPO_ROOT / "scenarios" / "open_loop_reel_in.toml"
@@ -188,12 +201,7 @@ def time_open_loop(
     sc = dataclasses.replace(sc, run=run, python_units={**sc.python_units, "inputs": spec})
     with Master(sc) as master:
         master.use_gs_kernel = master.use_jacobi_kernel = kernel
-        master.start()
-        started = time.perf_counter()
-        while master.advance(sc.run.n_steps):
-            pass
-        stepping = time.perf_counter() - started
-        result = master.result()
+        stepping, result = timed_steps(master)
     if result.status != "completed":
         raise RuntimeError(f"open-loop run ended with {result.status}: {result.reason}")
     steps = result.metadata["steps_done"]
