@@ -446,12 +446,6 @@ def native_loop(
 # ---------------------------------------------------------------- report
 
 
-def best_of(repeat: int, measure: Callable[[], float]) -> tuple[float, float]:
-    """Minimum and median of ``repeat`` measurements."""
-    values = [measure() for _ in range(repeat)]
-    return min(values), statistics.median(values)
-
-
 def profile(
     stop: float, run: dict[str, object], kernel: bool, tmp: Path, label: str, top: int = 14
 ) -> None:
@@ -490,32 +484,29 @@ def main() -> int:
             open_loop_table(args.stop, args.repeat, Path(tmp_name))
         return 0
     steps = int(round(args.stop / STEP))
-    rows: dict[str, tuple[float, float]] = {}
     with tempfile.TemporaryDirectory(prefix="kc_bench_") as tmp_name:
         tmp = Path(tmp_name)
         finals: dict[str, dict[str, float]] = {}
-        for label, (run, kernel) in MODES.items():
+        samples: dict[str, list[float]] = {}
+        for run, kernel in MODES.values():
             time_master(STEP * 10, run, tmp, kernel)  # warm-up (imports, kernel build, caches)
-            samples = []
-            for _ in range(args.repeat):
-                seconds, finals[label] = time_master(args.stop, run, tmp, kernel)
-                samples.append(seconds)
-            rows[label] = (min(samples), statistics.median(samples))
-        rows["python floor: FMU fast path only"] = best_of(
-            args.repeat, lambda: time_fast_path(args.stop, tmp)
-        )
-        rows["libcosim simulate_until"] = best_of(
-            args.repeat, lambda: time_child("--libcosim-child", args.stop, tmp)
-        )
-        rows["Ecos step(n)"] = best_of(
-            args.repeat, lambda: time_child("--ecos-child", args.stop, tmp)
-        )
         with native_loop(args.stop, tmp, INITIAL) as time_c_loop:
-            native = []
-            for _ in range(args.repeat):
+            for _ in range(args.repeat):  # every row in turn: each repeat sees the same load
+                for label, (run, kernel) in MODES.items():
+                    seconds, finals[label] = time_master(args.stop, run, tmp, kernel)
+                    samples.setdefault(label, []).append(seconds)
+                for label, measure in (
+                    ("python floor: FMU fast path only", lambda: time_fast_path(args.stop, tmp)),
+                    (
+                        "libcosim simulate_until",
+                        lambda: time_child("--libcosim-child", args.stop, tmp),
+                    ),
+                    ("Ecos step(n)", lambda: time_child("--ecos-child", args.stop, tmp)),
+                ):
+                    samples.setdefault(label, []).append(measure())
                 seconds, finals["native"] = time_c_loop()
-                native.append(seconds)
-            rows["native C loop"] = (min(native), statistics.median(native))
+                samples.setdefault("native C loop", []).append(seconds)
+        rows = {label: (min(v), statistics.median(v)) for label, v in samples.items()}
         if args.profile:
             for label, (run, kernel) in MODES.items():
                 profile(args.stop, run, kernel, tmp, label)
