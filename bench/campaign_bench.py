@@ -3,13 +3,14 @@ a worker's memory over many runs (a benchmark, not a test).
 
     python bench/campaign_bench.py [--runs 20] [--repeat 5] [--memory [--memory-runs 10000]]
 
-1. Per-run time outside the kernel (goal <= 2 ms): the 40 s closed-loop dive run as a
-   campaign worker runs it (:func:`~orchestrator.cosim.campaign.member.execute_job_run`:
-   the job's folder rebuilt once, the master kept and restarted), minus the time spent in
-   the master's stepping (``Master._advance``, the native kernel); beside it the same runs
-   with a new master each (the scenario parsed, the master built and the FMUs instantiated
-   per run: more than the path before masters were kept, which reset cached FMUs).
-   Median and best of ``--members`` runs each.
+1. Per-run time outside the kernel (goal <= 2 ms; wall time and the thread's CPU time):
+   the 40 s closed-loop dive run as a campaign worker runs it
+   (:func:`~orchestrator.cosim.campaign.member.execute_job_run`: the job's folder rebuilt
+   once, the master kept and restarted), minus the time spent in the master's stepping
+   (``Master._advance``, the native kernel); beside it the same runs with a new master
+   each (the scenario parsed, the master built and the FMUs instantiated per run: more
+   than the path before masters were kept, which reset cached FMUs). Median and best of
+   ``--members`` runs each.
 2. A ``--runs``-run level (mu = 5 %) on 2 local Dask workers (the campaign, its store
    included) and the same runs on a bare ``multiprocessing`` pool of 2 processes, measured
    alternately, best of ``--repeat`` each: throughput ratio pool time / campaign time
@@ -68,21 +69,23 @@ def dive_file(folder: Path, stop_time: float = DURATION) -> Path:
 
 
 class KernelClock:
-    """Time spent in ``Master._advance`` (the stepping: the native kernel) [s]."""
+    """Time spent in ``Master._advance`` (the stepping: the native kernel) [s]: wall time
+    (``total``) and this thread's CPU time (``cpu``)."""
 
     def __init__(self) -> None:
-        self.total = 0.0
+        self.total = self.cpu = 0.0
         self._advance = Master._advance
 
     def __enter__(self) -> KernelClock:
         clock, advance = self, self._advance
 
         def timed(master: Master, max_steps: int) -> None:
-            started = time.perf_counter()
+            started, cpu = time.perf_counter(), time.thread_time()
             try:
                 advance(master, max_steps)
             finally:
                 clock.total += time.perf_counter() - started
+                clock.cpu += time.thread_time() - cpu
 
         Master._advance = timed  # type: ignore[method-assign]
         return self
@@ -91,24 +94,27 @@ class KernelClock:
         Master._advance = self._advance  # type: ignore[method-assign]
 
 
-def outside_kernel(folder: Path, members: int, reuse: bool) -> list[float]:
-    """Per-run seconds outside the kernel of ``members`` runs (after 3 warm-up runs)."""
+def outside_kernel(folder: Path, members: int, reuse: bool) -> tuple[list[float], list[float]]:
+    """Per-run seconds outside the kernel of ``members`` runs (after 3 warm-up runs): wall
+    time, and the thread's CPU time (what another process on the same core does not
+    change)."""
     job = pack_job(dive_file(folder))
     seeds = draw_seeds(3, members + 3)
-    costs = []
+    costs, cpu_costs = [], []
     for i, seed in enumerate(seeds):
         if not reuse:
             masters.close_masters()
         with KernelClock() as kernel:
-            started = time.perf_counter()
+            started, cpu = time.perf_counter(), time.thread_time()
             record = execute_job_run(job, {LEVEL_KEY: LEVEL_MU}, seed, METRICS)
-            elapsed = time.perf_counter() - started
+            elapsed, cpu_elapsed = time.perf_counter() - started, time.thread_time() - cpu
         if record["status"] != "completed":
             raise RuntimeError(f"unexpected run: {record}")
         if i >= 3:
             costs.append(elapsed - kernel.total)
+            cpu_costs.append(cpu_elapsed - kernel.cpu)
     masters.close_masters()
-    return costs
+    return costs, cpu_costs
 
 
 def throughput(folder: Path, runs: int, repeat: int) -> tuple[list[float], list[float]]:
@@ -179,12 +185,16 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        kept = outside_kernel(folder, args.members, reuse=True)
-        fresh = outside_kernel(folder, args.members, reuse=False)
+        kept, kept_cpu = outside_kernel(folder, args.members, reuse=True)
+        fresh, fresh_cpu = outside_kernel(folder, args.members, reuse=False)
         print(
             f"per run outside the kernel ({DURATION:.0f} s dive): kept master {_ms(kept)} "
             f"(goal <= 2 ms); a new master and new FMU instances each run {_ms(fresh)}; "
             f"ratio of medians {statistics.median(fresh) / statistics.median(kept):.2f}x"
+        )
+        print(
+            f"  the same as CPU time of the worker's thread: kept master {_ms(kept_cpu)}; "
+            f"new master {_ms(fresh_cpu)}"
         )
         campaign, pool = throughput(folder, args.runs, args.repeat)
         ratio = min(pool) / min(campaign)

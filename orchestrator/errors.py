@@ -181,6 +181,13 @@ class WindProfileError(InvalidValueError):
     subject = "wind profile"
 
 
+class RollControlError(InvalidValueError):
+    """A roll-controller setting or measurement it cannot work with; ``name`` is the
+    setting or signal, ``reason`` what is admissible."""
+
+    subject = "roll controller"
+
+
 class PolarParameterError(InvalidValueError):
     """A :class:`~orchestrator.kite.aero.build_default_polar.PolarParameters` value the
     polar cannot be built with."""

@@ -17,15 +17,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from orchestrator.errors import InvalidValueError
+from orchestrator.errors import RollControlError
 from orchestrator.kite.parameters import real_start
-
-
-class RollControlError(InvalidValueError):
-    """A roll-controller setting or measurement it cannot work with; ``name`` is the
-    setting or signal, ``reason`` what is admissible."""
-
-    subject = "roll controller"
 
 
 @dataclass(frozen=True)

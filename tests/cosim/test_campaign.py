@@ -265,7 +265,9 @@ def test_the_driver_lets_go_of_each_finished_run(
     def count(finished: list[dict[str, object]]) -> bool:
         # a released future leaves the client's table from the client's own thread: give
         # it up to 2 s (a loaded or sanitized run is slow), then count what is left
-        bound = len(runs) - len(finished) + 2  # + the job's files and the loop's current
+        # + the job's files, the future the driver's loop holds and the next one the
+        # iterator has already fetched
+        bound = len(runs) - len(finished) + 3
         deadline = time.monotonic() + 2.0
         while len(client_two.futures) > bound and time.monotonic() < deadline:  # type: ignore[attr-defined]
             time.sleep(0.01)
