@@ -17,7 +17,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from orchestrator.errors import RollControlError
+from orchestrator.cosim.function_unit import take_number
+from orchestrator.cosim.python_unit import PythonUnit
+from orchestrator.errors import RollControlError, UnitError
 from orchestrator.kite.parameters import real_start
 
 
@@ -105,6 +107,16 @@ class RollController:
         float
             ψ [rad], in [−ψ_max, ψ_max].
         """
+        roll, limited = self.command(phi, dphi, theta, tether_length, lift)
+        self.advance(phi, dt, limited)
+        return roll
+
+    def command(
+        self, phi: float, dphi: float, theta: float, tether_length: float, lift: float
+    ) -> tuple[float, bool]:
+        """The roll angle for the measured state and the present integral (which it
+        leaves as it is): ψ [rad] and whether ψ sits on ±ψ_max. Arguments as
+        :meth:`roll_angle`'s."""
         if not (math.isfinite(lift) and lift != 0.0):
             raise RollControlError("lift", lift, "must be finite and != 0 N to steer by rolling")
         sin_theta = math.sin(theta)
@@ -114,16 +126,85 @@ class RollController:
                 (theta, tether_length),
                 "need sin(theta) > 0 and r > 0 (the azimuth is defined)",
             )
-        if not (math.isfinite(dt) and dt >= 0.0):
-            raise RollControlError("dt", dt, "must be finite and >= 0 s")
         g = self.gains
         command = -g.k_p * phi - g.k_d * dphi - g.k_i * self.integral
         sine = self.mass * tether_length * sin_theta * command / lift
-        limit = math.sin(g.max_roll)
-        if abs(sine) < limit:
+        if abs(sine) < math.sin(g.max_roll):
+            return math.asin(sine), False
+        return math.copysign(g.max_roll, sine), True
+
+    def advance(self, phi: float, dt: float, limited: bool) -> None:
+        """The integral advanced over ``dt`` [s] (≥ 0) with φ [rad] held, unless the roll
+        is ``limited`` (conditional integration)."""
+        if not (math.isfinite(dt) and dt >= 0.0):
+            raise RollControlError("dt", dt, "must be finite and >= 0 s")
+        if not limited:
             self.integral += phi * dt
-            return math.asin(sine)
-        return math.copysign(g.max_roll, sine)
 
 
-__all__ = ["RollControlError", "RollController", "RollGains"]
+class RollControlUnit(PythonUnit):
+    """:class:`RollController` as a unit of a co-simulation (the 3-D dive's ``roll``).
+
+    Inputs ``phi``, ``dphi``, ``theta`` (KitePlant3D's), ``tether_length`` (the winch's)
+    and ``lift`` (KitePlant3D's signed lift); outputs ``roll_angle`` ψ [rad] (to
+    KitePlant3D's input) and ``roll_limited`` (1 while ψ sits on ±ψ_max). ψ is the law's
+    at the step's start with the integral so far; the step then advances the integral
+    with φ held. Options: ``mass`` [kg] (the kite's; the 3-D dive derives it from the
+    plant's), ``bandwidth`` ω [rad/s] and ``max_roll_deg`` ψ_max [deg] (defaults:
+    :class:`RollGains`'). A measurement the law cannot steer with (no lift, sinθ ≤ 0)
+    ends the run with :class:`~orchestrator.errors.UnitError` naming it.
+    """
+
+    inputs = ("phi", "dphi", "theta", "tether_length", "lift")
+    outputs = ("roll_angle", "roll_limited")
+    feedthrough = {"roll_angle": set(inputs), "roll_limited": set(inputs)}
+    signal_units = {
+        "phi": "rad",
+        "dphi": "rad/s",
+        "theta": "rad",
+        "tether_length": "m",
+        "lift": "N",
+        "roll_angle": "rad",
+        "roll_limited": "1",
+    }
+    state_attributes = ("integral",)
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.law = RollController()
+        self.integral = 0.0  # ∫φ dt [rad s]: the law's, kept here for get_state
+
+    def configure(self, options: dict[str, object]) -> None:
+        options = dict(options)
+        defaults = RollGains()
+        mass = take_number(options, "mass", self.law.mass, self.name)
+        bandwidth = take_number(options, "bandwidth", defaults.bandwidth, self.name)
+        max_roll = take_number(options, "max_roll_deg", math.degrees(defaults.max_roll), self.name)
+        super().configure(options)
+        try:
+            self.law = RollController(RollGains(bandwidth, math.radians(max_roll)), mass)
+        except RollControlError as exc:
+            raise UnitError(self.name, "configure", "error", 0.0, str(exc)) from exc
+
+    def start(self, time: float) -> None:
+        self.integral = 0.0
+
+    def _command(self, time: float) -> tuple[float, bool]:
+        phi, dphi, theta, tether_length, lift = (float(v) for v in self.u)
+        self.law.integral = self.integral
+        try:
+            return self.law.command(phi, dphi, theta, tether_length, lift)
+        except RollControlError as exc:
+            raise UnitError(self.name, "evaluate", "error", time, str(exc)) from exc
+
+    def evaluate(self, time: float) -> None:
+        roll, limited = self._command(time)
+        self.y[:] = (roll, float(limited))
+
+    def advance(self, time: float, step: float) -> None:
+        _, limited = self._command(time)
+        self.law.advance(float(self.u[0]), step, limited)
+        self.integral = self.law.integral
+
+
+__all__ = ["RollControlError", "RollControlUnit", "RollController", "RollGains"]

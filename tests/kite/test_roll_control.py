@@ -12,7 +12,13 @@ import pytest
 from scipy.optimize import brentq
 from support.fmu_harness import LoadedFmu
 
-from orchestrator.kite.roll_control import RollControlError, RollController, RollGains
+from orchestrator.errors import UnitError
+from orchestrator.kite.roll_control import (
+    RollControlError,
+    RollController,
+    RollControlUnit,
+    RollGains,
+)
 
 THETA = math.radians(70.0)  # the paper's start of the passive phase
 DT = 0.01  # [s] the open-loop scenarios' communication step, the controller's step
@@ -122,3 +128,38 @@ def test_measurements_it_cannot_steer_with_are_refused(arguments: tuple, name: s
 def test_bad_gains_are_refused(settings: dict, name: str) -> None:
     with pytest.raises(RollControlError, match=name):
         RollGains(**settings)
+
+
+def test_the_unit_steps_the_law_bit_for_bit() -> None:
+    """RollControlUnit (the 3-D dive's ``roll``): ψ at each step's start from the integral
+    so far, then the integral advanced with φ held, as RollController.roll_angle does, to
+    the last bit; through a saturation (the integral stops) and back."""
+    law = RollController(RollGains(bandwidth=2.0, max_roll=math.radians(10.0)), mass=8.0)
+    unit = RollControlUnit("roll")
+    unit.configure({"mass": 8.0, "bandwidth": 2.0, "max_roll_deg": 10.0})
+    unit.initialize(0.0)
+    out = np.zeros(2)
+    limited = []
+    for k in range(200):
+        phi = 6e-4 * math.sin(0.05 * k)  # reaches the roll limit near its peaks
+        measured = (phi, 3e-5 * math.cos(0.05 * k), THETA, 480.0, 120.0 + 0.1 * k)
+        unit.set_inputs(np.array(measured))
+        unit.get_outputs(out)
+        assert out[0] == law.roll_angle(*measured, DT)
+        limited.append(out[1])
+        unit.do_step(k * DT, DT)
+        assert unit.integral == law.integral
+    assert 0.0 < np.mean(limited) < 1.0
+
+
+def test_the_unit_refuses_bad_options_and_a_kite_without_lift() -> None:
+    unit = RollControlUnit("roll")
+    with pytest.raises(UnitError, match="bandwidth"):
+        unit.configure({"bandwidth": 0.0})
+    with pytest.raises(UnitError, match="gain"):
+        unit.configure({"gain": 1.0})
+    unit.configure({})
+    unit.initialize(0.0)
+    unit.set_inputs(np.array([0.0, 0.0, THETA, 500.0, 0.0]))
+    with pytest.raises(UnitError, match="lift"):
+        unit.get_outputs(np.zeros(2))
