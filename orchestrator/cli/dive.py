@@ -15,6 +15,7 @@ from orchestrator.cli.campaign import add_set_option, add_store_options, check_r
 from orchestrator.cli.dive_setup import (
     WIND_SOURCE_KEY,
     add_wind_source_option,
+    check_plant,
     describe_dive,
     finish_dive_result,
     prepare_dive,
@@ -39,12 +40,14 @@ def run_dive(
     export: Path | None = None,
     scenario: str | None = None,
     overrides: dict[str, object] | None = None,
+    plant: str | None = None,
 ) -> dict[str, float | str]:
     """One closed-loop dive: run it, write results, plots and a summary; return its metrics.
 
     What runs is :func:`prepare_dive` of the options (a user's ``scenario`` and the
-    ``--set`` ``overrides`` included; None: not given, 0 % turbulence and seed 0 without a
-    scenario). The run folder is self-contained (:mod:`orchestrator.cosim.bundle`) and its
+    ``--set`` ``overrides`` and ``--plant`` included; None: not given, 0 % turbulence,
+    seed 0 and the planar plant without a scenario). The run folder is self-contained
+    (:mod:`orchestrator.cosim.bundle`) and its
     ``scenario.toml`` states the dive once: ``kitecosim run OUT/scenario.toml --out OTHER``
     repeats the dive bit for bit. With ``export``, the dive is also written there as an
     SSP system of FMUs and run from it (:func:`orchestrator.dive.export.export_dive`).
@@ -64,6 +67,7 @@ def run_dive(
         seed,
         scenario,
         overrides,
+        plant,
     )
     definition, optimised = prepared.definition, prepared.optimised
     doc = prepared.setup.document  # type: ignore[attr-defined]
@@ -140,6 +144,7 @@ def _cmd_dive(args: argparse.Namespace) -> int:
         export,
         args.scenario,
         overrides,
+        args.plant,
     )
     if export is not None and _exported_status(export) == "error":
         return 1  # the exported system's run failed (told on stderr)
@@ -179,6 +184,7 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
 
     check_runs(args.runs)
     controller = controller_options(wind_source_option(args.wind_source))
+    check_plant(args.plant)
     if not 1 <= args.mu_max_pct <= 100:
         problem = f"--mu-max-pct {args.mu_max_pct} must be within [1, 100]"
         raise UsageError("--mu-max-pct", problem, args.mu_max_pct)
@@ -189,7 +195,13 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
         args.alpha_crit_deg, args.sigma_ref_deg, args.reference, scale, wind_profile=profile
     )
     alpha_crit = math.radians(optimised["alpha_crit_deg"])
-    doc = dive_scenario_dict(reference, alpha_crit, controller=controller, wind_profile=profile)
+    doc = dive_scenario_dict(
+        reference,
+        alpha_crit,
+        controller=controller,
+        wind_profile=profile,
+        plant=args.plant or "planar",
+    )
     out = Path(args.out)
     result = admissible_turbulence(
         doc,
@@ -219,7 +231,9 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
 
 def _cmd_figure(args: argparse.Namespace) -> int:
     out = Path(args.out)
-    if args.number == 6:
+    if args.number == "gust-3d":
+        return _figure_gust_3d(out)
+    if args.number == "6":
         run_dive(
             -2.0,
             6.0,
@@ -231,7 +245,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
             quiet=True,
         )
         return 0
-    if args.number == 7:
+    if args.number == "7":
         from orchestrator.cli.plots.dive import plot_paths
 
         results = {}
@@ -248,10 +262,41 @@ def _cmd_figure(args: argparse.Namespace) -> int:
         return 0
     raise UsageError(
         "number",
-        f"figure {args.number}: only 6 and 7 are dive figures "
+        f"figure {args.number}: only 6, 7 and gust-3d are dive figures "
         "(4 and 5: kitecosim equilibria / maps)",
         args.number,
     )
+
+
+def _figure_gust_3d(out: Path) -> int:
+    """``figure gust-3d``: the 3-D dive through a lateral step gust, with and without the
+    roll controller (:func:`~orchestrator.dive.scenarios.lateral_gust_documents`)."""
+    from orchestrator.cli.plots.dive import plot_gust_3d
+    from orchestrator.cosim.master import Master
+    from orchestrator.cosim.scenario import parse_scenario
+    from orchestrator.dive.block_fmus import ensure_fmus
+    from orchestrator.dive.scenarios import (
+        GUST_ROW_DEG,
+        GUST_TIME,
+        lateral_gust_documents,
+        lateral_gust_figures,
+    )
+
+    ensure_fmus()
+    alpha_crit_deg, sigma_ref_deg = GUST_ROW_DEG
+    reference, _ = reference_for(alpha_crit_deg, sigma_ref_deg, None)
+    results = {}
+    for label, doc in lateral_gust_documents(reference, math.radians(alpha_crit_deg)).items():
+        with Master(parse_scenario(doc)) as master:
+            results[label] = result = master.run(progress=False)
+        f = lateral_gust_figures(result)
+        print(
+            f"{label}: {result.status} at t = {result.end_time:g} s; max |phi| = "
+            f"{f['phi_peak_deg']:.3g} deg, max |phi| from {GUST_TIME + 10:g} s = "
+            f"{f['phi_late_deg']:.3g} deg, |phi| >= 1 deg last at t = {f['last_beyond_1deg_s']:g} s"
+        )
+    print(f"wrote {plot_gust_3d(results, out, GUST_ROW_DEG)}")
+    return 0
 
 
 def _dive_result(alpha_crit_deg: float, sigma_ref_deg: float) -> object:
@@ -261,6 +306,15 @@ def _dive_result(alpha_crit_deg: float, sigma_ref_deg: float) -> object:
     reference, _ = reference_for(alpha_crit_deg, sigma_ref_deg, None)
     with Master(dive_scenario(reference, math.radians(alpha_crit_deg))) as master:
         return master.run(progress=False)
+
+
+def _add_plant(p: argparse.ArgumentParser, default: str) -> None:
+    # checked by check_plant (a bad value: one line, exit 2), not by argparse's choices
+    p.add_argument(
+        "--plant",
+        help="planar (the paper's x-z plane) or 3d (KitePlant3D with the roll controller, "
+        f"docs/roll-controller.md; a dive that passes the zenith ends there); default {default}",
+    )
 
 
 def _add_row(p: argparse.ArgumentParser) -> None:
@@ -309,6 +363,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "controller's model, the optimiser and the start state all take it (repeatable)",
     )
     add_wind_source_option(p, None)
+    _add_plant(p, "planar, or the scenario's")
     p.add_argument("--out", default="results/dive", help="output folder")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plots")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -328,12 +383,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mu-max-pct", type=int, default=30, help="highest level [%%] (default 30)")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     add_wind_source_option(p, "true")
+    _add_plant(p, "planar")
     add_store_options(p, {"default": "results/robustness", "help": "store and output folder"})
     add_wind_profile_options(p)
     p.set_defaults(func=_cmd_robustness)
 
-    p = sub.add_parser("figure", help="paper figures 6 (one turbulent dive) and 7 (paths)")
-    p.add_argument("number", type=int, help="6 or 7")
+    p = sub.add_parser(
+        "figure",
+        help="paper figures 6 (one turbulent dive) and 7 (paths); gust-3d (a lateral step "
+        "gust in a 3-D dive, issue 16)",
+    )
+    p.add_argument("number", help="6, 7 or gust-3d")
     _add_turbulence(
         p,
         (11.0, "figure 6: turbulence μ [%%] (default 11, Table 1's μ† of the row)"),

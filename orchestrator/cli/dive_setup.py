@@ -25,6 +25,7 @@ __all__ = [
     "WIND_SOURCE_KEY",
     "add_wind_source_option",
     "check_mu",
+    "check_plant",
     "describe_dive",
     "dive_definition",
     "finish_dive_result",
@@ -203,6 +204,20 @@ def check_mu(mu_pct: float) -> None:
         raise UsageError("--mu-pct", f"--mu-pct {mu_pct} must be within [0, 100]", mu_pct)
 
 
+def check_plant(plant: str | None) -> None:
+    """``--plant``: None (not given) or one of :data:`~orchestrator.dive.scenarios.PLANTS`.
+
+    Raises
+    ------
+    UsageError
+        Any other value.
+    """
+    from orchestrator.dive.scenarios import PLANTS
+
+    if plant is not None and plant not in PLANTS:
+        raise UsageError("--plant", f"--plant {plant!r}: one of {', '.join(PLANTS)}", plant)
+
+
 def dive_definition(
     optimised: dict[str, float],
     mu_pct: float,
@@ -305,6 +320,7 @@ def prepare_dive(
     seed: int | None,
     scenario: str | None = None,
     overrides: dict[str, object] | None = None,
+    plant: str | None = None,
 ) -> PreparedDive:
     """The dive that ``kitecosim dive`` runs.
 
@@ -314,7 +330,10 @@ def prepare_dive(
     overrides, flying its own Ω unless a row option (``--alpha-crit-deg``,
     ``--sigma-ref-deg``, ``--reference``) asks for the row's, optimised for the file's
     kite. ``mu_pct``, ``seed`` and ``reel_speed_scale`` override the document's where given
-    (None: not given).
+    (None: not given). ``plant`` (``--plant``, one of
+    :data:`~orchestrator.dive.scenarios.PLANTS`; None: the scenario's, planar without one)
+    ``"3d"`` flies it on KitePlant3D with the roll controller
+    (:func:`~orchestrator.dive.scenarios.fly_in_3d`).
 
     Raises
     ------
@@ -326,6 +345,8 @@ def prepare_dive(
     from orchestrator.dive.scenarios import (
         complete_dive_scenario,
         dive_source_dict,
+        fly_in_3d,
+        is_3d_dive,
         is_dive_scenario,
     )
     from orchestrator.kite.scenario_parameters import (
@@ -334,6 +355,7 @@ def prepare_dive(
     )
 
     overrides = dict(overrides or {})
+    check_plant(plant)
     if mu_pct is not None:
         check_mu(mu_pct)
     path: Path | None = None
@@ -379,6 +401,10 @@ def prepare_dive(
         wind_table.setdefault("parameters", {})["intensity_factor"] = mu_pct / 100.0
     if seed is not None:
         source.setdefault("run", {})["seed"] = seed
+    if plant == "3d":
+        source = fly_in_3d(source)
+    elif plant == "planar" and is_3d_dive(source):
+        raise UsageError("--plant", f"--plant planar: {path} flies the 3-D plant", plant)
     parse_scenario(source, path)  # the options and --set checked, naming the key
     setup = complete_dive_scenario(source, path)
     sigma_ref = None if optimised is None else optimised["sigma_ref_deg"]

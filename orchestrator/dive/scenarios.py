@@ -79,6 +79,10 @@ from orchestrator.kite.wind_profile import WindProfile, kite_height
 from orchestrator.paths import REPO_ROOT
 
 SYSTEM = REPO_ROOT / "systems" / "kite_plant"
+SYSTEM_3D = REPO_ROOT / "systems" / "kite_plant_3d"
+#: the plants a dive flies (``kitecosim dive --plant``): the paper's planar KitePlant, or
+#: KitePlant3D with the roll controller (:func:`fly_in_3d`)
+PLANTS = ("planar", "3d")
 TRACTION_ENERGY = 750e3  # [J] P̃_t·Δt_t = 15 kW · 50 s
 TRACTION_TIME = 50.0  # [s] Δr_a / ṙ_a,p = 100 m / 2 m/s
 TETHER_START = 500.0  # [m]
@@ -210,6 +214,7 @@ def dive_source_dict(
     wind_nominal: float | None = None,
     wind_profile: WindProfile | None = None,
     estimator: dict[str, float] | None = None,
+    plant: str = "planar",
 ) -> dict:
     """The dive as a scenario document that states each fact once (the form of
     ``scenarios/dive.toml``; SI except *_deg keys). :func:`complete_dive_scenario`
@@ -240,10 +245,19 @@ def dive_source_dict(
         Options of the wind estimator that differ from what it derives (a model error,
         e.g. ``{"rho_air": 1.29}``); the controller reads it when its ``wind_source`` is
         ``"estimate"`` (:mod:`orchestrator.dive.wind_source`).
+    plant : str
+        One of :data:`PLANTS`: ``"3d"`` flies the dive on KitePlant3D (:func:`fly_in_3d`).
+
+    Raises
+    ------
+    ScenarioError
+        ``plant`` is not one of :data:`PLANTS`.
     """
+    if plant not in PLANTS:
+        raise ScenarioError("<scenario>", "plant", f"{plant!r}: one of {', '.join(PLANTS)}")
     params = KiteParameters() if params is None else params
     wind_table = _wind_parameters(wind_nominal, wind_profile)
-    plant = _plant_parameters(params)
+    plant_tables = _plant_parameters(params)
     paper = {
         "gamma_theta_degps": reference.gamma_theta / DEG,
         "mu_theta_per_s": reference.mu_theta,
@@ -260,8 +274,8 @@ def dive_source_dict(
         # unit's state at every step costs 12 % of the run
         "run": {"stop_time": stop_time, "step": step, "seed": seed, "max_step_retries": 0},
         "units": {
-            "kite": {"parameters": plant["kite"]},
-            "winch": {"parameters": {"length_start": TETHER_START, **plant["winch"]}},
+            "kite": {"parameters": plant_tables["kite"]},
+            "winch": {"parameters": {"length_start": TETHER_START, **plant_tables["winch"]}},
             # the turbulence filters start at rest, as the paper's Simulink filters do:
             # the kite starts in the steady flight its alpha0 was computed for, and the
             # gusts build up over L/V (a stationary draw at t = 0 would end many runs at
@@ -296,7 +310,7 @@ def dive_source_dict(
     if estimator is not None:
         units = doc["python_units"]
         units[ESTIMATOR] = {"class": ESTIMATOR_CLASS, "options": dict(estimator)}
-    return doc
+    return fly_in_3d(doc) if plant == "3d" else doc
 
 
 def dive_scenario_dict(reference: Reference, alpha_crit: float, **kwargs: object) -> dict:
@@ -486,6 +500,9 @@ def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
     ]
     if estimates:
         derived += _estimator_derived(_options(out, ESTIMATOR, file), controller, params)
+    if ROLL_UNIT in out["python_units"]:  # the 3-D dive: the roll law's m is the plant's
+        roll = _options(out, ROLL_UNIT, file)
+        derived.append(("python_units.roll.options", roll, "mass", params.mass))
     for where, table, key, value in derived:
         in_degrees = f"{key}_deg"
         if in_degrees in table and key not in table:
@@ -506,6 +523,145 @@ def complete_dive_scenario(doc: dict, path: Path | None = None) -> DiveSetup:
             notes.append(f"record.signals: added {', '.join(added)} (the dive's metrics read them)")
     alpha_crit = monitor.parameter("alpha_crit")  # type: ignore[attr-defined]
     return DiveSetup(out, params, wind, ref, alpha_crit, tuple(notes), profile)
+
+
+# -- the dive in 3-D (issue 16) -------------------------------------------------------
+
+#: the Python unit of the 3-D dive that holds φ ≈ 0 through ψ
+ROLL_UNIT = "roll"
+#: what a 3-D dive records beside :data:`RECORD`
+RECORD_3D = ("kite.phi", "kite.dphi", "kite.y", "roll.roll_angle", "roll.roll_limited")
+
+
+def roll_connections() -> list[tuple[str, str]]:
+    """The 3-D dive's wiring beside :func:`dive_connections` (from, to): the roll
+    controller reads the kite and the winch and turns the kite; the wind's lateral
+    component reaches the kite (``systems/kite_plant_3d`` leaves it to the scenario)."""
+    links = [(f"kite.{v}", f"{ROLL_UNIT}.{v}") for v in ("phi", "dphi", "theta", "lift")]
+    return [
+        *links,
+        ("winch.tether_length", f"{ROLL_UNIT}.tether_length"),
+        (f"{ROLL_UNIT}.roll_angle", "kite.roll_angle"),
+        ("wind.wind_y", "kite.wind_y"),
+    ]
+
+
+def is_3d_dive(doc: dict) -> bool:
+    """Does a dive scenario document fly KitePlant3D (a ``roll`` unit, :func:`fly_in_3d`)?"""
+    return ROLL_UNIT in (doc.get("python_units") or {})
+
+
+def fly_in_3d(doc: dict) -> dict:
+    """A planar dive scenario document flown in 3-D: ``systems/kite_plant_3d`` (KitePlant3D,
+    the same winch and wind), the roll controller
+    (:class:`~orchestrator.kite.roll_control.RollControlUnit`, its mass derived from the
+    kite's by :func:`complete_dive_scenario`) wired by :func:`roll_connections`, and
+    :data:`RECORD_3D` recorded. A copy; a document already in 3-D is returned as a copy.
+
+    Raises
+    ------
+    ScenarioError
+        ``doc`` does not fly ``systems/kite_plant`` (no other system has a 3-D twin).
+    """
+    out = copy.deepcopy(doc)
+    if is_3d_dive(out):
+        return out
+    if Path(str(out.get("system", ""))).name != SYSTEM.name:
+        raise ScenarioError(
+            "<scenario>",
+            "system",
+            f"{out.get('system')!r}: only a dive of {SYSTEM} has a 3-D plant",
+        )
+    out["system"] = str(SYSTEM_3D)
+    out["python_units"][ROLL_UNIT] = {
+        "class": "orchestrator.kite.roll_control:RollControlUnit",
+        "options": {},
+    }
+    out.setdefault("connections", []).extend({"from": a, "to": b} for a, b in roll_connections())
+    record = out.setdefault("record", {})
+    if isinstance(record.get("signals"), list):
+        record["signals"] = [
+            *record["signals"],
+            *(s for s in RECORD_3D if s not in record["signals"]),
+        ]
+    return out
+
+
+def with_lateral_step_gust(doc: dict, time: float, speed: float) -> dict:
+    """A 3-D dive document with the lateral wind W_y stepping 0 → ``speed`` [m/s] at
+    ``time`` [s] (within one communication step), in place of the wind unit's W_y, at the
+    kite and at the tracking controller (which reads the wind the kite flies in). The
+    recorded ``gust.wind_y`` is the step. A copy.
+
+    Raises
+    ------
+    ScenarioError
+        ``doc`` is not a 3-D dive, or it has turbulence (whose W_y the step would replace).
+    """
+    if not is_3d_dive(doc):
+        raise ScenarioError("<scenario>", "python_units.roll", "a lateral gust needs a 3-D dive")
+    wind = doc.get("units", {}).get("wind", {}).get("parameters", {})
+    if float(wind.get("intensity_factor", real_start("DrydenWind", "intensity_factor"))) != 0.0:
+        raise ScenarioError(
+            "<scenario>",
+            "units.wind.parameters.intensity_factor",
+            "must be 0: the step gust replaces the turbulence's lateral component",
+        )
+    out = copy.deepcopy(doc)
+    replaced = {"kite.wind_y", "controller.wind_y"}
+    out["connections"] = [
+        c for c in out["connections"] if not (c["from"] == "wind.wind_y" and c["to"] in replaced)
+    ]
+    out["connections"] += [{"from": "gust.wind_y", "to": to} for to in sorted(replaced)]
+    step = float(out["run"]["step"])
+    out["python_units"]["gust"] = {
+        "class": "piecewise_linear",
+        "options": {"times": [0.0, time, time + step], "values": {"wind_y": [0.0, 0.0, speed]}},
+    }
+    out["record"]["signals"] = [*out["record"]["signals"], "gust.wind_y"]
+    return out
+
+
+def without_roll_control(doc: dict) -> dict:
+    """A 3-D dive document with the roll controller's output left unconnected: the kite
+    flies at ψ = 0 (KitePlant3D's start value), the roll unit still records what it would
+    command. The uncontrolled reference of the gust figure. A copy."""
+    out = copy.deepcopy(doc)
+    out["connections"] = [c for c in out["connections"] if c["to"] != "kite.roll_angle"]
+    return out
+
+
+#: the gust figure's dive (``kitecosim figure gust-3d``, ``tests/dive/test_dive_3d.py``):
+#: the row (α∘, σ_ref) [deg] (θ̲ = 22°, far from the zenith, and σ_ref = 6° leaves the
+#: margin in α that the gust's Δα takes: at (−2°, 3°) or (−2°, 4°) the gust alone
+#: collapses the dive), the gust's time [s] and W_y [m/s] (issue 16's 2 m/s)
+GUST_ROW_DEG, GUST_TIME, GUST_SPEED = (-3.0, 6.0), 4.0, 2.0
+
+
+def lateral_gust_documents(reference: Reference, alpha_crit: float) -> dict[str, dict]:
+    """The 3-D dive of ``reference`` and α∘ [rad] with the lateral step gust
+    (:data:`GUST_TIME`, :data:`GUST_SPEED`, :func:`with_lateral_step_gust`), completed:
+    ``"roll controller"`` and the uncontrolled kite ``"psi = 0"``
+    (:func:`without_roll_control`)."""
+    source = dive_source_dict(reference, alpha_crit, plant="3d")
+    doc = complete_dive_scenario(with_lateral_step_gust(source, GUST_TIME, GUST_SPEED)).document
+    return {"roll controller": doc, "psi = 0": without_roll_control(doc)}
+
+
+def lateral_gust_figures(result: object) -> dict[str, float]:
+    """What the gust figure reports of a run of :func:`lateral_gust_documents`:
+    ``phi_peak_deg`` max |φ| [deg], ``phi_late_deg`` max |φ| from 10 s after the gust to
+    the end (NaN: the run ended before), ``last_beyond_1deg_s`` the last time [s] |φ| ≥ 1°
+    (NaN: never)."""
+    d = result.columns  # type: ignore[attr-defined]
+    t, phi = d["time"], np.abs(np.degrees(d["kite.phi"]))
+    late = phi[t >= GUST_TIME + 10.0]
+    beyond = t[phi >= 1.0]
+    return {
+        "phi_peak_deg": float(np.max(phi)),
+        "phi_late_deg": float(np.max(late)) if late.size else math.nan,
+        "last_beyond_1deg_s": float(beyond[-1]) if beyond.size else math.nan,
+    }
 
 
 def dive_metrics(result: object) -> dict[str, float | str]:

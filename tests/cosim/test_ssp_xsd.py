@@ -56,6 +56,7 @@ from orchestrator.paths import REPO_ROOT
 
 TESTS = REPO_ROOT / "tests"
 KITE_PLANT = REPO_ROOT / "systems" / "kite_plant" / "SystemStructure.ssd"
+KITE_PLANT_3D = REPO_ROOT / "systems" / "kite_plant_3d" / "SystemStructure.ssd"
 DIVE = REPO_ROOT / "systems" / "dive" / "SystemStructure.ssd"
 NS = {"ssd": SSD_NS, "ssc": SSC_NS}
 BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -104,7 +105,7 @@ def test_the_rule_for_deliberately_invalid_material() -> None:
 
 @pytest.mark.parametrize(
     "path",
-    [KITE_PLANT, DIVE, *ssp_test_material()],
+    [KITE_PLANT, KITE_PLANT_3D, DIVE, *ssp_test_material()],
     ids=lambda p: str(p.relative_to(REPO_ROOT)),
 )
 def test_committed_ssp_files_are_valid(path: Path) -> None:
@@ -193,8 +194,10 @@ def test_units_written_are_the_fmus_unit_definitions(plant: dict, bound_dive: Pa
 
 
 def test_the_committed_systems_declare_the_fmus_units(fmu_paths: dict[str, Path]) -> None:
-    """``systems/kite_plant`` is hand-written: its units must still be the FMUs'."""
+    """``systems/kite_plant`` and ``kite_plant_3d`` are hand-written: their units must still
+    be the FMUs'."""
     assert check_units_are_the_fmus(KITE_PLANT) == 5
+    assert check_units_are_the_fmus(KITE_PLANT_3D) == 6  # and rad, of roll_angle
     assert check_units_are_the_fmus(DIVE) >= 5
 
 

@@ -316,7 +316,7 @@ def test_an_fmi1_fmu_is_described_and_flagged(tmp_path: Path) -> None:
 # -- systems and scenarios --------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("system", ["kite_plant", "dive"])
+@pytest.mark.parametrize("system", ["kite_plant", "kite_plant_3d", "dive"])
 def test_a_system_lists_each_component_and_the_connections(
     fmu_paths: dict[str, Path], system: str
 ) -> None:

@@ -1,5 +1,5 @@
-"""Figures of the closed-loop dive: one dive in the paper's Fig. 6 layout, and the kite
-paths of several σ_ref (Fig. 7)."""
+"""Figures of the closed-loop dive: one dive in the paper's Fig. 6 layout, the kite
+paths of several σ_ref (Fig. 7), and a 3-D dive through a lateral step gust (issue 16)."""
 
 from __future__ import annotations
 
@@ -107,3 +107,44 @@ def plot_paths(results: dict[float, RunResult], out_dir: Path) -> Path:
     kite_path_axes(ax, "Dive maneuver paths, α∘ = −2°, W_t = 0")
     ax.legend(fontsize=8)
     return save_figure(fig, out_dir / "figure7_paths.png", dpi=110)
+
+
+def plot_gust_3d(
+    results: dict[str, RunResult], out_dir: Path, row_deg: tuple[float, float]
+) -> Path:
+    """A 3-D dive through a lateral step gust: φ with the ±1° band, ψ, W_y and α, one line
+    per run (the roll controller, ψ = 0).
+
+    Parameters
+    ----------
+    results : dict
+        The runs by label (:func:`~orchestrator.dive.scenarios.lateral_gust_documents`).
+    out_dir : Path
+        Folder of ``gust_3d.png`` (created).
+    row_deg : tuple of float
+        (α∘, σ_ref) [deg] of the dive, for the title.
+    """
+    plt = pyplot()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True, constrained_layout=True)
+    for label, result in results.items():
+        d = result.columns
+        t = d["time"]
+        axes[0].plot(t, np.degrees(d["kite.phi"]), label=f"{label} ({result.status})")
+        axes[1].plot(t, np.degrees(d["roll.roll_angle"]), label=label)
+        axes[2].plot(t, d["gust.wind_y"], label=label)
+        axes[3].plot(t, np.degrees(d["kite.alpha"]), label=label)
+    for sign in (-1.0, 1.0):
+        axes[0].axhline(sign, color="grey", lw=0.8, ls="--")
+    axes[3].axhline(row_deg[0], color="red", lw=0.8, ls="--", label="α∘")
+    names = ("φ [deg]", "ψ commanded [deg]", "W_y [m/s]", "α [deg]")
+    for ax, name in zip(axes, names, strict=True):
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[3].legend(fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(
+        f"3-D dive (α∘, σ_ref) = ({row_deg[0]:g}°, {row_deg[1]:g}°), lateral step gust", fontsize=10
+    )
+    return save_figure(fig, out_dir / "gust_3d.png", dpi=110)

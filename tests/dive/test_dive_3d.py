@@ -1,0 +1,124 @@
+"""The dive flown in 3-D (issue 16, item 2): KitePlant3D with the roll controller
+(orchestrator/kite/roll_control.py:RollControlUnit) in place of KitePlant.
+
+- Without lateral wind the kite stays in the plane (φ and ψ exactly 0) and the dive is the
+  planar one to rounding, not bit for bit: the roll reads the kite's lift, so the schedule
+  evaluates the kite once before the kite-winch loop, and Newton starts that loop from
+  another first guess; it converges to the same point within the loop tolerance (1e-9),
+  not to the same last bits. (With KitePlant3D alone in the planar system the dive is
+  KitePlant's bit for bit: the plant's own reduction test.)
+- The 3-D dive runs on the Gauss-Seidel kernel (the roll unit called back into Python)
+  and is the Python path's to the last bit.
+- Issue 16's must-show: a 2 m/s lateral step gust during a 3-D dive, φ back within 1° in
+  under 10 s (it never leaves 0.2°), while the uncontrolled kite does not finish the dive.
+- ``kitecosim dive --plant`` refuses a value it does not know in one line, exit 2.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support.gs_runs import assert_same_run, run_both
+
+from orchestrator.cli.dive_setup import reference_for
+from orchestrator.cli.main import main
+from orchestrator.cosim.master import Master
+from orchestrator.cosim.scenario import parse_scenario
+from orchestrator.dive.scenarios import (
+    GUST_ROW_DEG,
+    GUST_TIME,
+    dive_scenario_dict,
+    fly_in_3d,
+    lateral_gust_documents,
+    lateral_gust_figures,
+)
+from orchestrator.errors import ScenarioError
+
+ALPHA_CRIT_DEG, SIGMA_REF_DEG = GUST_ROW_DEG  # θ̲ = 22°: the dive stays off the zenith
+
+
+#: the signal whose scale a tracking error is measured against
+ERROR_SCALES = {"controller.dr_error": "winch.reel_speed", "controller.dtheta_error": "kite.dtheta"}
+
+
+@pytest.fixture(scope="module")
+def reference() -> object:
+    return reference_for(ALPHA_CRIT_DEG, SIGMA_REF_DEG, None)[0]
+
+
+def _run(doc: dict) -> object:
+    with Master(parse_scenario(doc)) as master:
+        return master.run(progress=False)
+
+
+def test_without_lateral_wind_the_3d_dive_is_the_planar_dive_to_rounding(
+    fmu_paths: dict[str, Path], reference: object
+) -> None:
+    alpha_crit = math.radians(ALPHA_CRIT_DEG)
+    planar = _run(dive_scenario_dict(reference, alpha_crit))
+    spatial = _run(dive_scenario_dict(reference, alpha_crit, plant="3d"))
+    assert planar.status == spatial.status == "completed"
+    a, b = planar.columns, spatial.columns
+    assert np.array_equal(a["time"], b["time"])
+    assert not np.any(b["kite.phi"]) and not np.any(b["kite.dphi"]) and not np.any(b["kite.y"])
+    assert not np.any(b["roll.roll_angle"])
+    for name in planar.data.columns:
+        # the loop tolerance (1e-9, relative to the scale of the signal, of the tracked
+        # one for a tracking error, itself at rounding level): Newton's last iterate (see
+        # the module docstring); measured 2e-12 in the tension
+        scale = float(np.max(np.abs(a[ERROR_SCALES.get(name, name)])))
+        np.testing.assert_allclose(b[name], a[name], rtol=0.0, atol=1e-9 * scale, err_msg=name)
+    assert not np.array_equal(a["kite.tension"], b["kite.tension"])  # rounding, as said
+
+
+def test_the_3d_dive_on_the_kernel_is_the_python_path_bit_for_bit(
+    fmu_paths: dict[str, Path], reference: object
+) -> None:
+    doc = lateral_gust_documents(reference, math.radians(ALPHA_CRIT_DEG))["roll controller"]
+    doc["run"]["stop_time"] = 8.0  # the gust (4 s) and the roll's answer to it
+    fast, slow = run_both(parse_scenario(doc))
+    assert_same_run(fast, slow)
+    assert np.any(fast.columns["roll.roll_angle"])  # the roll unit acted
+
+
+def test_a_lateral_step_gust_in_a_3d_dive_is_held_within_one_degree(
+    fmu_paths: dict[str, Path], reference: object
+) -> None:
+    runs = {
+        label: _run(doc)
+        for label, doc in lateral_gust_documents(reference, math.radians(ALPHA_CRIT_DEG)).items()
+    }
+    controlled, uncontrolled = runs["roll controller"], runs["psi = 0"]
+    assert controlled.status == "completed"
+    assert controlled.end_time > GUST_TIME + 10.0  # the dive lasts past the 10 s
+    figures = lateral_gust_figures(controlled)
+    assert figures["phi_late_deg"] < 1.0  # issue 16: within 1° in under 10 s
+    assert figures["phi_peak_deg"] < 0.2  # and it never left 0.2° (measured 0.12°)
+    assert math.isnan(figures["last_beyond_1deg_s"])
+    # the gust pushes: phi moved, psi answered it and the integral holds W_y's push
+    assert figures["phi_peak_deg"] > 0.05
+    psi = controlled.columns["roll.roll_angle"]
+    assert np.all(psi[controlled.columns["time"] <= GUST_TIME] == 0.0) and psi[-1] < 0.0
+    # without the roll the same gust ends the dive early (the kite drifts sideways)
+    assert uncontrolled.status != "completed"
+    assert lateral_gust_figures(uncontrolled)["phi_peak_deg"] > 3 * figures["phi_peak_deg"]
+
+
+def test_only_a_dive_of_the_planar_system_flies_in_3d(reference: object) -> None:
+    doc = dive_scenario_dict(reference, math.radians(ALPHA_CRIT_DEG))
+    assert fly_in_3d(fly_in_3d(doc)) == fly_in_3d(doc)  # a 3-D dive is kept as it is
+    doc["system"] = "elsewhere/other_plant"
+    with pytest.raises(ScenarioError, match="system"):
+        fly_in_3d(doc)
+
+
+def test_a_bad_plant_is_refused_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    code = main(["dive", "--plant", "spherical", "--out", str(tmp_path / "d")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "kitecosim dive: --plant 'spherical': one of planar, 3d"
+    assert main(["robustness", "--plant", "2d", "--out", str(tmp_path / "r")]) == 2
+    assert "--plant '2d': one of planar, 3d" in capsys.readouterr().err
