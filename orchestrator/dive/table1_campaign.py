@@ -54,11 +54,13 @@ def claim_row_stores(
     estimator: dict[str, float] | None = None,
     controller: dict[str, float] | None = None,
     wind_profile: WindProfile | None = None,
+    plant: str = "planar",
 ) -> None:
     """Check (or write) the job of every optimised row's store under ``out/campaigns/``
     (the dives of ``wind_source``, the further ``controller`` options and the
     ``estimator`` options of :func:`~orchestrator.dive.scenarios.dive_source_dict`, flown
-    under ``wind_profile``, W_n(z); default the constant wind).
+    under ``wind_profile``, W_n(z); default the constant wind; on ``plant``: stores under
+    ``out/campaigns_3d/`` for ``"3d"``, the dive of :func:`~orchestrator.dive.scenarios.fly_in_3d`).
 
     Raises
     ------
@@ -72,11 +74,10 @@ def claim_row_stores(
         if isinstance(outcome, OptimizerResult):
             ac = row.alpha_crit_deg  # type: ignore[attr-defined]
             reference = Reference.from_paper_units(outcome.to_json_dict())
-            doc = dive_scenario_dict(
-                reference, ac * DEG, **_dive(wind_source, controller, estimator, wind_profile)
-            )
+            dive = _dive(wind_source, controller, estimator, wind_profile, plant)
+            doc = dive_scenario_dict(reference, ac * DEG, **dive)
             job = robustness_job(doc, runs, MAX_FAILURES, master_seed)
-            claim_store(_row_folder(out, row), job, force_new)
+            claim_store(_row_folder(out, row, plant), job, force_new)
 
 
 def _dive(
@@ -84,12 +85,18 @@ def _dive(
     controller: dict[str, float] | None,
     estimator: dict[str, float] | None,
     wind_profile: WindProfile | None,
+    plant: str = "planar",
 ) -> dict[str, object]:
-    """The controller and estimator options and the wind profile of
+    """The controller and estimator options, the wind profile and the plant of
     :func:`dive_scenario_dict` (None where there are none, so that the default dive is
     the one it always was)."""
     options = {**(controller_options(wind_source) or {}), **(controller or {})}
-    return {"controller": options or None, "estimator": estimator, "wind_profile": wind_profile}
+    return {
+        "controller": options or None,
+        "estimator": estimator,
+        "wind_profile": wind_profile,
+        "plant": plant,
+    }
 
 
 def campaign_columns(
@@ -106,12 +113,14 @@ def campaign_columns(
     estimator: dict[str, float] | None = None,
     controller: dict[str, float] | None = None,
     wind_profile: WindProfile | None = None,
+    plant: str = "planar",
 ) -> pd.DataFrame:
     """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`,
     the controller reading the wind of ``wind_source`` (:mod:`orchestrator.dive.wind_source`;
     ``controller`` and ``estimator``: further options of the controller and of the wind
     estimator, as :func:`~orchestrator.dive.scenarios.dive_source_dict` takes them), the
-    dives flown under ``wind_profile`` (W_n(z) of the wind unit; default constant).
+    dives flown under ``wind_profile`` (W_n(z) of the wind unit; default constant) on
+    ``plant`` (one of :data:`~orchestrator.dive.scenarios.PLANTS`).
 
     Returns one record per row: ``alpha_crit_deg, sigma_ref_deg``, ``closed_loop_<key>``
     for the keys of :data:`CLOSED_LOOP`, ``closed_loop_status``, ``mu_dagger_pct``,
@@ -127,9 +136,18 @@ def campaign_columns(
     from orchestrator.dive.optimizer import OptimizerResult
 
     claim_row_stores(
-        solved, out, runs, master_seed, force_new, wind_source, estimator, controller, wind_profile
+        solved,
+        out,
+        runs,
+        master_seed,
+        force_new,
+        wind_source=wind_source,
+        estimator=estimator,
+        controller=controller,
+        wind_profile=wind_profile,
+        plant=plant,
     )  # before any run
-    dive = _dive(wind_source, controller, estimator, wind_profile)
+    dive = _dive(wind_source, controller, estimator, wind_profile, plant)
     client = start_client(workers, scheduler)
     records = []
     try:
@@ -155,7 +173,7 @@ def campaign_columns(
                 rec["closed_loop_status"] = result.status
                 search = admissible_turbulence(
                     dive_scenario_dict(reference, ac * DEG, **dive),
-                    _row_folder(out, row),
+                    _row_folder(out, row, plant),
                     runs=runs,
                     max_failures=MAX_FAILURES,
                     mu_max_pct=mu_max_pct,
@@ -192,10 +210,11 @@ def campaign_columns(
     return pd.DataFrame.from_records(records)
 
 
-def _row_folder(out: Path, row: object) -> Path:
-    """The store folder of a row: ``out/campaigns/alpha-2_sigma6``."""
+def _row_folder(out: Path, row: object, plant: str = "planar") -> Path:
+    """The store folder of a row: ``out/campaigns/alpha-2_sigma6`` (``campaigns_3d`` in 3-D)."""
     ac, sr = row.alpha_crit_deg, row.sigma_ref_deg  # type: ignore[attr-defined]
-    return out / "campaigns" / f"alpha{ac:+g}_sigma{sr:g}"
+    campaigns = "campaigns" if plant == "planar" else f"campaigns_{plant}"
+    return out / campaigns / f"alpha{ac:+g}_sigma{sr:g}"
 
 
 def merge_tables(optimizer_frame: pd.DataFrame, campaign_frame: pd.DataFrame) -> pd.DataFrame:
@@ -233,6 +252,31 @@ def campaign_markdown(frame: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+def plant_comparison_markdown(planar: pd.DataFrame, spatial: pd.DataFrame) -> str:
+    """Markdown of μ† and ‖W̄_t‖ per row, planar beside 3-D (two :func:`campaign_columns`
+    frames of the same rows, runs and seed), with what the 3-D flight costs in μ†
+    (3-D − planar, points) and the 3-D calm dive's status."""
+    both = planar.merge(spatial, on=["alpha_crit_deg", "sigma_ref_deg"], suffixes=("", "_3d"))
+    lines = [
+        "| α∘ [deg] | σ_ref [deg] | μ† planar [%] | μ† 3-D [%] | 3-D − planar [points] "
+        "| ‖W̄_t‖ planar / 3-D [m/s] | calm 3-D dive | paper μ† [%] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for _, r in both.iterrows():
+        cost = r["mu_dagger_pct_3d"] - r["mu_dagger_pct"]
+        planar_mu, spatial_mu = (
+            ("≥ " if r.get(f"mu_capped{s}", False) else "") + _cell(r[f"mu_dagger_pct{s}"], 0)
+            for s in ("", "_3d")
+        )
+        lines.append(
+            f"| {r['alpha_crit_deg']:g} | {r['sigma_ref_deg']:g} | {planar_mu} "
+            f"| {spatial_mu} | {_cell(cost, 0)} "
+            f"| {_cell(r['Wt_max_mps'], 2)} / {_cell(r['Wt_max_mps_3d'], 2)} "
+            f"| {r['closed_loop_status_3d']} | {r['mu_dagger_pct_paper']:g} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def parse_rows(text: str | None) -> list[tuple[float, float]] | None:
     """``--rows "-2:6,-3:1"`` -> [(-2, 6), (-3, 1)] (α∘:σ_ref in degrees); None for all."""
     if not text:
@@ -264,9 +308,12 @@ def write_full_table1(
     sim = campaign_columns(solved, out, **campaign)  # type: ignore[arg-type]
     frame = merge_tables(optimizer_frame, sim)
     frame.to_csv(out / "table1.csv", index=False, float_format="%.6g")
+    in_3d = ""
+    if campaign.get("plant") == "3d":
+        in_3d = " in 3-D (KitePlant3D with the roll controller)"
     with open(out / "table1.md", "a", encoding="utf-8") as md:
         md.write(
-            "\n## Simulation columns (closed loop, Monte Carlo): ours / paper\n\n"
+            f"\n## Simulation columns (closed loop, Monte Carlo){in_3d}: ours / paper\n\n"
             f"{int(sim['campaign_runs'].sum())} maneuvers in "
             f"{time.perf_counter() - started:.0f} s.\n\n" + campaign_markdown(sim)
         )

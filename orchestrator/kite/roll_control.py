@@ -124,7 +124,7 @@ class RollController:
             raise RollControlError(
                 "theta, tether_length",
                 (theta, tether_length),
-                "need sin(theta) > 0 and r > 0 (the azimuth is defined)",
+                "need sin(theta) > 0 and r > 0 (off the zenith, where the azimuth is undefined)",
             )
         g = self.gains
         command = -g.k_p * phi - g.k_d * dphi - g.k_i * self.integral
