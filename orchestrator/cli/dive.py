@@ -270,12 +270,12 @@ def _cmd_figure(args: argparse.Namespace) -> int:
 
 def _figure_gust_3d(out: Path) -> int:
     """``figure gust-3d``: the 3-D dive through a lateral step gust, with and without the
-    roll controller (:func:`~orchestrator.dive.scenarios.lateral_gust_documents`)."""
+    roll controller (:func:`~orchestrator.dive.lateral_gust.lateral_gust_documents`)."""
     from orchestrator.cli.plots.dive import plot_gust_3d
     from orchestrator.cosim.master import Master
     from orchestrator.cosim.scenario import parse_scenario
     from orchestrator.dive.block_fmus import ensure_fmus
-    from orchestrator.dive.scenarios import (
+    from orchestrator.dive.lateral_gust import (
         GUST_ROW_DEG,
         GUST_TIME,
         lateral_gust_documents,

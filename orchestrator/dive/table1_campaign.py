@@ -189,25 +189,31 @@ def campaign_columns(
                     mu_capped=search.capped,
                     campaign_runs=int(sum(lv.runs for lv in search.levels)),
                 )
-            for key, paper_key in (
-                ("mu_dagger_pct", "mu_dagger_pct"),
-                ("Wt_max_mps", "wt_max_mps"),
-            ):
-                paper = float(getattr(row, paper_key))
-                rec[f"{key}_paper"] = paper
-                rec[f"{key}_dev"] = float(rec[key]) - paper  # type: ignore[arg-type]
-            rec["campaign_time_s"] = time.perf_counter() - started
-            records.append(rec)
-            print(
-                f"  row ({ac:g}, {sr:g}): closed loop {rec['closed_loop_status']}, "
-                f"mu_dagger {rec['mu_dagger_pct']} % (paper {rec['mu_dagger_pct_paper']:g}), "
-                f"|W_t|max {rec['Wt_max_mps']:.2f} m/s (paper {rec['Wt_max_mps_paper']:g}), "
-                f"{rec['campaign_time_s']:.0f} s",
-                flush=True,
-            )
+            records.append(_finish_row(rec, row, started))
     finally:
         close_client(client)
     return pd.DataFrame.from_records(records)
+
+
+def _finish_row(rec: dict[str, object], row: object, started: float) -> dict[str, object]:
+    """A row's record with the paper's μ† and ‖W̄_t‖ and our deviation from them, and its
+    time since ``started`` [s]; told in one line."""
+    for key, paper_key in (
+        ("mu_dagger_pct", "mu_dagger_pct"),
+        ("Wt_max_mps", "wt_max_mps"),
+    ):
+        paper = float(getattr(row, paper_key))
+        rec[f"{key}_paper"] = paper
+        rec[f"{key}_dev"] = float(rec[key]) - paper  # type: ignore[arg-type]
+    rec["campaign_time_s"] = time.perf_counter() - started
+    print(
+        f"  row ({rec['alpha_crit_deg']:g}, {rec['sigma_ref_deg']:g}): closed loop "
+        f"{rec['closed_loop_status']}, mu_dagger {rec['mu_dagger_pct']} % "
+        f"(paper {rec['mu_dagger_pct_paper']:g}), |W_t|max {rec['Wt_max_mps']:.2f} m/s "
+        f"(paper {rec['Wt_max_mps_paper']:g}), {rec['campaign_time_s']:.0f} s",
+        flush=True,
+    )
+    return rec
 
 
 def _row_folder(out: Path, row: object, plant: str = "planar") -> Path:

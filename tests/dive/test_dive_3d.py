@@ -28,14 +28,13 @@ from orchestrator.cli.dive_setup import reference_for
 from orchestrator.cli.main import main
 from orchestrator.cosim.master import Master
 from orchestrator.cosim.scenario import parse_scenario
-from orchestrator.dive.scenarios import (
+from orchestrator.dive.lateral_gust import (
     GUST_ROW_DEG,
     GUST_TIME,
-    dive_scenario_dict,
-    fly_in_3d,
     lateral_gust_documents,
     lateral_gust_figures,
 )
+from orchestrator.dive.scenarios import dive_scenario_dict, fly_in_3d
 from orchestrator.errors import ScenarioError
 
 ALPHA_CRIT_DEG, SIGMA_REF_DEG = GUST_ROW_DEG  # θ̲ = 22°: the dive stays off the zenith

@@ -118,7 +118,7 @@ def plot_gust_3d(
     Parameters
     ----------
     results : dict
-        The runs by label (:func:`~orchestrator.dive.scenarios.lateral_gust_documents`).
+        The runs by label (:func:`~orchestrator.dive.lateral_gust.lateral_gust_documents`).
     out_dir : Path
         Folder of ``gust_3d.png`` (created).
     row_deg : tuple of float
