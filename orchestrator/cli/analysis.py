@@ -266,7 +266,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     import dataclasses
 
     from orchestrator.cli.dive_setup import plant_changes
-    from orchestrator.dive.optimizer import get_optimizer
+    from orchestrator.dive.optimizer import cached_optimize, get_optimizer
 
     alpha_crit = _finite("--alpha-crit-deg", args.alpha_crit_deg)
     sigma_ref = _finite("--sigma-ref-deg", args.sigma_ref_deg)
@@ -283,7 +283,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     spec = _spec_under_shear(args, spec)
     _polar("--polar", args.polar)  # a readable polar, or an error naming the option
     opt = get_optimizer(args.polar, spec, params)  # type: ignore[arg-type]
-    res = opt.optimize(alpha_crit * DEG, sigma_ref * DEG, starts=args.starts)
+    res = cached_optimize(opt, alpha_crit * DEG, sigma_ref * DEG, starts=args.starts)
     values: dict[str, object] = dict(res.to_reference_json())
     plant = plant_changes(params, spec.nominal_wind, spec.profile)  # type: ignore[attr-defined]
     if plant:  # the kite it was optimised for: `dive --reference` checks it

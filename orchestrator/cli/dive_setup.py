@@ -89,18 +89,16 @@ def reference_for(
             Path(reference_json), alpha_crit_deg, sigma_ref_deg, params, wind_profile
         )
     else:
-        from orchestrator.dive.optimizer import PassivePhaseSpec, optimize
+        from orchestrator.dive.optimizer import PassivePhaseSpec, cached_optimize, get_optimizer
 
         alpha = DEFAULT_ROW_DEG[0] if alpha_crit_deg is None else alpha_crit_deg
         sigma = DEFAULT_ROW_DEG[1] if sigma_ref_deg is None else sigma_ref_deg
         spec = PassivePhaseSpec()
         if wind_profile is not None:
             spec = spec.with_wind_profile(wind_profile)  # type: ignore[arg-type]
-        values = optimize(
-            math.radians(alpha),
-            math.radians(sigma),
-            spec=spec,
-            params=params,  # type: ignore[arg-type]
+        optimizer = get_optimizer(None, spec, params)  # type: ignore[arg-type]
+        values = cached_optimize(
+            optimizer, math.radians(alpha), math.radians(sigma)
         ).to_reference_json()
     return Reference.from_paper_units(values, reel_speed_scale=reel_speed_scale), values
 

@@ -2,7 +2,9 @@
 (orchestrator.dive.optimizer.nlp via orchestrator.cosim.native.function_cache): an
 optimiser whose solvers are loaded gives the freshly built one's result bit for bit
 (IPOPT runs the same arithmetic on the same expression graph), and a changed
-definition builds anew."""
+definition builds anew. The optimum of a row kept on disk
+(orchestrator.dive.optimizer.result_cache): a hit gives the solved result bit for bit
+without a solve; a changed definition, an unreadable entry, an infeasible row solve."""
 
 from __future__ import annotations
 
@@ -14,8 +16,16 @@ import pytest
 
 from orchestrator.constants import DEG
 from orchestrator.cosim import native
-from orchestrator.dive.optimizer import InfeasibleError, OptimizerResult, SlotOptimizer
+from orchestrator.dive.optimizer import (
+    InfeasibleError,
+    OptimizerResult,
+    PassivePhaseSpec,
+    SlotOptimizer,
+    cached_optimize,
+)
+from orchestrator.dive.optimizer.result_cache import result_path
 from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar
+from orchestrator.kite.model import KiteParameters
 
 
 def _values(result: OptimizerResult) -> dict[str, object]:
@@ -69,3 +79,69 @@ def test_changed_definition_builds_anew(cache_dir: Path) -> None:
     assert other.nlp._expressions  # built, not loaded
     second = {p.name for p in (cache_dir / "casadi").iterdir()} - first
     assert len(second) == 1 and next(iter(second)).startswith("passive_power_fast_")
+
+
+# -- the optimum of a row kept on disk (orchestrator.dive.optimizer.result_cache) -------
+
+
+def test_a_kept_optimum_gives_the_solved_result_bit_for_bit(
+    cache_dir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    polar = read_polar(DEFAULT_POLAR)
+    solved = cached_optimize(SlotOptimizer(polar), -2 * DEG, 6 * DEG)
+    assert "result_cache" not in solved.stats
+    fresh = SlotOptimizer(polar)
+    monkeypatch.setattr(fresh.nlp, "solve", _no_solve)  # a hit solves nothing
+    kept = cached_optimize(fresh, -2 * DEG, 6 * DEG)
+    assert fresh.nlp._windows == {}  # no solver was loaded either
+    _assert_identical(solved, kept)
+    assert kept.stats["result_cache"] is True
+    assert kept.stats["n_tried"] == solved.stats["n_tried"]
+    assert len(list((cache_dir / "optimizer").iterdir())) == 1
+
+
+def _no_solve(*args: object, **kwargs: object) -> None:
+    raise AssertionError("solved although the optimum was kept")
+
+
+@pytest.mark.parametrize(
+    "change",
+    ["row", "starts", "ipopt", "kite", "spec"],
+)
+def test_a_changed_definition_has_another_entry(cache_dir: Path, change: str) -> None:
+    polar = read_polar(DEFAULT_POLAR)
+    base = SlotOptimizer(polar)
+    path = result_path(base, -2 * DEG, 6 * DEG)
+    assert result_path(SlotOptimizer(read_polar(DEFAULT_POLAR)), -2 * DEG, 6 * DEG) == path
+    optimizer, row, starts = base, (-2 * DEG, 6 * DEG), 1
+    if change == "row":
+        row = (-2 * DEG, 5 * DEG)
+    elif change == "starts":
+        starts = 2
+    elif change == "ipopt":
+        optimizer = SlotOptimizer(polar, ipopt_options={"ipopt.tol": 1e-9})
+    elif change == "kite":
+        optimizer = SlotOptimizer(polar, params=dataclasses.replace(KiteParameters(), mass=10.0))
+    else:
+        optimizer = SlotOptimizer(polar, spec=PassivePhaseSpec(nominal_wind=11.0))
+    assert result_path(optimizer, *row, starts) != path
+
+
+def test_an_unreadable_entry_is_solved_again_with_a_warning(cache_dir: Path) -> None:
+    polar = read_polar(DEFAULT_POLAR)
+    optimizer = SlotOptimizer(polar)
+    solved = cached_optimize(optimizer, -2 * DEG, 6 * DEG)
+    path = result_path(optimizer, -2 * DEG, 6 * DEG)
+    path.write_text('{"format": "kitecosim-optimizer-result 1", "omega": [1.0]}')
+    with pytest.warns(RuntimeWarning, match="unusable, solving again"):
+        again = cached_optimize(optimizer, -2 * DEG, 6 * DEG)
+    _assert_identical(solved, again)
+    assert "result_cache" not in again.stats  # solved, and the entry written anew
+    assert cached_optimize(optimizer, -2 * DEG, 6 * DEG).stats["result_cache"] is True
+
+
+def test_an_infeasible_row_is_not_kept(cache_dir: Path) -> None:
+    optimizer = SlotOptimizer(read_polar(DEFAULT_POLAR))
+    with pytest.raises(InfeasibleError):
+        cached_optimize(optimizer, -2 * DEG, 30 * DEG)
+    assert not (cache_dir / "optimizer").exists()

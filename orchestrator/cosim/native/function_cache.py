@@ -40,6 +40,7 @@ __all__ = [
     "evict",
     "size_limit",
     "source_digest",
+    "write_atomically",
 ]
 
 #: first line of an entry: format tag; second: sha256 of the payload; then the payload
@@ -182,20 +183,32 @@ def _load(path: Path) -> ca.Function | None:
     return function
 
 
+def write_atomically(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file renamed into place: a reader
+    sees no file or the whole of it; concurrent writers of the same data agree.
+
+    Raises
+    ------
+    OSError
+        If the folder cannot be made or written (the temporary file is removed).
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(handle, "wb") as out:
+            out.write(data)
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would hide the entry from other users
+        os.replace(tmp, path)  # atomic: a reader sees no entry or a whole one
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
 def _store(path: Path, function: ca.Function) -> None:
     payload = function.serialize().encode()
     data = _MAGIC + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-        try:
-            with os.fdopen(handle, "wb") as out:
-                out.write(data)
-            os.chmod(tmp, 0o644)  # mkstemp's 0600 would hide the entry from other users
-            os.replace(tmp, path)  # atomic: a reader sees no entry or a whole one
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        write_atomically(path, data)
     except OSError as exc:  # a read-only cache folder, a full disk: run without it
         warnings.warn(f"casadi function cache: cannot write {path}: {exc}", RuntimeWarning, 3)
 

@@ -63,8 +63,10 @@ expression, a cheaper solve) and again on the whole attached-flow bracket if an
 The package: :mod:`~orchestrator.dive.optimizer.spec` (the settings),
 :mod:`~orchestrator.dive.optimizer.slots` (the numpy slot model and the grid),
 :mod:`~orchestrator.dive.optimizer.nlp` (the casadi NLP and its solves),
-:mod:`~orchestrator.dive.optimizer.strategy` (steps 1–4, the cached optimiser) and
-:mod:`~orchestrator.dive.optimizer.result` (what is returned, the errors).
+:mod:`~orchestrator.dive.optimizer.strategy` (steps 1–4, the cached optimiser),
+:mod:`~orchestrator.dive.optimizer.result` (what is returned, the errors) and
+:mod:`~orchestrator.dive.optimizer.result_cache` (the optimum of a row kept on disk, for
+the verbs).
 """
 
 from __future__ import annotations
@@ -77,6 +79,7 @@ from orchestrator.dive.optimizer.result import (
     SolverError,
     SolveStats,
 )
+from orchestrator.dive.optimizer.result_cache import cached_optimize
 from orchestrator.dive.optimizer.slots import (
     GRID_SHAPE,
     SlotEvaluation,
@@ -98,6 +101,7 @@ __all__ = [
     "SlotOptimizer",
     "SolveStats",
     "SolverError",
+    "cached_optimize",
     "coarse_grid",
     "evaluate_slots",
     "get_optimizer",

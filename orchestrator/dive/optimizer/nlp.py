@@ -294,6 +294,13 @@ class SlotNlp:
             [spec.upper_bounds * _OMEGA_TO_SCALED, np.full(self.n_domain, hi / DEG)]
         )
 
+    def definition(self) -> tuple[object, ...]:
+        """Everything the NLP's solvers are built from: the source digest of the code
+        that builds them, the spec, the kite parameters, the polar's data and the IPOPT
+        options (a cache key's parts, :func:`definition_digest`)."""
+        polar = _polar_definition(self.model.polar)
+        return (_builder_source(), self.spec, self.model.params, polar, self.ipopt_options)
+
     def window(self, name: str) -> _WindowNlp:
         """The slot NLP on the α window ``"fast"`` or ``"bracket"`` (its bounds)."""
         if name not in self._windows:
