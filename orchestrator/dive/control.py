@@ -58,7 +58,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import brentq
 
 from orchestrator.constants import DEG
 from orchestrator.cosim.function_block import FunctionBlock
@@ -71,6 +70,7 @@ from orchestrator.dive.blocks import (
     polar_table,
     reference_block,
 )
+from orchestrator.dive.brent import brentq
 from orchestrator.dive.wind_source import WIND_SOURCES, check_wind_source
 from orchestrator.errors import DiveSetupError, UnitError
 from orchestrator.kite.aero.polar import DEFAULT_POLAR, read_polar
