@@ -37,7 +37,10 @@ def plot_dive(result: RunResult, out_dir: Path, definition: dict, description: s
     plt = pyplot()
     d = result.data
     t = d["time"].to_numpy()
-    fig, axes = plt.subplots(4, 2, figsize=(11, 10), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(4, 2, figsize=(11, 10), sharex=True)
+    # fixed margins for this grid and its two-line title, not a layout engine: constrained
+    # layout measures every tick label in one more draw (about half the figure's cost)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.05, top=0.92, hspace=0.25, wspace=0.18)
     ax = axes.ravel()
     ax[0].plot(t, np.degrees(d["kite.theta"]), label="θ")
     ax[0].set(ylabel="θ [deg]", title="complementary elevation")
