@@ -2,7 +2,14 @@
 ``table1 --optimizer-only``, each in fresh processes, cold and warm.
 
 Run ``python bench/first_result.py [--repeat 3] [--cold-repeat 1]
-[--commands dive,dive-no-plot,optimize,table1]``.
+[--commands dive,dive-no-plot,optimize,optimize-new-row,table1]``.
+
+``optimize`` asks for the same row every time: warm, its optimum comes from the result
+cache (:mod:`orchestrator.dive.optimizer.result_cache`). ``optimize-new-row`` asks for a
+row not asked before in every run (σ_ref 5.99°, 5.98°, …): the solvers come from the
+function cache and IPOPT solves. ``dive`` draws its figure in a child process
+(:mod:`orchestrator.cli.plots.figure_process`): the breakdown shows the time the dive
+waits for it, not the child's own.
 
 Every run is a new ``python -m orchestrator.cli ...`` process. *Cold*: an empty cache
 folder (``KITECOSIM_CACHE`` pointed at a new temporary folder: the casadi functions and
@@ -25,6 +32,7 @@ from __future__ import annotations
 import argparse
 import builtins
 import importlib
+import itertools
 import json
 import os
 import subprocess
@@ -39,17 +47,28 @@ ROOT = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
 
 #: the issue's goals [s] (table1 --optimizer-only: the README's 3 s of 15 rows)
-GOALS = {"dive": 1.5, "dive-no-plot": 1.5, "optimize": 1.0, "table1": 3.0}
+GOALS = {
+    "dive": 1.5,
+    "dive-no-plot": 1.5,
+    "optimize": 1.0,
+    "optimize-new-row": 1.0,
+    "table1": 3.0,
+}
+_RUNS = itertools.count(1)  # numbers the rows of optimize-new-row
 
 
 def command_args(name: str, out: Path) -> list[str]:
-    """The CLI arguments of the benchmarked command ``name`` writing into ``out``."""
+    """The CLI arguments of the benchmarked command ``name`` writing into ``out`` (for
+    ``optimize-new-row``: a row not asked before, at each call)."""
     if name == "dive":
         return ["dive", "--out", str(out / "dive")]
     if name == "dive-no-plot":  # the same dive without dive.png: what the plot costs
         return ["dive", "--no-plot", "--out", str(out / "dive_no_plot")]
     if name == "optimize":
         return ["optimize", "--alpha-crit-deg", "-2", "--sigma-ref-deg", "6", "--json"]
+    if name == "optimize-new-row":
+        sigma = f"{6 - 0.01 * next(_RUNS):.2f}"
+        return ["optimize", "--alpha-crit-deg", "-2", "--sigma-ref-deg", sigma, "--json"]
     if name == "table1":
         return ["table1", "--optimizer-only", "--out", str(out / "table1")]
     raise SystemExit(f"unknown command {name}")
@@ -85,6 +104,11 @@ _PHASES = {
     "simulation": ("orchestrator.cosim.master", "Master", "run"),
     "result files": ("orchestrator.cosim.results", "RunResult", "write"),
     "plots": ("orchestrator.cli.plots", None, "save_figure"),
+    "waiting for the figure process": (
+        "orchestrator.cli.plots.figure_process",
+        "FigureProcess",
+        "wait",
+    ),
     "plots (drawing)": ("orchestrator.cli.plots.dive", None, "plot_dive"),
     "plots (table1)": ("orchestrator.cli.plots.table1", None, "plot_table1"),
 }
@@ -159,7 +183,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="warm runs per command (best of)")
     parser.add_argument("--cold-repeat", type=int, default=1, help="cold runs per command")
-    parser.add_argument("--commands", default="dive,dive-no-plot,optimize,table1")
+    parser.add_argument("--commands", default="dive,dive-no-plot,optimize,optimize-new-row,table1")
     parser.add_argument("--breakdown-child", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("argv", nargs="*", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -175,24 +199,26 @@ def main() -> None:
         )
         rows = []
         for name in names:
-            argv = ["-m", "orchestrator.cli", *command_args(name, work)]
 
-            def cold(argv: list[str] = argv) -> float:
+            def argv(name: str = name) -> list[str]:
+                return ["-m", "orchestrator.cli", *command_args(name, work)]
+
+            def cold(name: str = name) -> float:
                 with tempfile.TemporaryDirectory(dir=work) as empty:
-                    return timed_process(argv, Path(empty))
+                    return timed_process(argv(name), Path(empty))
 
             cold_s = best_of(args.cold_repeat, cold)
-            timed_process(argv, warm_cache)  # fills the warm cache
-            warm_s = best_of(args.repeat, lambda argv=argv: timed_process(argv, warm_cache))
+            timed_process(argv(), warm_cache)  # fills the warm cache
+            warm_s = best_of(args.repeat, lambda name=name: timed_process(argv(name), warm_cache))
             rows.append((name, cold_s, warm_s, breakdown(name, warm_cache, work)))
     floor_text = "start-up floor, python -c 'import orchestrator.cli.main'"
     print(f"{floor_text}: {floor:.2f} s (best of {args.repeat})")
     header = ("command", "cold s", "warm s", "warm/cold", "goal s", "warm/goal", "warm/floor")
-    print("{:10} {:>7} {:>7} {:>9} {:>6} {:>9} {:>10}".format(*header))
+    print("{:16} {:>7} {:>7} {:>9} {:>6} {:>9} {:>10}".format(*header))
     for name, cold_s, warm_s, _ in rows:
         goal = GOALS[name]
         print(
-            f"{name:10} {cold_s:7.2f} {warm_s:7.2f} {warm_s / cold_s:9.2f} {goal:6.1f} "
+            f"{name:16} {cold_s:7.2f} {warm_s:7.2f} {warm_s / cold_s:9.2f} {goal:6.1f} "
             f"{warm_s / goal:9.2f} {warm_s / floor:10.1f}"
         )
     for name, _, _, phases in rows:

@@ -290,6 +290,10 @@ class ResultWriteError(KitecosimError, OSError):
         super().__init__(f"{self.path}: {reason}")
 
 
+class FigureError(KitecosimError, RuntimeError):
+    """A figure could not be drawn or written (the message says which and why)."""
+
+
 # -- campaigns, the dive and its optimiser (the message says what and where) ----------------
 
 

@@ -6,10 +6,12 @@ A bad option raises :class:`~orchestrator.errors.UsageError` naming it.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from orchestrator.cli.campaign import add_set_option, add_store_options, check_runs, parse_overrides
 from orchestrator.cli.dive_setup import (
@@ -24,7 +26,10 @@ from orchestrator.cli.dive_setup import (
     wind_source_option,
 )
 from orchestrator.cli.wind_options import add_wind_profile_options, wind_profile_from_args
-from orchestrator.errors import KitecosimError, UsageError
+from orchestrator.errors import FigureError, KitecosimError, UsageError
+
+if TYPE_CHECKING:
+    from orchestrator.cli.plots.figure_process import FigureProcess
 
 
 def run_dive(
@@ -52,6 +57,42 @@ def run_dive(
     repeats the dive bit for bit. With ``export``, the dive is also written there as an
     SSP system of FMUs and run from it (:func:`orchestrator.dive.export.export_dive`).
     """
+    from orchestrator.cli.plots.figure_process import FigureProcess
+
+    with FigureProcess() if plot else contextlib.nullcontext() as figures:  # matplotlib loads
+        return _run_dive(  # beside this process's work
+            figures,
+            alpha_crit_deg,
+            sigma_ref_deg,
+            out,
+            mu_pct,
+            seed,
+            reference_json,
+            reel_speed_scale,
+            quiet,
+            export,
+            scenario,
+            overrides,
+            plant,
+        )
+
+
+def _run_dive(
+    figures: FigureProcess | None,
+    alpha_crit_deg: float | None,
+    sigma_ref_deg: float | None,
+    out: Path,
+    mu_pct: float | None,
+    seed: int | None,
+    reference_json: str | None,
+    reel_speed_scale: float | None,
+    quiet: bool,
+    export: Path | None,
+    scenario: str | None,
+    overrides: dict[str, object] | None,
+    plant: str | None,
+) -> dict[str, float | str]:
+    """:func:`run_dive`, its figure drawn by ``figures`` (None: no figure)."""
     from orchestrator.cosim.bundle import bundle_scenario
     from orchestrator.cosim.master import Master
     from orchestrator.cosim.scenario import COMPLETED, ERROR, parse_scenario
@@ -75,11 +116,12 @@ def run_dive(
         result = master.run(progress=None if not quiet else False)
     metrics = finish_dive_result(result, definition, optimised)
     result.metadata["files"] = bundle_scenario(prepared.source, prepared.path, out).files
-    written = result.write(out)
-    if plot:
-        from orchestrator.cli.plots.dive import plot_dive
+    if figures is not None:
+        from orchestrator.cli.plots.dive import dive_figure_data
 
-        written += plot_dive(result, out, definition, describe_dive(definition))
+        out.mkdir(parents=True, exist_ok=True)  # the child writes into it
+        figures.draw("dive", dive_figure_data(result, out, definition, describe_dive(definition)))
+    written = result.write(out)
     reason = "" if result.status == ERROR else f" ({result.reason})"  # errors: stderr, once
     print(f"dive {describe_dive(definition)}: {result.status}{reason}")
     print_dive_metrics(metrics, optimised, prepared.setup.notes)  # type: ignore[attr-defined]
@@ -90,6 +132,9 @@ def run_dive(
     )
     for path in written:
         print(f"  wrote {path}")
+    if figures is not None:
+        for path in figures.wait():  # FigureError: not drawn (exit status 1)
+            print(f"  wrote {path}")
     if result.status == ERROR:
         print(f"kitecosim dive: {result.error}", file=sys.stderr)
     elif not _flew_its_reference(metrics):
@@ -131,21 +176,25 @@ def _cmd_dive(args: argparse.Namespace) -> int:
     overrides = parse_overrides(args.set)
     if args.wind_source is not None:
         overrides[WIND_SOURCE_KEY] = wind_source_option(args.wind_source)
-    metrics = run_dive(
-        args.alpha_crit_deg,
-        args.sigma_ref_deg,
-        Path(args.out),
-        args.mu_pct,
-        args.seed,
-        args.reference,
-        not args.no_plot,
-        args.reel_speed_scale,
-        args.quiet,
-        export,
-        args.scenario,
-        overrides,
-        args.plant,
-    )
+    try:
+        metrics = run_dive(
+            args.alpha_crit_deg,
+            args.sigma_ref_deg,
+            Path(args.out),
+            args.mu_pct,
+            args.seed,
+            args.reference,
+            not args.no_plot,
+            args.reel_speed_scale,
+            args.quiet,
+            export,
+            args.scenario,
+            overrides,
+            args.plant,
+        )
+    except FigureError as exc:  # the run and its files are there; its figure is not
+        print(f"kitecosim dive: {exc}", file=sys.stderr)
+        return 1
     if export is not None and _exported_status(export) == "error":
         return 1  # the exported system's run failed (told on stderr)
     # 0 only for a maneuver that flew its reference to the end (a stop of eq. 13, an error,
@@ -234,16 +283,20 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     if args.number == "gust-3d":
         return _figure_gust_3d(out)
     if args.number == "6":
-        run_dive(
-            -2.0,
-            6.0,
-            out,
-            mu_pct=args.mu_pct,
-            seed=args.seed,
-            reference_json=None,
-            plot=True,
-            quiet=True,
-        )
+        try:
+            run_dive(
+                -2.0,
+                6.0,
+                out,
+                mu_pct=args.mu_pct,
+                seed=args.seed,
+                reference_json=None,
+                plot=True,
+                quiet=True,
+            )
+        except FigureError as exc:  # the run's files are there; its figure is not
+            print(f"kitecosim figure: {exc}", file=sys.stderr)
+            return 1
         return 0
     if args.number == "7":
         from orchestrator.cli.plots.dive import plot_paths

@@ -3,16 +3,36 @@ paths of several σ_ref (Fig. 7), and a 3-D dive through a lateral step gust (is
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from orchestrator.cli.plots import kite_path_axes, pyplot, save_figure
-from orchestrator.cosim.results import RunResult
+
+if TYPE_CHECKING:  # not imported: a figure process draws the dive without pandas
+    from orchestrator.cosim.results import RunResult
+
+#: the columns of a dive that :func:`draw_dive` plots
+DIVE_COLUMNS = (
+    "time",
+    "kite.theta",
+    "winch.tether_length",
+    "kite.alpha",
+    "monitor.sigma",
+    "kite.tension",
+    "winch.power_electric",
+    "kite.dtheta",
+    "reference.dtheta_ref",
+    "wind.turbulence_x",
+    "wind.turbulence_y",
+    "wind.turbulence_z",
+)
 
 
 def plot_dive(result: RunResult, out_dir: Path, definition: dict, description: str) -> list[Path]:
-    """The paper's Fig. 6 layout for one dive: θ, r, α with α∘, σ with σ_ref, T, power, W_t.
+    """The paper's Fig. 6 layout for one dive (:func:`draw_dive` of ``result``).
 
     Parameters
     ----------
@@ -31,12 +51,56 @@ def plot_dive(result: RunResult, out_dir: Path, definition: dict, description: s
     list of Path
         The file written.
     """
+    return draw_dive(**dive_figure_data(result, out_dir, definition, description))
+
+
+def dive_figure_data(
+    result: RunResult, out_dir: Path, definition: dict, description: str
+) -> dict[str, object]:
+    """The arguments of :func:`draw_dive` for ``result`` (plain numbers and arrays: what
+    a figure process is sent, :mod:`orchestrator.cli.plots.figure_process`)."""
+    return {
+        "columns": {name: result.data[name].to_numpy() for name in DIVE_COLUMNS},
+        "status": result.status,
+        "metrics": dict(result.metadata.get("dive_metrics", {})),
+        "out_dir": Path(out_dir),
+        "definition": definition,
+        "description": description,
+    }
+
+
+def draw_dive(
+    columns: Mapping[str, np.ndarray],
+    status: str,
+    metrics: Mapping[str, object],
+    out_dir: Path,
+    definition: dict,
+    description: str,
+) -> list[Path]:
+    """The paper's Fig. 6 layout for one dive: θ, r, α with α∘, σ with σ_ref, T, power, W_t.
+
+    Parameters
+    ----------
+    columns : mapping of str to ndarray
+        The dive's :data:`DIVE_COLUMNS` (SI units: s, rad, m, N, W, m/s).
+    status : str
+        The run's status, for the title.
+    metrics : mapping
+        The dive's metrics (``P_cyc_kW`` [kW], ``dt_p_s`` [s]; None: no cycle).
+    out_dir, definition, description
+        As :func:`plot_dive`.
+
+    Returns
+    -------
+    list of Path
+        The file written, ``out_dir/dive.png``.
+    """
     alpha_crit_deg = definition["alpha_crit_deg"]
     sigma_ref_deg = definition["sigma_ref_deg"]
     omega = definition["omega"]
     plt = pyplot()
-    d = result.data
-    t = d["time"].to_numpy()
+    d = columns
+    t = d["time"]
     fig, axes = plt.subplots(4, 2, figsize=(11, 10), sharex=True)
     # fixed margins for this grid and its two-line title, not a layout engine: constrained
     # layout measures every tick label in one more draw (about half the figure's cost)
@@ -75,7 +139,6 @@ def plot_dive(result: RunResult, out_dir: Path, definition: dict, description: s
         a.grid(alpha=0.3)
     for a in axes[-1]:
         a.set_xlabel("t [s]")
-    metrics = result.metadata.get("dive_metrics", {})
     power, duration = metrics.get("P_cyc_kW"), metrics.get("dt_p_s")  # None: no cycle
     cycle = (
         f"P_cyc = {power:.2f} kW, Δt_p = {duration:.1f} s"
@@ -83,7 +146,7 @@ def plot_dive(result: RunResult, out_dir: Path, definition: dict, description: s
         else "no cycle power (the maneuver did not complete)"
     )
     fig.suptitle(
-        f"Dive {description}: {result.status}; {cycle}\n"
+        f"Dive {description}: {status}; {cycle}\n"
         f"Ω = (γ_θ {omega['gamma_theta_degps']:.4g} °/s, μ_θ {omega['mu_theta_per_s']:.4g} 1/s, "
         f"γ_r {omega['gamma_r_mps']:.4g} m/s, μ_r {omega['mu_r_mps_per_deg']:.4g} m/s/°)",
         fontsize=10,
