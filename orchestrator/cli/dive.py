@@ -56,6 +56,14 @@ def run_dive(
     ``scenario.toml`` states the dive once: ``kitecosim run OUT/scenario.toml --out OTHER``
     repeats the dive bit for bit. With ``export``, the dive is also written there as an
     SSP system of FMUs and run from it (:func:`orchestrator.dive.export.export_dive`).
+    ``dive.png`` is drawn by a child process while the dive runs
+    (:mod:`orchestrator.cli.plots.figure_process`); it is written when this returns.
+
+    Raises
+    ------
+    FigureError
+        If ``dive.png`` could not be drawn (raised after everything else is done and
+        written).
     """
     from orchestrator.cli.plots.figure_process import FigureProcess
 
@@ -132,9 +140,13 @@ def _run_dive(
     )
     for path in written:
         print(f"  wrote {path}")
+    figure_error = None
     if figures is not None:
-        for path in figures.wait():  # FigureError: not drawn (exit status 1)
-            print(f"  wrote {path}")
+        try:
+            for path in figures.wait():
+                print(f"  wrote {path}")
+        except FigureError as exc:  # raised once the rest is done (exit status 1)
+            figure_error = exc
     if result.status == ERROR:
         print(f"kitecosim dive: {result.error}", file=sys.stderr)
     elif not _flew_its_reference(metrics):
@@ -147,6 +159,8 @@ def _run_dive(
         print(f"kitecosim dive: {result.status}: {what}", file=sys.stderr)
     if export is not None:
         _export(doc, prepared.path, result, export, definition)
+    if figure_error is not None:
+        raise figure_error
     return metrics
 
 
