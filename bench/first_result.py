@@ -7,9 +7,10 @@ Run ``python bench/first_result.py [--repeat 3] [--cold-repeat 1]
 ``optimize`` asks for the same row every time: warm, its optimum comes from the result
 cache (:mod:`orchestrator.dive.optimizer.result_cache`). ``optimize-new-row`` asks for a
 row not asked before in every run (σ_ref 5.99°, 5.98°, …): the solvers come from the
-function cache and IPOPT solves. ``dive`` draws its figure in a child process
-(:mod:`orchestrator.cli.plots.figure_process`): the breakdown shows the time the dive
-waits for it, not the child's own.
+function cache and IPOPT solves. ``dive`` draws its figure in a child process when the
+load average leaves a core idle (:mod:`orchestrator.cli.plots.figure_process`), else in
+its own process: the breakdown says which, and shows the time the dive waits for a child,
+not the child's own.
 
 Every run is a new ``python -m orchestrator.cli ...`` process. *Cold*: an empty cache
 folder (``KITECOSIM_CACHE`` pointed at a new temporary folder: the casadi functions and
@@ -18,7 +19,7 @@ one run before. Best of N each. Printed per command: cold and warm wall time, wa
 warm against the issue's goal, warm against the start-up floor ``python -c "import
 orchestrator.cli.main"`` measured in the same run. Then one more warm run per command
 with timers (``--breakdown-child``, the timers cost microseconds) says where its time
-goes: interpreter start and anything before the CLI's ``main``, imports (every module
+goes: interpreter start and exit and anything outside the CLI's ``main``, imports (every module
 import, wherever it happens), cache loads (reading and deserializing casadi functions),
 the optimiser's own work, the simulation, writing result files, plots, and the rest
 (parsing, FMU loading, scenario setup); each phase without the phases and imports nested
@@ -109,7 +110,7 @@ _PHASES = {
         "FigureProcess",
         "wait",
     ),
-    "plots (drawing)": ("orchestrator.cli.plots.dive", None, "plot_dive"),
+    "plots (drawing)": ("orchestrator.cli.plots.dive", None, "draw_dive"),
     "plots (table1)": ("orchestrator.cli.plots.table1", None, "plot_table1"),
 }
 
@@ -157,23 +158,36 @@ def breakdown_child(out: Path, argv: list[str]) -> None:
         owner = getattr(module, owner_name) if owner_name else module
         _wrap(clock, category.split(" (")[0], owner, attribute)
     from orchestrator.cli.main import main
+    from orchestrator.cli.plots import figure_process
 
+    drawers: list[str] = []
+    choose = figure_process.figure_drawer
+
+    def recorded_drawer() -> object:
+        drawer = choose()
+        drawers.append(type(drawer).__name__)
+        return drawer
+
+    figure_process.figure_drawer = recorded_drawer
     code = main(argv)
     builtins.__import__ = original_import
-    totals = dict(clock.totals)
-    totals["in main, the rest"] = time.perf_counter() - started - sum(totals.values())
+    totals: dict[str, object] = dict(clock.totals)
+    totals["figure drawn by"] = ", ".join(drawers) or "-"
+    seconds = sum(v for v in totals.values() if isinstance(v, float))
+    totals["in main, the rest"] = time.perf_counter() - started - seconds
     out.write_text(json.dumps({"code": code, "span": time.perf_counter() - started, **totals}))
 
 
-def breakdown(name: str, cache: Path, work: Path) -> dict[str, float]:
-    """The timed warm run of command ``name``: its wall time and its phases [s]."""
+def breakdown(name: str, cache: Path, work: Path) -> dict[str, object]:
+    """The timed warm run of command ``name``: its wall time and its phases [s], and what
+    drew its figure (``figure drawn by``: FigureProcess, FigureHere or -)."""
     report = work / f"{name}_breakdown.json"
     args = [__file__, "--breakdown-child", str(report), "--", *command_args(name, work)]
     wall = timed_process(args, cache)
     phases = json.loads(report.read_text())
     span = phases.pop("span")
     phases.pop("code")
-    return {"wall": wall, "interpreter start, before main": wall - span, **phases}
+    return {"wall": wall, "interpreter start and exit, outside main": wall - span, **phases}
 
 
 # --- the driver ------------------------------------------------------------------------
@@ -223,7 +237,11 @@ def main() -> None:
         )
     for name, _, _, phases in rows:
         wall = phases.pop("wall")
-        print(f"\nwhere the warm time of {name} goes (one timed run, {wall:.2f} s):")
+        drawn_by = phases.pop("figure drawn by")
+        print(
+            f"\nwhere the warm time of {name} goes (one timed run, {wall:.2f} s; "
+            f"figure drawn by {drawn_by}):"
+        )
         for phase, seconds in sorted(phases.items(), key=lambda item: -item[1]):
             print(f"  {phase:32} {seconds:6.2f} s  {100 * seconds / wall:5.1f} %")
 

@@ -29,7 +29,7 @@ from orchestrator.cli.wind_options import add_wind_profile_options, wind_profile
 from orchestrator.errors import FigureError, KitecosimError, UsageError
 
 if TYPE_CHECKING:
-    from orchestrator.cli.plots.figure_process import FigureProcess
+    from orchestrator.cli.plots.figure_process import FigureHere, FigureProcess
 
 
 def run_dive(
@@ -56,8 +56,9 @@ def run_dive(
     ``scenario.toml`` states the dive once: ``kitecosim run OUT/scenario.toml --out OTHER``
     repeats the dive bit for bit. With ``export``, the dive is also written there as an
     SSP system of FMUs and run from it (:func:`orchestrator.dive.export.export_dive`).
-    ``dive.png`` is drawn by a child process while the dive runs
-    (:mod:`orchestrator.cli.plots.figure_process`); it is written when this returns.
+    ``dive.png`` is drawn by a child process while the dive runs, if a core is idle
+    (:func:`orchestrator.cli.plots.figure_process.figure_drawer`); it is written when
+    this returns.
 
     Raises
     ------
@@ -65,10 +66,10 @@ def run_dive(
         If ``dive.png`` could not be drawn (raised after everything else is done and
         written).
     """
-    from orchestrator.cli.plots.figure_process import FigureProcess
+    from orchestrator.cli.plots.figure_process import figure_drawer
 
-    with FigureProcess() if plot else contextlib.nullcontext() as figures:  # matplotlib loads
-        return _run_dive(  # beside this process's work
+    with figure_drawer() if plot else contextlib.nullcontext() as figures:  # matplotlib
+        return _run_dive(  # loads beside this process's work, on an idle core
             figures,
             alpha_crit_deg,
             sigma_ref_deg,
@@ -86,7 +87,7 @@ def run_dive(
 
 
 def _run_dive(
-    figures: FigureProcess | None,
+    figures: FigureProcess | FigureHere | None,
     alpha_crit_deg: float | None,
     sigma_ref_deg: float | None,
     out: Path,
@@ -127,7 +128,7 @@ def _run_dive(
     if figures is not None:
         from orchestrator.cli.plots.dive import dive_figure_data
 
-        out.mkdir(parents=True, exist_ok=True)  # the child writes into it
+        out.mkdir(parents=True, exist_ok=True)  # a child process writes into it
         figures.draw("dive", dive_figure_data(result, out, definition, describe_dive(definition)))
     written = result.write(out)
     reason = "" if result.status == ERROR else f" ({result.reason})"  # errors: stderr, once

@@ -1,7 +1,7 @@
-"""orchestrator.cli.plots.figure_process: a figure drawn in the child process is the one
-drawn in this process, byte for byte; a figure that cannot be written fails with
-FigureError (``kitecosim dive``: exit status 1, its other files written); a process
-closed without a figure ends without one."""
+"""orchestrator.cli.plots.figure_process: a figure drawn in the child process, or by
+FigureHere, is the one draw_dive draws, byte for byte; a figure that cannot be written
+fails with FigureError either way (``kitecosim dive``: exit status 1, its other files
+written, on both paths); a process closed without a figure ends without one."""
 
 from __future__ import annotations
 
@@ -10,10 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.cli_process import run_cli
+from support.cli_process import run_cli_in_process
 
+from orchestrator.cli.plots import figure_process
 from orchestrator.cli.plots.dive import DIVE_COLUMNS, draw_dive
-from orchestrator.cli.plots.figure_process import FigureProcess
+from orchestrator.cli.plots.figure_process import FigureHere, FigureProcess
 from orchestrator.errors import FigureError
 
 
@@ -37,23 +38,25 @@ def _figure_arguments(out_dir: Path) -> dict[str, object]:
     }
 
 
-def test_the_child_draws_the_figure_drawn_here_byte_for_byte(tmp_path: Path) -> None:
+@pytest.mark.parametrize("drawer", [FigureProcess, FigureHere])
+def test_the_figure_is_the_one_drawn_here_byte_for_byte(tmp_path: Path, drawer: type) -> None:
     here, there = tmp_path / "here", tmp_path / "there"
     here.mkdir()
     there.mkdir()
     drawn = draw_dive(**_figure_arguments(here))  # type: ignore[arg-type]
-    with FigureProcess() as figures:
+    with drawer() as figures:
         figures.draw("dive", _figure_arguments(there))
         written = figures.wait()
     assert written == [there / "dive.png"] and drawn == [here / "dive.png"]
     assert (there / "dive.png").read_bytes() == (here / "dive.png").read_bytes()
 
 
-def test_a_figure_that_cannot_be_written_raises_figure_error(tmp_path: Path) -> None:
+@pytest.mark.parametrize("drawer", [FigureProcess, FigureHere])
+def test_a_figure_that_cannot_be_written_raises_figure_error(tmp_path: Path, drawer: type) -> None:
     (tmp_path / "dive.png").mkdir()  # a folder where the file goes
-    with FigureProcess() as figures:
+    with drawer() as figures:
         figures.draw("dive", _figure_arguments(tmp_path))
-        with pytest.raises(FigureError, match="IsADirectoryError.*dive.png"):
+        with pytest.raises(FigureError, match="the figure failed: IsADirectoryError.*dive.png"):
             figures.wait()
 
 
@@ -68,13 +71,25 @@ def test_a_process_closed_without_a_figure_ends_without_one(tmp_path: Path) -> N
     assert list(tmp_path.iterdir()) == []
 
 
-def test_dive_exits_1_when_its_figure_fails_and_keeps_its_results(tmp_path: Path) -> None:
+@pytest.mark.parametrize("spare_core", [True, False])
+def test_dive_exits_1_when_its_figure_fails_and_keeps_its_results(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, spare_core: bool
+) -> None:
+    monkeypatch.setattr(figure_process, "spare_core", lambda: spare_core)
     (tmp_path / "dive.png").mkdir()
-    done = run_cli("dive", "--out", str(tmp_path), "--quiet")
+    done = run_cli_in_process("dive", "--out", str(tmp_path), "--quiet")
     assert done.returncode == 1, done.stderr
     assert done.stderr.strip().splitlines() == [
-        f"kitecosim dive: the figure process failed: IsADirectoryError: [Errno 21] "
+        f"kitecosim dive: the figure failed: IsADirectoryError: [Errno 21] "
         f"Is a directory: '{tmp_path / 'dive.png'}'"
     ]
     assert (tmp_path / "results.csv").stat().st_size > 0
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "completed"
+
+
+def test_a_core_is_spare_only_below_the_cpu_count(monkeypatch: pytest.MonkeyPatch) -> None:
+    cpus = len(figure_process.os.sched_getaffinity(0))
+    monkeypatch.setattr(figure_process.os, "getloadavg", lambda: (cpus - 1.0, 0.0, 0.0))
+    assert figure_process.spare_core()
+    monkeypatch.setattr(figure_process.os, "getloadavg", lambda: (cpus - 0.5, 0.0, 0.0))
+    assert not figure_process.spare_core()

@@ -1,4 +1,4 @@
-"""A figure drawn in a child process while the verb goes on.
+"""A figure drawn in a child process while the verb goes on, when a core is idle.
 
 Importing matplotlib costs about half a second, drawing the dive's figure as much again;
 the verb's own work (its imports, the run, the result files, the summary) needs neither.
@@ -8,11 +8,15 @@ from its stdin (a pickle of plain numbers and arrays: the child needs no pandas)
 it with the same function the parent would call and writes the file. The parent
 :meth:`~FigureProcess.wait` s for it before it exits: a verb ends only after its files
 are written, and a figure that could not be drawn raises
-:class:`~orchestrator.errors.FigureError` with the
-child's one-line reason. Closed without a figure (the verb failed before it had one),
-the child exits without drawing.
+:class:`~orchestrator.errors.FigureError` with its one-line reason. Closed without a
+figure (the verb failed before it had one), the child is ended without drawing.
 
-The same figure as drawn in the parent, byte for byte (``tests/integration/test_cli.py``).
+A second process pays off only on an idle core: on a machine whose cores are all busy it
+adds its own start-up (about 0.3 s of CPU) to the same work. :func:`figure_drawer` gives a
+:class:`FigureProcess` when the load average leaves a core idle and a
+:class:`FigureHere` otherwise, which draws the same figure in this process when waited
+for. Either way the figure is the same, byte for byte
+(``tests/integration/test_figure_process.py``).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from typing import IO
 import orchestrator
 from orchestrator.errors import FigureError
 
-__all__ = ["FigureProcess", "main"]
+__all__ = ["FigureHere", "FigureProcess", "figure_drawer", "main", "spare_core"]
 
 
 def _figure_functions() -> dict[str, object]:
@@ -86,7 +90,7 @@ class FigureProcess:
         if self._process.returncode != 0:
             lines = stderr.decode(errors="replace").strip().splitlines()
             why = lines[-1] if lines else f"exit status {self._process.returncode}"
-            raise FigureError(f"the figure process failed: {why}")
+            raise FigureError(f"the figure failed: {why}")
         return [Path(p) for p in json.loads(stdout.decode() or "[]")]
 
     def __enter__(self) -> FigureProcess:
@@ -102,6 +106,54 @@ class FigureProcess:
             if kind is not None or not self._sent:  # no figure to wait for
                 self._process.kill()
             self._process.communicate()
+
+
+class FigureHere:
+    """:class:`FigureProcess`'s interface, the figure drawn in this process by :meth:`wait`."""
+
+    def __init__(self) -> None:
+        self._pending: tuple[str, dict[str, object]] | None = None
+
+    def draw(self, figure: str, arguments: dict[str, object]) -> None:
+        """Keep the figure ``figure`` and its ``arguments`` for :meth:`wait`."""
+        self._pending = (figure, arguments)
+
+    def wait(self) -> list[Path]:
+        """Draw the figure kept by :meth:`draw`; the files written.
+
+        Raises
+        ------
+        FigureError
+            If it could not be drawn or written (the reason in the message).
+        """
+        if self._pending is None:
+            return []
+        figure, arguments = self._pending
+        try:
+            return _figure_functions()[figure](**arguments)  # type: ignore[operator]
+        except (OSError, ValueError, RuntimeError) as exc:
+            raise FigureError(f"the figure failed: {type(exc).__name__}: {exc}") from exc
+
+    def __enter__(self) -> FigureHere:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self._pending = None
+
+
+def spare_core() -> bool:
+    """Whether a core is idle: the one-minute load average at least one below the number
+    of CPUs this process may use."""
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # no load average on this system: assume every core is busy
+        return False
+    return load <= len(os.sched_getaffinity(0)) - 1
+
+
+def figure_drawer() -> FigureProcess | FigureHere:
+    """A :class:`FigureProcess` if :func:`spare_core`, else a :class:`FigureHere`."""
+    return FigureProcess() if spare_core() else FigureHere()
 
 
 def _send(stdin: IO[bytes], payload: bytes) -> None:
