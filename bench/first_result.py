@@ -243,7 +243,7 @@ def main() -> None:
             f"figure drawn by {drawn_by}):"
         )
         for phase, seconds in sorted(phases.items(), key=lambda item: -item[1]):
-            print(f"  {phase:32} {seconds:6.2f} s  {100 * seconds / wall:5.1f} %")
+            print(f"  {phase:42} {seconds:6.2f} s  {100 * seconds / wall:5.1f} %")
 
 
 if __name__ == "__main__":
