@@ -60,7 +60,7 @@ def dive_figure_data(
     """The arguments of :func:`draw_dive` for ``result`` (plain numbers and arrays: what
     a figure process is sent, :mod:`orchestrator.cli.plots.figure_process`)."""
     return {
-        "columns": {name: result.data[name].to_numpy() for name in DIVE_COLUMNS},
+        "columns": {name: np.asarray(result.columns[name]) for name in DIVE_COLUMNS},
         "status": result.status,
         "metrics": dict(result.metadata.get("dive_metrics", {})),
         "out_dir": Path(out_dir),
