@@ -6,8 +6,6 @@
 
 from __future__ import annotations
 
-from orchestrator.cosim.results import skipna_max, skipna_min
-
 #: the name a campaign's ``--metrics`` gives :func:`plant_metrics` by
 PLANT_METRICS = "orchestrator.kite.metrics:plant_metrics"
 
@@ -25,6 +23,10 @@ def plant_metrics(result: object) -> dict[str, float]:
     dict
         ``tension_min_N`` [N], ``turbulence_max_mps`` [m/s], ``tether_length_end_m`` [m].
     """
+    # imported here: the CLI imports this module for PLANT_METRICS at every start, and
+    # cosim.results imports pandas (0.4 s)
+    from orchestrator.cosim.results import skipna_max, skipna_min
+
     data = result.columns  # type: ignore[attr-defined]
     metrics: dict[str, float] = {}
     if "kite.tension" in data:
