@@ -23,7 +23,8 @@ goes: interpreter start and exit and anything outside the CLI's ``main``, import
 import, wherever it happens), cache loads (reading and deserializing casadi functions),
 the optimiser's own work, the simulation, writing result files, plots, and the rest
 (parsing, FMU loading, scenario setup); each phase without the phases and imports nested
-in it.
+in it. A phase's function is timed from when the command imports its module (the timed
+run imports nothing the command would not).
 
 A benchmark, not a test: the machine is shared, the numbers vary from run to run.
 """
@@ -32,7 +33,6 @@ from __future__ import annotations
 
 import argparse
 import builtins
-import importlib
 import itertools
 import json
 import os
@@ -149,26 +149,34 @@ def breakdown_child(out: Path, argv: list[str]) -> None:
     clock = _Clock()
     original_import = builtins.__import__
 
+    pending = dict(_PHASES)  # wrapped once the command imports them (no import of ours)
+
     def timed_import(*args: object, **kwargs: object) -> object:
-        return clock.timed("imports", original_import, *args, **kwargs)
+        module = clock.timed("imports", original_import, *args, **kwargs)
+        for category, (module_name, owner_name, attribute) in list(pending.items()):
+            owner = sys.modules.get(module_name)
+            if owner is not None and owner_name:
+                owner = getattr(owner, owner_name, None)
+            if owner is not None and hasattr(owner, attribute):  # its body has run
+                _wrap(clock, category.split(" (")[0], owner, attribute)
+                del pending[category]
+        return module
 
     builtins.__import__ = timed_import
-    for category, (module_name, owner_name, attribute) in _PHASES.items():
-        module = clock.timed("imports", importlib.import_module, module_name)
-        owner = getattr(module, owner_name) if owner_name else module
-        _wrap(clock, category.split(" (")[0], owner, attribute)
     from orchestrator.cli.main import main
-    from orchestrator.cli.plots import figure_process
 
     drawers: list[str] = []
-    choose = figure_process.figure_drawer
+    if argv[:1] == ["dive"]:  # which drew the figure (imported by the dive anyway)
+        from orchestrator.cli.plots import figure_process
 
-    def recorded_drawer() -> object:
-        drawer = choose()
-        drawers.append(type(drawer).__name__)
-        return drawer
+        choose = figure_process.figure_drawer
 
-    figure_process.figure_drawer = recorded_drawer
+        def recorded_drawer() -> object:
+            drawer = choose()
+            drawers.append(type(drawer).__name__)
+            return drawer
+
+        figure_process.figure_drawer = recorded_drawer
     code = main(argv)
     builtins.__import__ = original_import
     totals: dict[str, object] = dict(clock.totals)
