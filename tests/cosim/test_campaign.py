@@ -261,13 +261,14 @@ def test_the_driver_lets_go_of_each_finished_run(
         for i, seed in enumerate(draw_seeds(9, 12))
     ]
     held: list[int] = []
+    before = len(client_two.futures)  # type: ignore[attr-defined]  # other jobs' files
 
     def count(finished: list[dict[str, object]]) -> bool:
         # a released future leaves the client's table from the client's own thread: give
         # it up to 2 s (a loaded or sanitized run is slow), then count what is left
         # + the job's files, the future the driver's loop holds and the next one the
         # iterator has already fetched
-        bound = len(runs) - len(finished) + 3
+        bound = before + len(runs) - len(finished) + 3
         deadline = time.monotonic() + 2.0
         while len(client_two.futures) > bound and time.monotonic() < deadline:  # type: ignore[attr-defined]
             time.sleep(0.01)
