@@ -361,6 +361,9 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     wind_source_option(args.wind_source)
     check_plant(args.plant)
     plant = args.plant or "planar"
+    overrides = parse_overrides(args.set)
+    if overrides and args.optimizer_only:
+        raise UsageError("--set", "--set sets the dives' scenario: not with --optimizer-only")
     spec = _spec_under_shear(args, _spec(args))
     profile = spec.profile  # type: ignore[attr-defined]
     polar = _polar("--polar", args.polar) if args.polar is not None else None
@@ -384,8 +387,9 @@ def _cmd_table1(args: argparse.Namespace) -> int:
         ensure_fmus()
     solved = solve_table1(rows, polar=polar, spec=spec)  # type: ignore[arg-type]
     if not args.optimizer_only:  # a row store of another job: refused before anything is written
-        from orchestrator.dive.table1_campaign import claim_row_stores
+        from orchestrator.dive.table1_campaign import check_overrides, claim_row_stores
 
+        check_overrides(solved, overrides, args.wind_source, profile)  # before any run
         # in 3-D the planar campaigns too: the comparison table puts them side by side
         for flown in {plant, "planar"}:
             claim_row_stores(
@@ -397,6 +401,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
                 wind_source=args.wind_source,
                 wind_profile=profile,
                 plant=flown,
+                overrides=overrides,
             )
     frame = write_table1(out, solved)
     plot_table1(frame, out / "table1.png")
@@ -415,17 +420,23 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             wind_source=args.wind_source,
             wind_profile=profile,
             plant=plant,
+            overrides=overrides,
         )
         plot_table1_campaign(full, out / "table1_campaign.png")
         if plant == "3d":
-            _write_plant_comparison(args, out, solved, full, profile)
+            _write_plant_comparison(args, out, solved, full, profile, overrides)
     print((out / "table1.md").read_text(encoding="utf-8"))
     print(f"wrote {out / 'table1.csv'}, {out / 'table1.md'}, {out / 'table1.png'}")
     return 0
 
 
 def _write_plant_comparison(
-    args: argparse.Namespace, out: Path, solved: object, spatial: object, profile: object
+    args: argparse.Namespace,
+    out: Path,
+    solved: object,
+    spatial: object,
+    profile: object,
+    overrides: dict[str, object],
 ) -> None:
     """``table1 --plant 3d``: the planar campaigns of the same rows, runs and seed, and
     ``OUT/mu_dagger_3d_vs_planar.md`` (the two μ† side by side)."""
@@ -441,6 +452,7 @@ def _write_plant_comparison(
         scheduler=args.scheduler,
         wind_source=args.wind_source,  # the same dives but their plant
         wind_profile=profile,
+        overrides=overrides,
     )
     path = out / "mu_dagger_3d_vs_planar.md"
     rows = f' --rows="{args.rows}"' if args.rows else ""
@@ -576,6 +588,12 @@ def _register_table1(sub: argparse._SubParsersAction) -> None:
         force_new_help="discard the runs stored under --out/campaigns/ for these rows "
         "(else a store of another job is refused)",
         workers_help="local Dask workers (2)",
+    )
+    add_set_option(
+        p,
+        "set a key of every row's dive scenario, as `kitecosim dive --set` does, e.g. "
+        "units.wind.parameters.initial_state=0 (the reading of the gust filters; repeatable; "
+        "not the plant's parameters, mu, the seed or W_n, which table1 sets)",
     )
     _add_optimizer_options(p)
     add_wind_profile_options(p)

@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.constants import DEG
+from orchestrator.cosim.campaign import apply_overrides
 from orchestrator.cosim.python_unit import python_unit_class
 from orchestrator.cosim.results import skipna_max, skipna_mean, skipna_min
 from orchestrator.cosim.scenario import Scenario, parse_scenario
@@ -322,10 +323,19 @@ def dive_source_dict(
     return fly_in_3d(doc) if plant == "3d" else doc
 
 
-def dive_scenario_dict(reference: Reference, alpha_crit: float, **kwargs: object) -> dict:
+def dive_scenario_dict(
+    reference: Reference,
+    alpha_crit: float,
+    overrides: dict[str, object] | None = None,
+    **kwargs: object,
+) -> dict:
     """The dive as a completed scenario document: :func:`dive_source_dict` (same
-    arguments) with what it derives (:func:`complete_dive_scenario`)."""
+    arguments), its dotted-key ``overrides`` set as ``--set`` sets them (e.g.
+    ``{"units.wind.parameters.initial_state": 0}``), with what it derives
+    (:func:`complete_dive_scenario`: an overridden plant parameter reaches the controller)."""
     source = dive_source_dict(reference, alpha_crit, **kwargs)  # type: ignore[arg-type]
+    if overrides:
+        source = apply_overrides(source, overrides, "--set")
     return complete_dive_scenario(source).document
 
 

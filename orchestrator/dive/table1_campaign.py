@@ -31,6 +31,7 @@ from orchestrator.dive.robustness import (
 )
 from orchestrator.dive.scenarios import dive_metrics, dive_scenario, dive_scenario_dict
 from orchestrator.dive.wind_source import WIND_SOURCES, controller_options
+from orchestrator.errors import KitecosimError, UsageError
 from orchestrator.kite.wind_profile import WindProfile
 
 #: closed-loop columns added per row (without turbulence)
@@ -55,12 +56,15 @@ def claim_row_stores(
     controller: dict[str, float] | None = None,
     wind_profile: WindProfile | None = None,
     plant: str = "planar",
+    overrides: dict[str, object] | None = None,
 ) -> None:
     """Check (or write) the job of every optimised row's store under ``out/campaigns/``
     (the dives of ``wind_source``, the further ``controller`` options and the
     ``estimator`` options of :func:`~orchestrator.dive.scenarios.dive_source_dict`, flown
     under ``wind_profile``, W_n(z); default the constant wind; on ``plant``: stores under
-    ``out/campaigns_3d/`` for ``"3d"``, the dive of :func:`~orchestrator.dive.scenarios.fly_in_3d`).
+    ``out/campaigns_3d/`` for ``"3d"``, the dive of :func:`~orchestrator.dive.scenarios.fly_in_3d`;
+    ``overrides``: dotted scenario keys set in every dive, as ``kitecosim table1 --set``
+    gives them).
 
     Raises
     ------
@@ -74,10 +78,61 @@ def claim_row_stores(
         if isinstance(outcome, OptimizerResult):
             ac = row.alpha_crit_deg  # type: ignore[attr-defined]
             reference = Reference.from_paper_units(outcome.to_json_dict())
-            dive = _dive(wind_source, controller, estimator, wind_profile, plant)
+            dive = _dive(wind_source, controller, estimator, wind_profile, plant, overrides)
             doc = dive_scenario_dict(reference, ac * DEG, **dive)
             job = robustness_job(doc, runs, MAX_FAILURES, master_seed)
             claim_store(_row_folder(out, row, plant), job, force_new)
+
+
+#: ``--set`` keys a Table 1 run cannot take (key or table prefix -> why): what the search
+#: varies, what the campaigns draw, and what the optimiser's columns were solved for
+REFUSED_OVERRIDES = {
+    "units.wind.parameters.intensity_factor": "mu is what the search varies",
+    "run.seed": "the campaigns' seeds come from --seed",
+    "units.kite.": "the plant is the optimiser's (its rows would need solving again)",
+    "units.winch.": "the plant is the optimiser's (its rows would need solving again)",
+    "units.wind.parameters.wind_": "W_n is given by --wind-profile and its options",
+    "units.wind.parameters.reference_height": "W_n is given by --wind-profile and its options",
+    "units.wind.parameters.roughness_length": "W_n is given by --wind-profile and its options",
+    "units.wind.parameters.shear_exponent": "W_n is given by --wind-profile and its options",
+}
+
+
+def check_overrides(
+    solved: Sequence[tuple[object, object, float]],
+    overrides: dict[str, object],
+    wind_source: str = WIND_SOURCES[0],
+    wind_profile: WindProfile | None = None,
+) -> None:
+    """Check every ``--set`` override alone in the first optimised row's dive (the
+    scenario parsed and its units built once, as a campaign's scenario is checked), before
+    any run.
+
+    Raises
+    ------
+    UsageError
+        A key of :data:`REFUSED_OVERRIDES`, or a key or value the dive refuses: one line
+        naming ``--set`` and the key.
+    """
+    from orchestrator.cosim.campaign import check_scenario
+    from orchestrator.dive.optimizer import OptimizerResult
+
+    for key, value in overrides.items():
+        for prefix, why in REFUSED_OVERRIDES.items():
+            if key.startswith(prefix):
+                raise UsageError("--set", f"--set {key}={value!r}: table1 sets it ({why})", key)
+    optimised = [(r, o) for r, o, _ in solved if isinstance(o, OptimizerResult)]
+    if not optimised:
+        return
+    row, outcome = optimised[0]
+    reference = Reference.from_paper_units(outcome.to_json_dict())  # type: ignore[attr-defined]
+    ac = row.alpha_crit_deg  # type: ignore[attr-defined]
+    for key, value in overrides.items():
+        dive = _dive(wind_source, None, None, wind_profile, {key: value})
+        try:
+            check_scenario(dive_scenario_dict(reference, ac * DEG, **dive), Path("--set"))
+        except KitecosimError as exc:
+            raise UsageError("--set", f"--set {key}={value!r}: {exc}", key) from exc
 
 
 def _dive(
@@ -86,9 +141,10 @@ def _dive(
     estimator: dict[str, float] | None,
     wind_profile: WindProfile | None,
     plant: str = "planar",
+    overrides: dict[str, object] | None = None,
 ) -> dict[str, object]:
-    """The controller and estimator options, the wind profile and the plant of
-    :func:`dive_scenario_dict` (None where there are none, so that the default dive is
+    """The controller and estimator options, the wind profile, the plant and the ``--set``
+    overrides of :func:`dive_scenario_dict` (None where there are none, so that the default dive is
     the one it always was)."""
     options = {**(controller_options(wind_source) or {}), **(controller or {})}
     return {
@@ -96,6 +152,7 @@ def _dive(
         "estimator": estimator,
         "wind_profile": wind_profile,
         "plant": plant,
+        "overrides": overrides or None,
     }
 
 
@@ -114,13 +171,15 @@ def campaign_columns(
     controller: dict[str, float] | None = None,
     wind_profile: WindProfile | None = None,
     plant: str = "planar",
+    overrides: dict[str, object] | None = None,
 ) -> pd.DataFrame:
     """Closed-loop and μ† columns for the rows of :func:`orchestrator.dive.table1.solve_table1`,
     the controller reading the wind of ``wind_source`` (:mod:`orchestrator.dive.wind_source`;
     ``controller`` and ``estimator``: further options of the controller and of the wind
     estimator, as :func:`~orchestrator.dive.scenarios.dive_source_dict` takes them), the
     dives flown under ``wind_profile`` (W_n(z) of the wind unit; default constant) on
-    ``plant`` (one of :data:`~orchestrator.dive.scenarios.PLANTS`).
+    ``plant`` (one of :data:`~orchestrator.dive.scenarios.PLANTS`), with the dotted scenario
+    keys of ``overrides`` set (``kitecosim table1 --set``).
 
     Returns one record per row: ``alpha_crit_deg, sigma_ref_deg``, ``closed_loop_<key>``
     for the keys of :data:`CLOSED_LOOP`, ``closed_loop_status``, ``mu_dagger_pct``,
@@ -146,8 +205,9 @@ def campaign_columns(
         controller=controller,
         wind_profile=wind_profile,
         plant=plant,
+        overrides=overrides,
     )  # before any run
-    dive = _dive(wind_source, controller, estimator, wind_profile, plant)
+    dive = _dive(wind_source, controller, estimator, wind_profile, plant, overrides)
     client = start_client(workers, scheduler)
     records = []
     try:
@@ -156,14 +216,7 @@ def campaign_columns(
             rec: dict[str, object] = {"alpha_crit_deg": ac, "sigma_ref_deg": sr}
             started = time.perf_counter()
             if not isinstance(outcome, OptimizerResult):
-                rec.update({f"closed_loop_{k}": math.nan for k in CLOSED_LOOP})
-                rec.update(
-                    closed_loop_status="no reference",
-                    mu_dagger_pct=math.nan,
-                    Wt_max_mps=math.nan,
-                    mu_capped=False,
-                    campaign_runs=0,
-                )
+                rec.update(_NO_REFERENCE)
             else:
                 reference = Reference.from_paper_units(outcome.to_json_dict())
                 with Master(dive_scenario(reference, ac * DEG, **dive)) as master:
@@ -196,15 +249,9 @@ def campaign_columns(
 
 
 def _finish_row(rec: dict[str, object], row: object, started: float) -> dict[str, object]:
-    """A row's record with the paper's μ† and ‖W̄_t‖ and our deviation from them, and its
-    time since ``started`` [s]; told in one line."""
-    for key, paper_key in (
-        ("mu_dagger_pct", "mu_dagger_pct"),
-        ("Wt_max_mps", "wt_max_mps"),
-    ):
-        paper = float(getattr(row, paper_key))
-        rec[f"{key}_paper"] = paper
-        rec[f"{key}_dev"] = float(rec[key]) - paper  # type: ignore[arg-type]
+    """A row's record with the paper's μ† and ‖W̄_t‖ and our deviation from them
+    (:func:`_add_paper`), and its time since ``started`` [s]; told in one line."""
+    _add_paper(rec, row)
     rec["campaign_time_s"] = time.perf_counter() - started
     print(
         f"  row ({rec['alpha_crit_deg']:g}, {rec['sigma_ref_deg']:g}): closed loop "
@@ -214,6 +261,25 @@ def _finish_row(rec: dict[str, object], row: object, started: float) -> dict[str
         flush=True,
     )
     return rec
+
+
+#: the simulation columns of a row the optimiser found no reference for
+_NO_REFERENCE: dict[str, object] = {
+    **{f"closed_loop_{k}": math.nan for k in CLOSED_LOOP},
+    "closed_loop_status": "no reference",
+    "mu_dagger_pct": math.nan,
+    "Wt_max_mps": math.nan,
+    "mu_capped": False,
+    "campaign_runs": 0,
+}
+
+
+def _add_paper(rec: dict[str, object], row: object) -> None:
+    """The paper's μ† and ‖W̄_t‖ of ``row`` beside ours in ``rec``: ``_paper`` and ``_dev``."""
+    for key, paper_key in (("mu_dagger_pct", "mu_dagger_pct"), ("Wt_max_mps", "wt_max_mps")):
+        paper = float(getattr(row, paper_key))
+        rec[f"{key}_paper"] = paper
+        rec[f"{key}_dev"] = float(rec[key]) - paper  # type: ignore[arg-type]
 
 
 def _row_folder(out: Path, row: object, plant: str = "planar") -> Path:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from support.dask_cluster import refuse_clients
 
 from orchestrator.cosim.campaign import (
     BASE_COLUMNS,
@@ -85,10 +86,7 @@ def camp(base_campaign: Path, tmp_path: Path) -> Path:
 def no_dask(monkeypatch: pytest.MonkeyPatch) -> None:
     """Any start of a Dask client fails the test (checks must come before dispatching)."""
 
-    def refuse(*args: object, **kwargs: object) -> object:
-        raise AssertionError("a Dask client was started")
-
-    monkeypatch.setattr("orchestrator.cosim.campaign.driver.start_client", refuse)
+    refuse_clients(monkeypatch, "orchestrator.cosim.campaign.driver.start_client")
 
 
 def test_the_same_job_resumes_and_says_so_without_running_again(

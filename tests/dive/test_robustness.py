@@ -7,6 +7,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from support.dask_cluster import refuse_clients
 from support.dive_reference import OMEGA
 from support.run_records import stored_runs
 
@@ -144,10 +145,7 @@ def test_cli_robustness_on_the_folder_of_another_row_is_one_line_exit_2(
 
     from orchestrator.cli import main
 
-    def refuse(*args: object, **kwargs: object) -> object:
-        raise AssertionError("a Dask client was started")
-
-    monkeypatch.setattr("orchestrator.dive.robustness.start_client", refuse)
+    refuse_clients(monkeypatch, "orchestrator.dive.robustness.start_client")
     reference = tmp_path / "other.json"
     reference.write_text(json.dumps(OTHER_ROW))
     scenario_before = (row_folder / "scenario.toml").read_bytes()

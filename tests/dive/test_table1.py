@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from support.dask_cluster import refuse_clients
 
 from orchestrator.dive.optimizer import JSON_KEYS, OptimizerResult
 from orchestrator.dive.table1 import (
@@ -158,10 +159,7 @@ def test_cli_table1_refuses_a_row_store_of_another_job_before_writing(
     from orchestrator.cli import main
     from orchestrator.dive.table1_campaign import claim_row_stores
 
-    def refuse(*args: object, **kwargs: object) -> object:
-        raise AssertionError("a Dask client was started")
-
-    monkeypatch.setattr("orchestrator.dive.table1_campaign.start_client", refuse)
+    refuse_clients(monkeypatch, "orchestrator.dive.table1_campaign.start_client")
     claim_row_stores(solved[:1], tmp_path, runs=20, master_seed=0)  # row (-3, 3), 20 runs
     code = main(["table1", "--rows=-3:3", "--runs", "10", "--out", str(tmp_path)])
     err = capsys.readouterr().err

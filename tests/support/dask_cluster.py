@@ -41,3 +41,13 @@ def local_client(
         Client(cluster) as client,
     ):
         yield client
+
+
+def refuse_clients(monkeypatch: object, where: str) -> None:
+    """Make ``where`` (a dotted ``start_client`` that a module imported) fail the test when
+    called: the checks under test must come before any Dask client starts."""
+
+    def refuse(*args: object, **kwargs: object) -> object:
+        raise AssertionError("a Dask client was started")
+
+    monkeypatch.setattr(where, refuse)  # type: ignore[attr-defined]
