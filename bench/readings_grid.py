@@ -33,6 +33,7 @@ import itertools
 import math
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,13 +52,23 @@ AXES = (
 )
 
 
-def readings() -> dict[str, dict[str, object]]:
-    """Every reading of the grid: its name (``rest-W_n-2``) -> its ``--set`` overrides
-    (the default reading first, with none)."""
+def axes(omegas: Sequence[float] | None = None) -> tuple:
+    """:data:`AXES`, the ω axis replaced by ``omegas`` [rad/s] when given (2 first keeps
+    the default reading first)."""
+    if omegas is None:
+        return AXES
+    label, key, _ = AXES[-1]
+    return (*AXES[:-1], (label, key, tuple((f"{w:g}", float(w)) for w in omegas)))
+
+
+def readings(omegas: Sequence[float] | None = None) -> dict[str, dict[str, object]]:
+    """Every reading of the grid (:func:`axes`): its name (``rest-W_n-2``) -> its ``--set``
+    overrides (the default reading first, with none)."""
+    grid = axes(omegas)
     out: dict[str, dict[str, object]] = {}
-    for choice in itertools.product(*(values for _, _, values in AXES)):
+    for choice in itertools.product(*(values for _, _, values in grid)):
         name = "-".join(label for label, _ in choice)
-        out[name] = {
+        out[name] = {  # a key is set where its value is not the default (AXES' first)
             key: value
             for (_, key, values), (_, value) in zip(AXES, choice, strict=True)
             if value != values[0][1]
@@ -121,6 +132,14 @@ def _parse() -> argparse.Namespace:
     p.add_argument("--workers", type=int, default=2, help="local Dask workers (2)")
     p.add_argument("--out", default=str(ROOT / "results" / "readings_grid"), help="folder")
     p.add_argument(
+        "--omega",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="RAD_PER_S",
+        help="the values of the omega axis [rad/s] (default 2 1)",
+    )
+    p.add_argument(
         "--table-only",
         action="store_true",
         help="only print the table of DIR/readings.csv (a grid run before)",
@@ -128,12 +147,12 @@ def _parse() -> argparse.Namespace:
     return p.parse_args()
 
 
-def frames_of_csv(path: Path) -> dict[str, pd.DataFrame]:
+def frames_of_csv(path: Path, omegas: Sequence[float] | None = None) -> dict[str, pd.DataFrame]:
     """The records of ``readings.csv`` per reading, in the order of :func:`readings`."""
     table = pd.read_csv(path)
     return {
         name: table[table.reading == name].reset_index(drop=True)
-        for name in readings()
+        for name in readings(omegas)
         if (table.reading == name).any()
     }
 
@@ -146,14 +165,14 @@ def main() -> int:
     args = _parse()
     out = Path(args.out)
     if args.table_only:
-        print(markdown(frames_of_csv(out / "readings.csv")))
+        print(markdown(frames_of_csv(out / "readings.csv", args.omega)))
         return 0
     keys = None if args.rows == "all" else parse_rows(args.rows)
     rows = PAPER_TABLE1 if keys is None else tuple(paper_row(a, s) for a, s in keys)
     ensure_fmus()
     solved = solve_table1(rows)
     frames: dict[str, pd.DataFrame] = {}
-    for name, overrides in readings().items():
+    for name, overrides in readings(args.omega).items():
         started = time.perf_counter()
         print(f"reading {name}: --set {overrides or '(none)'}", flush=True)
         frames[name] = campaign_columns(

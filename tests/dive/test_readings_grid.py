@@ -41,6 +41,10 @@ def test_the_grid_is_every_combination_with_the_default_first_and_empty() -> Non
         "units.wind.parameters.airspeed_source": 1,
     }
     assert grid.readings()["rest-W_n-1"] == {"python_units.controller.options.omega": 1.0}
+    finer = grid.readings([2.0, 1.5])
+    assert len(finer) == 8 and finer["rest-W_n-2"] == {}
+    assert finer["rest-W_n-1.5"] == {"python_units.controller.options.omega": 1.5}
+    assert "rest-W_n-1" not in finer
 
 
 def test_summary_counts_rows_within_two_points_per_block() -> None:
