@@ -128,7 +128,7 @@ def check_overrides(
     reference = Reference.from_paper_units(outcome.to_json_dict())  # type: ignore[attr-defined]
     ac = row.alpha_crit_deg  # type: ignore[attr-defined]
     for key, value in overrides.items():
-        dive = _dive(wind_source, None, None, wind_profile, {key: value})
+        dive = _dive(wind_source, None, None, wind_profile, overrides={key: value})
         try:
             check_scenario(dive_scenario_dict(reference, ac * DEG, **dive), Path("--set"))
         except KitecosimError as exc:
